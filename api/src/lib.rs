@@ -1,0 +1,1 @@
+//! Wire types of the aerosph HTTP API (v1): see shared API.md.

@@ -1,0 +1,2 @@
+//! `aerosph-server` — not built yet (issue 4).
+fn main() {}

@@ -1,0 +1,1 @@
+//! Field products from particle snapshots.

@@ -1,0 +1,1 @@
+//! The SPH solver (seed paper §2.1–2.4).

@@ -1,0 +1,8 @@
+//! `aerosph-worker case` — not built yet; the issue that owns it replaces this file.
+
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("'case' is not built yet")
+}

@@ -1,0 +1,8 @@
+//! `aerosph-worker verify` — not built yet; the issue that owns it replaces this file.
+
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("'verify' is not built yet")
+}

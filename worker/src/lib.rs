@@ -1,0 +1,4 @@
+//! The aerosph worker library: the command-line subcommands and the job runner.
+//! The solver itself lives in the `aerosph-sph` crate, geometry in `aerosph-geometry`.
+
+pub mod cli;

@@ -1,0 +1,58 @@
+//! `aerosph-worker`: with `--server` it is a job worker (claims jobs, runs
+//! them, uploads results); its subcommands run the solver and geometry
+//! tools directly.
+
+use aerosph_worker::cli;
+use clap::{Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "aerosph-worker",
+    version,
+    about,
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// With no subcommand: run as a job worker against a server.
+    #[command(flatten)]
+    work: cli::work::Args,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one validation case and write summary.json and profile.csv.
+    Case(cli::case::Args),
+    /// STL tools: info, fill, domain, sample.
+    Geometry(cli::geometry::Args),
+    /// Run the validation cases on several backends and compare them.
+    Verify(cli::verify::Args),
+    /// Throughput benchmark of a backend.
+    Bench(cli::bench::Args),
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Case(a)) => cli::case::run(a),
+        Some(Command::Geometry(a)) => cli::geometry::run(a),
+        Some(Command::Verify(a)) => cli::verify::run(a),
+        Some(Command::Bench(a)) => cli::bench::run(a),
+        None => cli::work::run(cli.work),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // One clear line: the chain of contexts, outermost first.
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
