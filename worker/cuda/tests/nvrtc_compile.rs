@@ -1,0 +1,127 @@
+//! CI compile check: every kernel family under `kernels/` must compile with
+//! NVRTC for sm_90 (the H100) — no GPU needed, only libnvrtc (the
+//! `nvidia-cuda-nvrtc` wheel that tests/run.sh unpacks into `.nvrtc/`).
+
+use aerosph_cuda::compile::{self, CompileError};
+use aerosph_cuda::kernels;
+
+/// The library must be there when CI says so, or when a GPU is (a GPU
+/// machine without NVRTC cannot run the backend, which is a failure too).
+fn nvrtc_required() -> bool {
+    let ci = std::env::var("CI")
+        .map(|v| v == "true" || v == "1")
+        .unwrap_or(false);
+    ci || aerosph_cuda::probe().is_ok() || cuda_driver_present()
+}
+
+fn cuda_driver_present() -> bool {
+    // SAFETY: only tries to dlopen libcuda by its known names.
+    unsafe { cudarc::driver::sys::is_culib_present() }
+}
+
+#[test]
+fn every_kernel_family_compiles_for_sm90() {
+    if !compile::nvrtc_present() {
+        assert!(
+            !nvrtc_required(),
+            "libnvrtc.so.13 is not loadable but is required here (CI=true or a CUDA driver is \
+             present); put the nvidia-cuda-nvrtc wheel's nvidia/cu13/lib on LD_LIBRARY_PATH"
+        );
+        eprintln!(
+            "SKIPPED every_kernel_family_compiles_for_sm90: neither a CUDA driver nor \
+             libnvrtc.so.13 is present (set LD_LIBRARY_PATH to the nvidia-cuda-nvrtc wheel's \
+             nvidia/cu13/lib to run it)"
+        );
+        return;
+    }
+    let version = compile::nvrtc_version().expect("nvrtc version");
+    eprintln!("NVRTC {}.{}", version.0, version.1);
+    let mut failures = Vec::new();
+    for src in kernels::ALL {
+        match compile::compile_uncached(src, "compute_90") {
+            Ok(ptx) => {
+                assert!(
+                    ptx.contains(".target sm_90"),
+                    "{}: PTX not for sm_90",
+                    src.file
+                );
+                let entries = ptx.matches(".entry").count();
+                let declared = src.text.matches("__global__").count();
+                assert_eq!(
+                    entries, declared,
+                    "{}: every __global__ becomes an entry",
+                    src.file
+                );
+                eprintln!(
+                    "{}: {} kernels, {} bytes of PTX",
+                    src.file,
+                    entries,
+                    ptx.len()
+                );
+            }
+            Err(e) => failures.push(e.to_string()),
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "NVRTC errors:\n{}",
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn a_broken_kernel_is_reported_with_file_and_line() {
+    if !compile::nvrtc_present() {
+        eprintln!("SKIPPED a_broken_kernel_is_reported_with_file_and_line: no libnvrtc.so.13");
+        assert!(!nvrtc_required(), "libnvrtc.so.13 is required here");
+        return;
+    }
+    let broken = kernels::KernelSource {
+        name: "broken",
+        file: "broken.cu",
+        text: "extern \"C\" __global__ void k(float* a) {\n  a[0] = undeclared_name;\n}\n",
+    };
+    match compile::compile_uncached(&broken, "compute_90") {
+        Err(CompileError::Nvrtc { file, log, .. }) => {
+            assert_eq!(file, "broken.cu");
+            assert!(
+                log.contains("broken.cu(2)"),
+                "log names file and line: {log}"
+            );
+            assert!(log.contains("undeclared_name"), "{log}");
+        }
+        other => panic!("expected a compile error, got {other:?}"),
+    }
+}
+
+#[test]
+fn ptx_cache_is_keyed_by_source() {
+    if !compile::nvrtc_present() {
+        eprintln!("SKIPPED ptx_cache_is_keyed_by_source: no libnvrtc.so.13");
+        assert!(!nvrtc_required(), "libnvrtc.so.13 is required here");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("aerosph-ptx-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let a = kernels::KernelSource {
+        name: "t",
+        file: "t.cu",
+        text: "extern \"C\" __global__ void k(float* a) { a[0] = 1.0f; }\n",
+    };
+    let b = kernels::KernelSource {
+        text: "extern \"C\" __global__ void k(float* a) { a[0] = 2.0f; }\n",
+        ..a
+    };
+    let first = compile::compile_cached(&a, "compute_90", &dir).expect("compile a");
+    assert!(!first.cached);
+    let again = compile::compile_cached(&a, "compute_90", &dir).expect("compile a again");
+    assert!(
+        again.cached,
+        "second compile of the same source hits the cache"
+    );
+    assert_eq!(first.ptx, again.ptx);
+    let other = compile::compile_cached(&b, "compute_90", &dir).expect("compile b");
+    assert!(!other.cached, "a changed source misses the cache");
+    assert_ne!(other.ptx, first.ptx);
+    let _ = std::fs::remove_dir_all(&dir);
+}
