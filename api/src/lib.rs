@@ -1,1 +1,30 @@
 //! Wire types of the aerosph HTTP API (v1): see shared API.md.
+//!
+//! Everything the server, the workers, the dashboard and the tests exchange is
+//! defined here, with its validation and its documented defaults. No I/O.
+//! With the `openapi` feature every type also derives `utoipa::ToSchema`, so
+//! `/v1/openapi.json` is generated from these same definitions.
+
+pub mod artifact;
+pub mod error;
+pub mod event;
+pub mod job;
+pub mod model;
+pub mod scenario;
+pub mod validate;
+pub mod worker;
+
+pub use artifact::{ArtifactInfo, ArtifactNameError, content_type_for, validate_artifact_name};
+pub use error::{ErrorBody, ErrorDetail, codes};
+pub use event::{EventKind, LogEvent, StateEvent};
+pub use job::{Job, JobList, JobState, Progress};
+pub use model::{BBox, Model, ModelList, StlFormat, Units};
+pub use scenario::{
+    Air, Backend, DomainSpec, Outputs, Probe, Resolution, Scenario, SliceAxis, VerticalSlice, Wind,
+    WindProfile,
+};
+pub use validate::{FieldError, ValidationErrors};
+pub use worker::{
+    ClaimRequest, ClaimResponse, CompleteRequest, DeviceInfo, FailRequest, HeartbeatRequest,
+    HeartbeatResponse, LEASE_TOKEN_HEADER, ReleaseRequest,
+};
