@@ -31,9 +31,8 @@ extern "C" __global__ void sp_count(int n, const float* __restrict__ x,
 #define SCAN_PER_THREAD 4
 #define SCAN_ITEMS (SCAN_THREADS * SCAN_PER_THREAD)
 
-extern "C" __global__ void __launch_bounds__(SCAN_THREADS)
-scan_blocks(int n, const u32* __restrict__ in, u32* __restrict__ out,
-            u32* __restrict__ block_sums) {
+__device__ __forceinline__ void scan_block_impl(int n, const u32* in, u32* out,
+                                                u32* block_sums) {
     __shared__ u32 warp_tot[SCAN_THREADS / 32];
     int base = blockIdx.x * SCAN_ITEMS + threadIdx.x * SCAN_PER_THREAD;
     u32 v[SCAN_PER_THREAD];
@@ -60,7 +59,7 @@ scan_blocks(int n, const u32* __restrict__ in, u32* __restrict__ out,
             if (lane >= o) wi += t;
         }
         warp_tot[lane] = wi - w;  // exclusive offset of each warp
-        if (lane == 31 && block_sums) block_sums[blockIdx.x] = wi;
+        if (lane == 31) block_sums[blockIdx.x] = wi;
     }
     __syncthreads();
     u32 run = warp_tot[warp] + incl - local;
@@ -70,6 +69,19 @@ scan_blocks(int n, const u32* __restrict__ in, u32* __restrict__ out,
         if (idx < n) out[idx] = run;
         run += v[k];
     }
+}
+
+extern "C" __global__ void __launch_bounds__(SCAN_THREADS)
+scan_blocks(int n, const u32* __restrict__ in, u32* __restrict__ out,
+            u32* __restrict__ block_sums) {
+    scan_block_impl(n, in, out, block_sums);
+}
+
+// The same, in place (for the block sums of a level): each thread reads
+// its items into registers before any write, so in == out is sound.
+extern "C" __global__ void __launch_bounds__(SCAN_THREADS)
+scan_blocks_inplace(int n, u32* data, u32* block_sums) {
+    scan_block_impl(n, data, data, block_sums);
 }
 
 // Second level: add each block's scanned offset to its items.

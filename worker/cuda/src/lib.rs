@@ -5,7 +5,12 @@
 //! crate builds and the CPU path runs on machines with no CUDA at all.
 
 pub mod compile;
+pub mod device;
+pub mod error;
 pub mod kernels;
+pub mod launch;
 pub mod probe;
+pub mod sort;
 
+pub use error::CudaError;
 pub use probe::{CudaUnavailable, DeviceInfo, probe};
