@@ -1,0 +1,206 @@
+//! VTK XML PolyData (`.vtp`) snapshots for ParaView: one vertex per
+//! particle, binary appended data (raw, little endian, UInt64 block headers).
+//!
+//! Point fields: `velocity` (m/s, 3 components), `speed` (m/s), `density`
+//! (kg/m³), `pressure_perturbation` (Pa), `temperature_c` (°C), `type` (the
+//! particle kind code). Dead particles are left out; `stride` keeps every
+//! k-th of the rest. The simulated time is the field-data `TimeValue`.
+
+use std::io::Write;
+
+use crate::error::FieldsError;
+use crate::particles::{Kind, Particles};
+use crate::slice::KELVIN_OFFSET;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VtpOptions {
+    /// Keep every `stride`-th live particle (1 = all).
+    pub stride: usize,
+    pub sim_time_s: f64,
+}
+
+struct Array {
+    name: &'static str,
+    vtk_type: &'static str,
+    components: usize,
+    elem_bytes: usize,
+}
+
+const POINT_DATA: [Array; 6] = [
+    Array {
+        name: "velocity",
+        vtk_type: "Float32",
+        components: 3,
+        elem_bytes: 4,
+    },
+    Array {
+        name: "speed",
+        vtk_type: "Float32",
+        components: 1,
+        elem_bytes: 4,
+    },
+    Array {
+        name: "density",
+        vtk_type: "Float32",
+        components: 1,
+        elem_bytes: 4,
+    },
+    Array {
+        name: "pressure_perturbation",
+        vtk_type: "Float32",
+        components: 1,
+        elem_bytes: 4,
+    },
+    Array {
+        name: "temperature_c",
+        vtk_type: "Float32",
+        components: 1,
+        elem_bytes: 4,
+    },
+    Array {
+        name: "type",
+        vtk_type: "UInt8",
+        components: 1,
+        elem_bytes: 1,
+    },
+];
+
+/// Writes the snapshot; returns the number of points written.
+pub fn write_vtp<W: Write>(out: W, p: &Particles, opts: &VtpOptions) -> Result<usize, FieldsError> {
+    p.validate()?;
+    if opts.stride == 0 {
+        return Err(FieldsError::InvalidParameter {
+            what: "VTP stride",
+            value: 0.0,
+        });
+    }
+    let selected: Vec<usize> = (0..p.len())
+        .filter(|&i| p.kind_of(i) != Kind::Dead)
+        .step_by(opts.stride)
+        .collect();
+    let n = selected.len();
+    let io = |source| FieldsError::Io {
+        what: "VTP file",
+        source,
+    };
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, out);
+
+    // Block sizes, in file order: point data, points, connectivity, offsets.
+    let mut sizes: Vec<usize> = POINT_DATA
+        .iter()
+        .map(|a| n * a.components * a.elem_bytes)
+        .collect();
+    sizes.push(n * 3 * 4);
+    sizes.push(n * 8);
+    sizes.push(n * 8);
+    let mut offsets = Vec::with_capacity(sizes.len());
+    let mut at = 0usize;
+    for s in &sizes {
+        offsets.push(at);
+        at += 8 + s;
+    }
+
+    let mut head = String::new();
+    head.push_str("<?xml version=\"1.0\"?>\n");
+    head.push_str(
+        "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n",
+    );
+    head.push_str("  <PolyData>\n");
+    head.push_str("    <FieldData>\n");
+    head.push_str(&format!(
+        "      <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">{:e}</DataArray>\n",
+        opts.sim_time_s
+    ));
+    head.push_str("    </FieldData>\n");
+    head.push_str(&format!(
+        "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n"
+    ));
+    head.push_str("      <PointData Scalars=\"speed\" Vectors=\"velocity\">\n");
+    for (a, off) in POINT_DATA.iter().zip(&offsets) {
+        head.push_str(&format!(
+            "        <DataArray type=\"{}\" Name=\"{}\" NumberOfComponents=\"{}\" format=\"appended\" offset=\"{}\"/>\n",
+            a.vtk_type, a.name, a.components, off
+        ));
+    }
+    head.push_str("      </PointData>\n");
+    head.push_str("      <Points>\n");
+    head.push_str(&format!(
+        "        <DataArray type=\"Float32\" Name=\"Points\" NumberOfComponents=\"3\" format=\"appended\" offset=\"{}\"/>\n",
+        offsets[6]
+    ));
+    head.push_str("      </Points>\n");
+    head.push_str("      <Verts>\n");
+    head.push_str(&format!(
+        "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"appended\" offset=\"{}\"/>\n",
+        offsets[7]
+    ));
+    head.push_str(&format!(
+        "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"appended\" offset=\"{}\"/>\n",
+        offsets[8]
+    ));
+    head.push_str("      </Verts>\n");
+    head.push_str("    </Piece>\n");
+    head.push_str("  </PolyData>\n");
+    head.push_str("  <AppendedData encoding=\"raw\">\n   _");
+    w.write_all(head.as_bytes()).map_err(io)?;
+
+    let block = |w: &mut std::io::BufWriter<W>,
+                 bytes: usize,
+                 body: &mut dyn FnMut(&mut std::io::BufWriter<W>) -> std::io::Result<()>|
+     -> Result<(), FieldsError> {
+        w.write_all(&(bytes as u64).to_le_bytes()).map_err(io)?;
+        body(w).map_err(io)
+    };
+    let f32s = |w: &mut std::io::BufWriter<W>, get: &dyn Fn(usize) -> f32| -> std::io::Result<()> {
+        for &i in &selected {
+            w.write_all(&get(i).to_le_bytes())?;
+        }
+        Ok(())
+    };
+    block(&mut w, sizes[0], &mut |w| {
+        for &i in &selected {
+            w.write_all(&p.vx[i].to_le_bytes())?;
+            w.write_all(&p.vy[i].to_le_bytes())?;
+            w.write_all(&p.vz[i].to_le_bytes())?;
+        }
+        Ok(())
+    })?;
+    block(&mut w, sizes[1], &mut |w| {
+        f32s(w, &|i| {
+            (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]).sqrt()
+        })
+    })?;
+    block(&mut w, sizes[2], &mut |w| f32s(w, &|i| p.rho[i]))?;
+    block(&mut w, sizes[3], &mut |w| f32s(w, &|i| p.p_pert[i]))?;
+    block(&mut w, sizes[4], &mut |w| {
+        f32s(w, &|i| (p.temperature_k[i] as f64 - KELVIN_OFFSET) as f32)
+    })?;
+    block(&mut w, sizes[5], &mut |w| {
+        let kinds: Vec<u8> = selected.iter().map(|&i| p.kind[i]).collect();
+        w.write_all(&kinds)
+    })?;
+    block(&mut w, sizes[6], &mut |w| {
+        for &i in &selected {
+            w.write_all(&p.x[i].to_le_bytes())?;
+            w.write_all(&p.y[i].to_le_bytes())?;
+            w.write_all(&p.z[i].to_le_bytes())?;
+        }
+        Ok(())
+    })?;
+    block(&mut w, sizes[7], &mut |w| {
+        for k in 0..n as i64 {
+            w.write_all(&k.to_le_bytes())?;
+        }
+        Ok(())
+    })?;
+    block(&mut w, sizes[8], &mut |w| {
+        for k in 1..=n as i64 {
+            w.write_all(&k.to_le_bytes())?;
+        }
+        Ok(())
+    })?;
+    w.write_all(b"\n  </AppendedData>\n</VTKFile>\n")
+        .map_err(io)?;
+    w.flush().map_err(io)?;
+    Ok(n)
+}
