@@ -2,3 +2,7 @@
 //! The solver itself lives in the `aerosph-sph` crate, geometry in `aerosph-geometry`.
 
 pub mod cli;
+pub mod client;
+pub mod mcap;
+pub mod runner;
+pub mod setup;

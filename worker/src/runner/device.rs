@@ -1,0 +1,147 @@
+//! Which backends this worker offers and what device it reports in claims.
+
+use aerosph_api::{Backend, DeviceInfo};
+
+use super::BackendChoice;
+
+/// The backends and device this worker advertises, decided once at start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Capabilities {
+    /// In order of preference: `cuda` first when present.
+    pub backends: Vec<Backend>,
+    /// The GPU when CUDA is offered, else the CPU.
+    pub device: DeviceInfo,
+    /// The CPU, for jobs that run on it even on a GPU worker.
+    pub cpu: DeviceInfo,
+    /// Why CUDA is not offered under `auto` (for the log).
+    pub cuda_unavailable: Option<String>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DeviceError {
+    #[error("--backend cuda was asked for, but no CUDA device can be used: {0}")]
+    NoCuda(#[from] aerosph_cuda::CudaUnavailable),
+}
+
+impl Capabilities {
+    pub fn detect(choice: BackendChoice) -> Result<Self, DeviceError> {
+        let cpu = cpu_device();
+        let cuda = match choice {
+            BackendChoice::Cpu => None,
+            BackendChoice::Cuda => Some(aerosph_cuda::probe()?),
+            BackendChoice::Auto => match aerosph_cuda::probe() {
+                Ok(d) => Some(d),
+                Err(e) => {
+                    return Ok(Capabilities {
+                        backends: vec![Backend::Cpu],
+                        device: cpu.clone(),
+                        cpu,
+                        cuda_unavailable: Some(e.to_string()),
+                    });
+                }
+            },
+        };
+        Ok(match cuda {
+            Some(gpu) => Capabilities {
+                // `--backend cuda` offers only CUDA; `auto` may run CPU jobs too.
+                backends: if choice == BackendChoice::Cuda {
+                    vec![Backend::Cuda]
+                } else {
+                    vec![Backend::Cuda, Backend::Cpu]
+                },
+                device: DeviceInfo {
+                    name: gpu.name,
+                    memory_bytes: Some(gpu.memory_bytes),
+                },
+                cpu,
+                cuda_unavailable: None,
+            },
+            None => Capabilities {
+                backends: vec![Backend::Cpu],
+                device: cpu.clone(),
+                cpu,
+                cuda_unavailable: None,
+            },
+        })
+    }
+
+    /// The concrete backend a job runs on: its own choice when offered,
+    /// `auto` takes the preferred one.
+    pub fn backend_for(&self, requested: Backend) -> Option<Backend> {
+        match requested {
+            Backend::Auto => self.backends.first().copied(),
+            b if self.backends.contains(&b) => Some(b),
+            _ => None,
+        }
+    }
+
+    pub fn device_for(&self, backend: Backend) -> &DeviceInfo {
+        if backend == Backend::Cuda {
+            &self.device
+        } else {
+            &self.cpu
+        }
+    }
+}
+
+/// The CPU as a device: its model name, core count and memory (Linux
+/// `/proc`; elsewhere only the core count is known).
+pub fn cpu_device() -> DeviceInfo {
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let memory_bytes = std::fs::read_to_string("/proc/meminfo").ok().and_then(|s| {
+        s.lines()
+            .find(|l| l.starts_with("MemTotal:"))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|kb| kb.parse::<u64>().ok())
+            .map(|kb| kb * 1024)
+    });
+    DeviceInfo {
+        name: format!("{model} ({cores} threads)"),
+        memory_bytes,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cpu_only_worker_runs_auto_and_cpu_jobs_but_not_cuda_ones() {
+        let caps = Capabilities::detect(BackendChoice::Cpu).unwrap();
+        assert_eq!(caps.backends, vec![Backend::Cpu]);
+        assert_eq!(caps.backend_for(Backend::Auto), Some(Backend::Cpu));
+        assert_eq!(caps.backend_for(Backend::Cpu), Some(Backend::Cpu));
+        assert_eq!(caps.backend_for(Backend::Cuda), None);
+        assert!(caps.device.name.contains("threads"));
+    }
+
+    #[test]
+    fn gpu_worker_prefers_cuda_for_auto_jobs() {
+        let cpu = cpu_device();
+        let caps = Capabilities {
+            backends: vec![Backend::Cuda, Backend::Cpu],
+            device: DeviceInfo {
+                name: "GPU".into(),
+                memory_bytes: Some(1),
+            },
+            cpu: cpu.clone(),
+            cuda_unavailable: None,
+        };
+        assert_eq!(caps.backend_for(Backend::Auto), Some(Backend::Cuda));
+        assert_eq!(caps.backend_for(Backend::Cpu), Some(Backend::Cpu));
+        assert_eq!(caps.device_for(Backend::Cpu), &cpu);
+        assert_eq!(caps.device_for(Backend::Cuda).name, "GPU");
+    }
+}

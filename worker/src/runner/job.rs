@@ -1,0 +1,497 @@
+//! One claimed job from start to its last word to the server.
+//!
+//! Tasks while it runs: the solver on a blocking thread, the heartbeat task,
+//! the snapshot uploader, and a watcher of the shutdown token. They share a
+//! [`StopFlag`]; the solver polls it every step. Afterwards [`settle`]
+//! reports the outcome: complete, fail, release (shutdown) or nothing (lease
+//! lost or cancelled, when the server no longer accepts this lease).
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use aerosph_api::{ClaimResponse, Progress};
+use tokio::sync::{mpsc, watch};
+use tokio_util::sync::CancellationToken;
+use tracing::{info, warn};
+use uuid::Uuid;
+
+use super::device::Capabilities;
+use super::heartbeat::{self, HeartbeatSetup, Heartbeats};
+use super::model_cache;
+use super::stop::{StopFlag, StopReason};
+use super::{Backoff, solve};
+use crate::client::{ClientError, ServerClient};
+use crate::mcap::RunMetadata;
+use crate::setup;
+
+/// What a worker brings to every job.
+pub struct Context {
+    pub client: ServerClient,
+    pub caps: Capabilities,
+    pub work_dir: PathBuf,
+    pub worker_id: String,
+}
+
+/// How a job ended, from this worker's side.
+#[derive(Debug, Clone, PartialEq)]
+pub enum JobOutcome {
+    Succeeded,
+    Failed {
+        error: String,
+        retryable: bool,
+    },
+    /// Cancelled on the server; the worker stopped.
+    Cancelled,
+    /// The server took the lease away; the worker stopped and said nothing more.
+    LeaseLost,
+    /// Shutdown: partial results uploaded, job handed back to the queue.
+    Released,
+}
+
+impl std::fmt::Display for JobOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            JobOutcome::Succeeded => f.write_str("succeeded"),
+            JobOutcome::Failed { error, retryable } => {
+                write!(f, "failed (retryable: {retryable}): {error}")
+            }
+            JobOutcome::Cancelled => f.write_str("cancelled"),
+            JobOutcome::LeaseLost => f.write_str("lease lost"),
+            JobOutcome::Released => f.write_str("released to the queue"),
+        }
+    }
+}
+
+/// A failure of the job itself, with whether another attempt may succeed.
+#[derive(Debug, Clone)]
+pub struct JobError {
+    pub message: String,
+    pub retryable: bool,
+}
+
+impl JobError {
+    pub fn permanent(message: impl Into<String>) -> Self {
+        Self {
+            message: message.into(),
+            retryable: false,
+        }
+    }
+
+    pub fn transient(message: impl Into<String>) -> Self {
+        Self {
+            message: message.into(),
+            retryable: true,
+        }
+    }
+}
+
+/// The artifact name of snapshot segment `index`.
+#[allow(dead_code)]
+pub fn segment_name(index: u32) -> String {
+    format!("snapshots/{index:06}.mcap")
+}
+
+/// A finished file in the job directory, ready to upload.
+#[derive(Debug)]
+pub struct Artifact {
+    pub name: String,
+    pub path: PathBuf,
+}
+
+pub async fn run(ctx: &Context, claim: ClaimResponse, shutdown: &CancellationToken) -> JobOutcome {
+    let job_id = claim.job.id;
+    info!(job = %job_id, attempt = claim.job.attempts, model = %claim.model.id, "job claimed");
+    let stop = StopFlag::new();
+    let (progress_tx, progress_rx) = watch::channel(Progress {
+        duration_s: claim.job.scenario.duration_s,
+        message: Some("fetching the model".into()),
+        ..Progress::default()
+    });
+    let (log_tx, log_rx) = mpsc::unbounded_channel();
+    let heartbeats = Heartbeats::spawn(HeartbeatSetup {
+        client: ctx.client.clone(),
+        job_id,
+        lease_token: claim.lease_token.clone(),
+        interval: heartbeat::interval(claim.heartbeat_interval_s, claim.lease_duration_s),
+        lease_duration: Duration::from_secs_f64(claim.lease_duration_s.max(1.0)),
+        progress: progress_rx,
+        log: log_rx,
+        stop: stop.clone(),
+    });
+    let watcher_done = CancellationToken::new();
+    let watcher = {
+        let (stop, shutdown, done) = (stop.clone(), shutdown.clone(), watcher_done.clone());
+        tokio::spawn(async move {
+            tokio::select! {
+                _ = shutdown.cancelled() => { stop.stop(StopReason::Shutdown); }
+                _ = done.cancelled() => {}
+            }
+        })
+    };
+
+    let executed = execute(ctx, &claim, &stop, progress_tx, log_tx).await;
+
+    watcher_done.cancel();
+    let _ = watcher.await;
+    heartbeats.finish().await;
+    settle(ctx, &claim, &stop, executed).await
+}
+
+/// What the solver part produced.
+struct Executed {
+    job_dir: PathBuf,
+    result: Result<serde_json::Value, JobError>,
+    /// Segments not uploaded while running (upload failures), to retry at the end.
+    pending: Vec<Artifact>,
+}
+
+async fn execute(
+    ctx: &Context,
+    claim: &ClaimResponse,
+    stop: &StopFlag,
+    progress_tx: watch::Sender<Progress>,
+    log_tx: mpsc::UnboundedSender<String>,
+) -> Executed {
+    let job = &claim.job;
+    let job_dir = ctx.work_dir.join("jobs").join(job.id.to_string());
+    let fail = |e: JobError| Executed {
+        job_dir: job_dir.clone(),
+        result: Err(e),
+        pending: Vec::new(),
+    };
+    let Some(backend) = ctx.caps.backend_for(job.scenario.backend) else {
+        return fail(JobError::permanent(format!(
+            "this worker offers {:?} but the job asks for the {} backend",
+            ctx.caps.backends, job.scenario.backend
+        )));
+    };
+    // A fresh directory per attempt: a re-run restarts cleanly.
+    if let Err(e) = reset_dir(&job_dir).await {
+        return fail(JobError::permanent(format!(
+            "preparing {}: {e}",
+            job_dir.display()
+        )));
+    }
+
+    let model_path = match model_cache::fetch(
+        &ctx.client,
+        &ctx.work_dir,
+        &claim.model,
+        &claim.model_url,
+    )
+    .await
+    {
+        Ok(p) => p,
+        Err(e) => {
+            let msg = format!("fetching model {}: {e}", claim.model.id);
+            return fail(if e.is_transient() {
+                JobError::transient(msg)
+            } else {
+                JobError::permanent(msg)
+            });
+        }
+    };
+    if stop.reason().is_some() {
+        return fail(JobError::transient("stopped before the solver started"));
+    }
+
+    progress_tx.send_modify(|p| p.message = Some("building the particle layout".into()));
+    let scenario = job.scenario.clone();
+    let model = claim.model.clone();
+    let prepared =
+        match tokio::task::spawn_blocking(move || setup::prepare(&scenario, &model, &model_path))
+            .await
+        {
+            Ok(Ok(p)) => p,
+            Ok(Err(e)) => return fail(JobError::permanent(format!("setting up the case: {e}"))),
+            Err(e) => return fail(JobError::permanent(format!("setting up the case: {e}"))),
+        };
+    let metadata = RunMetadata {
+        job_id: job.id.to_string(),
+        model_id: claim.model.id.to_string(),
+        model_sha256: claim.model.sha256.clone(),
+        scenario: serde_json::to_value(&job.scenario).unwrap_or_default(),
+        solver_version: solve::solver_version(),
+        backend: backend.as_str().to_string(),
+        device_name: ctx.caps.device_for(backend).name.clone(),
+        worker_id: ctx.worker_id.clone(),
+        extra: prepared.metadata(),
+    };
+
+    let (segment_tx, segment_rx) = mpsc::unbounded_channel::<Artifact>();
+    let uploader = tokio::spawn(upload_segments(
+        ctx.client.clone(),
+        job.id,
+        claim.lease_token.clone(),
+        segment_rx,
+        stop.clone(),
+    ));
+
+    let input = solve::SolveInput {
+        prepared,
+        backend,
+        metadata,
+        job_dir: job_dir.clone(),
+        stop: stop.clone(),
+        progress: progress_tx,
+        log: log_tx,
+        segments: segment_tx,
+    };
+    let result = match tokio::task::spawn_blocking(move || solve::run(input)).await {
+        Ok(r) => r,
+        Err(e) => Err(JobError::permanent(format!("the solver thread died: {e}"))),
+    };
+    let pending = uploader.await.unwrap_or_default();
+    Executed {
+        job_dir,
+        result,
+        pending,
+    }
+}
+
+/// Uploads segments as the solver finishes them. Returns those that could
+/// not be uploaded (to try again at the end).
+async fn upload_segments(
+    client: ServerClient,
+    job_id: Uuid,
+    lease: String,
+    mut rx: mpsc::UnboundedReceiver<Artifact>,
+    stop: StopFlag,
+) -> Vec<Artifact> {
+    let mut pending = Vec::new();
+    while let Some(a) = rx.recv().await {
+        if matches!(
+            stop.reason(),
+            Some(StopReason::LeaseLost | StopReason::Cancelled)
+        ) {
+            continue;
+        }
+        match upload_retrying(&client, job_id, &lease, &a).await {
+            Ok(()) => {}
+            Err(e) if e.is_lease_lost() => {
+                stop.stop(StopReason::LeaseLost);
+            }
+            Err(e) => {
+                warn!(job = %job_id, artifact = %a.name, error = %e, "upload failed; will retry at the end");
+                pending.push(a);
+            }
+        }
+    }
+    pending
+}
+
+const ATTEMPTS: u32 = 5;
+
+async fn upload_retrying(
+    client: &ServerClient,
+    job_id: Uuid,
+    lease: &str,
+    a: &Artifact,
+) -> Result<(), ClientError> {
+    retrying(|| client.upload_artifact(job_id, lease, &a.name, &a.path)).await
+}
+
+/// Retries transient failures a few times with backoff.
+async fn retrying<F, Fut>(mut f: F) -> Result<(), ClientError>
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = Result<(), ClientError>>,
+{
+    let mut backoff = Backoff::new();
+    let mut attempt = 1;
+    loop {
+        match f().await {
+            Err(e) if e.is_transient() && attempt < ATTEMPTS => {
+                attempt += 1;
+                tokio::time::sleep(backoff.next_delay()).await;
+            }
+            r => return r,
+        }
+    }
+}
+
+async fn settle(
+    ctx: &Context,
+    claim: &ClaimResponse,
+    stop: &StopFlag,
+    executed: Executed,
+) -> JobOutcome {
+    let job_id = claim.job.id;
+    let lease = claim.lease_token.as_str();
+    let client = &ctx.client;
+    match stop.reason() {
+        Some(StopReason::LeaseLost) => return JobOutcome::LeaseLost,
+        Some(StopReason::Cancelled) => return JobOutcome::Cancelled,
+        Some(StopReason::Shutdown) => {
+            // Keep what was computed: the server keeps uploaded artifacts of a
+            // released job, and the next attempt replaces them as it goes.
+            if let Err(e) = upload_rest(client, job_id, lease, &executed).await {
+                warn!(job = %job_id, error = %e, "uploading partial results at shutdown failed");
+            }
+            let reason = "worker shutting down";
+            return match retrying(|| client.release(job_id, lease, reason)).await {
+                Ok(()) => JobOutcome::Released,
+                Err(e) if e.is_lease_lost() => JobOutcome::LeaseLost,
+                Err(e) => {
+                    warn!(job = %job_id, error = %e, "release refused; failing the attempt as retryable");
+                    match retrying(|| client.fail(job_id, lease, reason, true)).await {
+                        Ok(()) => JobOutcome::Released,
+                        Err(e) if e.is_lease_lost() => JobOutcome::LeaseLost,
+                        Err(e) => JobOutcome::Failed {
+                            error: format!("could not hand the job back: {e}"),
+                            retryable: true,
+                        },
+                    }
+                }
+            };
+        }
+        None => {}
+    }
+    let summary = match executed.result {
+        Ok(ref s) => s.clone(),
+        Err(ref e) => {
+            if let Err(up) = upload_rest(client, job_id, lease, &executed).await {
+                warn!(job = %job_id, error = %up, "uploading partial results failed");
+            }
+            return report_failure(client, job_id, lease, e.clone()).await;
+        }
+    };
+    if let Err(e) = upload_rest(client, job_id, lease, &executed).await {
+        if e.is_lease_lost() {
+            return JobOutcome::LeaseLost;
+        }
+        let err = JobError {
+            message: format!("uploading results: {e}"),
+            retryable: e.is_transient(),
+        };
+        return report_failure(client, job_id, lease, err).await;
+    }
+    match retrying(|| client.complete(job_id, lease, summary.clone())).await {
+        Ok(()) => JobOutcome::Succeeded,
+        Err(e) if e.is_lease_lost() => JobOutcome::LeaseLost,
+        Err(e) => JobOutcome::Failed {
+            error: format!("the server refused completion: {e}"),
+            retryable: e.is_transient(),
+        },
+    }
+}
+
+async fn report_failure(
+    client: &ServerClient,
+    job_id: Uuid,
+    lease: &str,
+    e: JobError,
+) -> JobOutcome {
+    warn!(job = %job_id, error = %e.message, retryable = e.retryable, "job failed");
+    match retrying(|| client.fail(job_id, lease, &e.message, e.retryable)).await {
+        Err(c) if c.is_lease_lost() => JobOutcome::LeaseLost,
+        Err(c) => {
+            warn!(job = %job_id, error = %c, "reporting the failure failed");
+            JobOutcome::Failed {
+                error: e.message,
+                retryable: e.retryable,
+            }
+        }
+        Ok(()) => JobOutcome::Failed {
+            error: e.message,
+            retryable: e.retryable,
+        },
+    }
+}
+
+/// Uploads the segments that failed earlier, then every other file of the
+/// job directory (result.mcap, images, …), `summary.json` last.
+async fn upload_rest(
+    client: &ServerClient,
+    job_id: Uuid,
+    lease: &str,
+    executed: &Executed,
+) -> Result<(), ClientError> {
+    for a in &executed.pending {
+        upload_retrying(client, job_id, lease, a).await?;
+    }
+    let mut files = final_artifacts(&executed.job_dir).map_err(|e| ClientError::Io {
+        what: format!("listing {}", executed.job_dir.display()),
+        source: e,
+    })?;
+    files.sort_by_key(|a| (a.name == "summary.json", a.name.clone()));
+    for a in &files {
+        upload_retrying(client, job_id, lease, a).await?;
+    }
+    Ok(())
+}
+
+/// Files of the job directory that are uploaded at the end: everything but
+/// the snapshot segments (uploaded as they were written) and hidden files
+/// (work in progress).
+fn final_artifacts(job_dir: &Path) -> std::io::Result<Vec<Artifact>> {
+    let mut out = Vec::new();
+    if !job_dir.exists() {
+        return Ok(out);
+    }
+    let mut stack = vec![(job_dir.to_path_buf(), String::new())];
+    while let Some((dir, prefix)) = stack.pop() {
+        for entry in std::fs::read_dir(&dir)? {
+            let entry = entry?;
+            let Some(name) = entry.file_name().to_str().map(str::to_string) else {
+                continue;
+            };
+            if name.starts_with('.') {
+                continue;
+            }
+            let rel = format!("{prefix}{name}");
+            let ty = entry.file_type()?;
+            if ty.is_dir() {
+                if rel != "snapshots" {
+                    stack.push((entry.path(), format!("{rel}/")));
+                }
+            } else if ty.is_file() && aerosph_api::validate_artifact_name(&rel).is_ok() {
+                out.push(Artifact {
+                    name: rel,
+                    path: entry.path(),
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+async fn reset_dir(dir: &Path) -> std::io::Result<()> {
+    match tokio::fs::remove_dir_all(dir).await {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(e),
+    }
+    tokio::fs::create_dir_all(dir.join("snapshots")).await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segment_names_are_zero_padded_and_valid_artifact_names() {
+        assert_eq!(segment_name(3), "snapshots/000003.mcap");
+        assert!(aerosph_api::validate_artifact_name(&segment_name(123_456)).is_ok());
+    }
+
+    #[test]
+    fn final_artifacts_skip_segments_and_hidden_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        std::fs::create_dir_all(d.join("snapshots")).unwrap();
+        std::fs::create_dir_all(d.join("slices")).unwrap();
+        std::fs::write(d.join("snapshots/000000.mcap"), b"x").unwrap();
+        std::fs::write(d.join("result.mcap"), b"x").unwrap();
+        std::fs::write(d.join(".result.mcap.part"), b"x").unwrap();
+        std::fs::write(d.join("summary.json"), b"{}").unwrap();
+        std::fs::write(d.join("slices/z002m.png"), b"x").unwrap();
+        let mut names: Vec<_> = final_artifacts(d)
+            .unwrap()
+            .into_iter()
+            .map(|a| a.name)
+            .collect();
+        names.sort();
+        assert_eq!(names, ["result.mcap", "slices/z002m.png", "summary.json"]);
+    }
+}

@@ -1,0 +1,174 @@
+//! The job runner: claim → fetch model → set up → solve (with heartbeats and
+//! snapshot uploads) → upload results → complete, over and over.
+//!
+//! The same code runs in a remote `aerosph-worker` process and inside the
+//! server (`--workers N`): both call [`run_worker`]. Workers hold no
+//! database connection; everything goes through [`crate::client`].
+
+pub mod device;
+mod heartbeat;
+mod job;
+mod model_cache;
+mod solve;
+mod stop;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Context as _;
+use tokio_util::sync::CancellationToken;
+use tracing::{info, warn};
+
+use crate::client::{CLAIM_WAIT_S, ServerClient};
+pub use device::Capabilities;
+pub use job::JobOutcome;
+
+/// Which solver backends a worker offers (`--backend`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, clap::ValueEnum)]
+pub enum BackendChoice {
+    /// CUDA when a usable GPU is present, else the CPU.
+    #[default]
+    Auto,
+    /// CUDA only; the worker refuses to start without a GPU.
+    Cuda,
+    /// The CPU only, even on a GPU machine.
+    Cpu,
+}
+
+impl std::fmt::Display for BackendChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            BackendChoice::Auto => "auto",
+            BackendChoice::Cuda => "cuda",
+            BackendChoice::Cpu => "cpu",
+        })
+    }
+}
+
+/// Everything a worker needs to know.
+#[derive(Debug, Clone)]
+pub struct WorkerConfig {
+    /// Base URL of the server, e.g. `http://127.0.0.1:8080`.
+    pub server_url: String,
+    /// Worker token (`Authorization: Bearer`), when the server wants one.
+    pub token: Option<String>,
+    pub backend: BackendChoice,
+    /// Model cache (`models/<sha256>.stl`) and per-job scratch (`jobs/<id>/`).
+    pub work_dir: PathBuf,
+    /// Stable name reported to the server, e.g. `host/gpu0`.
+    pub worker_id: String,
+    /// Exit after one job (for scripts and tests).
+    pub once: bool,
+}
+
+/// Runs jobs until `shutdown` is cancelled (or, with `once`, after one job).
+///
+/// On shutdown a running job stops at its next step, uploads what it has and
+/// is handed back to the queue. Fails only for what retrying cannot fix: a
+/// bad URL, a refused token, an unusable work directory, `--backend cuda`
+/// without a GPU; with `once`, also when the job itself failed.
+pub async fn run_worker(cfg: WorkerConfig, shutdown: CancellationToken) -> anyhow::Result<()> {
+    let client = ServerClient::new(&cfg.server_url, cfg.token.clone())?;
+    let choice = cfg.backend;
+    let caps = tokio::task::spawn_blocking(move || Capabilities::detect(choice))
+        .await
+        .context("probing devices")??;
+    if let Some(why) = &caps.cuda_unavailable {
+        info!(reason = %why, "CUDA not offered; running on the CPU");
+    }
+    tokio::fs::create_dir_all(&cfg.work_dir)
+        .await
+        .with_context(|| format!("creating the work directory {}", cfg.work_dir.display()))?;
+    info!(
+        worker_id = %cfg.worker_id,
+        server = %client.base_url(),
+        backends = ?caps.backends,
+        device = %caps.device.name,
+        "worker started"
+    );
+    let claim_req = aerosph_api::ClaimRequest {
+        worker_id: cfg.worker_id.clone(),
+        backends: caps.backends.clone(),
+        device: Some(caps.device.clone()),
+    };
+    let ctx = job::Context {
+        client,
+        caps,
+        work_dir: cfg.work_dir.clone(),
+        worker_id: cfg.worker_id.clone(),
+    };
+    let mut backoff = Backoff::new();
+    loop {
+        let claimed = tokio::select! {
+            _ = shutdown.cancelled() => break,
+            r = ctx.client.claim(&claim_req, CLAIM_WAIT_S) => r,
+        };
+        match claimed {
+            Ok(None) => backoff.reset(),
+            Ok(Some(claim)) => {
+                backoff.reset();
+                let id = claim.job.id;
+                let outcome = job::run(&ctx, claim, &shutdown).await;
+                info!(job = %id, outcome = %outcome, "job finished");
+                if cfg.once {
+                    return match outcome {
+                        JobOutcome::Failed { error, .. } => {
+                            Err(anyhow::anyhow!("job {id} failed: {error}"))
+                        }
+                        _ => Ok(()),
+                    };
+                }
+            }
+            Err(e) if e.is_transient() => {
+                let wait = backoff.next_delay();
+                warn!(error = %e, retry_in_s = wait.as_secs_f64(), "claim failed; retrying");
+                tokio::select! {
+                    _ = shutdown.cancelled() => break,
+                    _ = tokio::time::sleep(wait) => {}
+                }
+            }
+            Err(e) => return Err(e).context("the server refused the worker"),
+        }
+    }
+    info!(worker_id = %cfg.worker_id, "worker stopped");
+    Ok(())
+}
+
+/// Exponential backoff with a cap, for a server that is away.
+#[derive(Debug)]
+pub(crate) struct Backoff {
+    next: Duration,
+}
+
+impl Backoff {
+    const FIRST: Duration = Duration::from_millis(500);
+    const MAX: Duration = Duration::from_secs(30);
+
+    pub(crate) fn new() -> Self {
+        Self { next: Self::FIRST }
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.next = Self::FIRST;
+    }
+
+    pub(crate) fn next_delay(&mut self) -> Duration {
+        let d = self.next;
+        self.next = (self.next * 2).min(Self::MAX);
+        d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn backoff_doubles_up_to_the_cap_and_resets() {
+        let mut b = Backoff::new();
+        let seq: Vec<_> = (0..8).map(|_| b.next_delay().as_millis()).collect();
+        assert_eq!(seq, [500, 1000, 2000, 4000, 8000, 16000, 30000, 30000]);
+        b.reset();
+        assert_eq!(b.next_delay(), Duration::from_millis(500));
+    }
+}
