@@ -1,0 +1,842 @@
+// aerosph dashboard. Plain JavaScript, no build step, no dependencies.
+// It talks only to this origin's JSON API (/v1/...) and its SSE streams.
+// SSE is read with fetch() rather than EventSource so that a client token
+// can be sent in the Authorization header (EventSource cannot send headers).
+'use strict';
+
+(() => {
+  const TOKEN_KEY = 'aerosph.client_token';
+  const TERMINAL = new Set(['succeeded', 'failed', 'cancelled']);
+  const $ = (id) => document.getElementById(id);
+
+  // ---------- helpers ----------
+  function token() {
+    try { return localStorage.getItem(TOKEN_KEY) || ''; } catch (_) { return ''; }
+  }
+
+  function headers(extra) {
+    const h = Object.assign({}, extra || {});
+    const t = token();
+    if (t) h['Authorization'] = 'Bearer ' + t;
+    return h;
+  }
+
+  function el(tag, attrs, ...children) {
+    const e = document.createElement(tag);
+    for (const [k, v] of Object.entries(attrs || {})) {
+      if (v === null || v === undefined || v === false) continue;
+      if (k === 'class') e.className = v;
+      else if (k === 'text') e.textContent = v;
+      else if (k.startsWith('on')) e.addEventListener(k.slice(2), v);
+      else e.setAttribute(k, v === true ? '' : String(v));
+    }
+    for (const c of children) {
+      if (c === null || c === undefined) continue;
+      e.append(c instanceof Node ? c : document.createTextNode(String(c)));
+    }
+    return e;
+  }
+
+  function svgEl(tag, attrs) {
+    const e = document.createElementNS('http://www.w3.org/2000/svg', tag);
+    for (const [k, v] of Object.entries(attrs || {})) {
+      if (k === 'text') e.textContent = v; else e.setAttribute(k, String(v));
+    }
+    return e;
+  }
+
+  function fmtDuration(s) {
+    if (s === null || s === undefined || !isFinite(s)) return '—';
+    s = Math.max(0, Math.round(s));
+    if (s < 60) return s + ' s';
+    const m = Math.floor(s / 60), sec = s % 60;
+    if (m < 60) return m + ' min ' + String(sec).padStart(2, '0') + ' s';
+    const h = Math.floor(m / 60);
+    return h + ' h ' + String(m % 60).padStart(2, '0') + ' min';
+  }
+
+  function fmtNumber(v, digits) {
+    if (v === null || v === undefined || !isFinite(v)) return '—';
+    return Number(v).toLocaleString(undefined, { maximumFractionDigits: digits, minimumFractionDigits: 0 });
+  }
+
+  function fmtBytes(b) {
+    if (!isFinite(b)) return '—';
+    const units = ['B', 'KiB', 'MiB', 'GiB', 'TiB'];
+    let i = 0;
+    while (b >= 1024 && i < units.length - 1) { b /= 1024; i++; }
+    return (i === 0 ? b : b.toFixed(1)) + ' ' + units[i];
+  }
+
+  function fmtTime(iso) {
+    if (!iso) return '—';
+    const d = new Date(iso);
+    if (isNaN(d)) return iso;
+    return d.toLocaleString(undefined, { year: 'numeric', month: 'short', day: '2-digit',
+      hour: '2-digit', minute: '2-digit', second: '2-digit' });
+  }
+
+  function artifactUrl(jobId, name) {
+    return '/v1/jobs/' + encodeURIComponent(jobId) + '/artifacts/' +
+      name.split('/').map(encodeURIComponent).join('/');
+  }
+
+  class ApiError extends Error {
+    constructor(status, body) {
+      const detail = body && body.error ? body.error : null;
+      super(detail ? detail.message : ('HTTP ' + status));
+      this.status = status;
+      this.code = detail ? detail.code : 'http_' + status;
+      this.details = detail ? detail.details : null;
+    }
+  }
+
+  function showBanner(text) {
+    const b = $('banner');
+    if (!text) { b.hidden = true; b.textContent = ''; return; }
+    b.textContent = text;
+    b.hidden = false;
+  }
+
+  function authHint(err) {
+    if (err instanceof ApiError && (err.status === 401 || err.status === 403)) {
+      showBanner('The server needs a client token (' + err.message + '). Enter it at the top right and press Save.');
+      return true;
+    }
+    return false;
+  }
+
+  async function api(method, path, body, extraHeaders) {
+    const init = { method, headers: headers(extraHeaders) };
+    if (body instanceof Blob) {
+      init.body = body;
+      init.headers['Content-Type'] = 'application/octet-stream';
+    } else if (body !== undefined) {
+      init.body = JSON.stringify(body);
+      init.headers['Content-Type'] = 'application/json';
+    }
+    const res = await fetch(path, init);
+    const text = await res.text();
+    let json = null;
+    if (text) { try { json = JSON.parse(text); } catch (_) { json = null; } }
+    if (!res.ok) {
+      const err = new ApiError(res.status, json);
+      authHint(err);
+      throw err;
+    }
+    return json;
+  }
+
+  // ---------- SSE over fetch ----------
+  // Calls handlers[event](data, id); resumes with Last-Event-ID after a drop;
+  // stops for good after a terminal state event or close().
+  function subscribe(jobId, handlers) {
+    const ctl = { closed: false, abort: null, lastId: null, timer: null };
+    let backoff = 1000;
+
+    function dispatch(block) {
+      let event = 'message', data = [], id = null;
+      for (const raw of block.split(/\r?\n/)) {
+        if (!raw || raw.startsWith(':')) continue;
+        const i = raw.indexOf(':');
+        const field = i < 0 ? raw : raw.slice(0, i);
+        let value = i < 0 ? '' : raw.slice(i + 1);
+        if (value.startsWith(' ')) value = value.slice(1);
+        if (field === 'event') event = value;
+        else if (field === 'data') data.push(value);
+        else if (field === 'id') id = value;
+      }
+      if (id !== null) ctl.lastId = id;
+      if (!data.length) return;
+      let parsed;
+      try { parsed = JSON.parse(data.join('\n')); } catch (_) { return; }
+      const h = handlers[event];
+      if (h) h(parsed, id);
+      if (event === 'state' && parsed && TERMINAL.has(parsed.state)) ctl.closed = true;
+    }
+
+    async function run() {
+      while (!ctl.closed) {
+        const abort = new AbortController();
+        ctl.abort = abort;
+        const h = headers({ 'Accept': 'text/event-stream' });
+        if (ctl.lastId !== null) h['Last-Event-ID'] = ctl.lastId;
+        try {
+          const res = await fetch('/v1/jobs/' + encodeURIComponent(jobId) + '/events',
+            { headers: h, signal: abort.signal, cache: 'no-store' });
+          if (!res.ok) {
+            const err = new ApiError(res.status, await res.json().catch(() => null));
+            authHint(err);
+            if (res.status === 404 || res.status === 401 || res.status === 403) return;
+            throw err;
+          }
+          backoff = 1000;
+          const reader = res.body.getReader();
+          const decoder = new TextDecoder();
+          let buf = '';
+          for (;;) {
+            const { value, done } = await reader.read();
+            if (done) break;
+            buf += decoder.decode(value, { stream: true });
+            let m;
+            while ((m = buf.match(/\r?\n\r?\n/))) {
+              const block = buf.slice(0, m.index);
+              buf = buf.slice(m.index + m[0].length);
+              dispatch(block);
+            }
+            if (ctl.closed) { abort.abort(); break; }
+          }
+        } catch (e) {
+          if (ctl.closed) return;
+        }
+        if (ctl.closed) return;
+        // The stream ended without a terminal state: reconnect and resume.
+        await new Promise((r) => { ctl.timer = setTimeout(r, backoff); });
+        backoff = Math.min(backoff * 2, 15000);
+      }
+    }
+    run();
+    return {
+      close() {
+        ctl.closed = true;
+        if (ctl.abort) ctl.abort.abort();
+        if (ctl.timer) clearTimeout(ctl.timer);
+      },
+    };
+  }
+
+  // ---------- shared widgets ----------
+  function stateBadge(state) {
+    return el('span', { class: 'state ' + state, text: state });
+  }
+
+  function setProgress(box, job, progress) {
+    const p = progress || {};
+    let frac = isFinite(p.fraction) ? p.fraction : 0;
+    if (job && job.state === 'succeeded') frac = 1;
+    const pct = Math.max(0, Math.min(100, frac * 100));
+    box.querySelector('.bar').style.width = pct.toFixed(1) + '%';
+    box.querySelector('.label').textContent = pct.toFixed(pct < 10 ? 1 : 0) + ' %';
+    box.setAttribute('aria-valuenow', pct.toFixed(1));
+    box.dataset.fraction = String(frac);
+    box.classList.toggle('done', !!job && job.state === 'succeeded');
+    box.classList.toggle('failed', !!job && (job.state === 'failed' || job.state === 'cancelled'));
+  }
+
+  function progressBox(label) {
+    return el('div', { class: 'progress', role: 'progressbar', 'aria-valuemin': 0, 'aria-valuemax': 100,
+      'aria-valuenow': 0, 'aria-label': label },
+    el('div', { class: 'bar' }), el('span', { class: 'label', text: '0 %' }));
+  }
+
+  // ---------- jobs list ----------
+  const list = { subs: new Map(), rows: new Map(), cursor: null, timer: null };
+
+  function closeListSubs() {
+    for (const s of list.subs.values()) s.close();
+    list.subs.clear();
+  }
+
+  function jobLabel(job) {
+    return (job.scenario && job.scenario.name) || ('job ' + job.id.slice(0, 8) + '…' + job.id.slice(-4));
+  }
+
+  function renderRow(job) {
+    const tr = el('tr', { 'data-job-id': job.id },
+      el('td', {}, el('a', { href: '#/jobs/' + job.id, text: jobLabel(job) })),
+      el('td', { class: 'c-state' }, stateBadge(job.state)),
+      el('td', { class: 'c-progress' }, progressBox('Progress of ' + jobLabel(job))),
+      el('td', { class: 'num c-rate' }),
+      el('td', { class: 'num c-eta' }),
+      el('td', { class: 'c-created', text: fmtTime(job.created_at) }));
+    const row = { tr, job };
+    updateRow(row);
+    return row;
+  }
+
+  function updateRow(row) {
+    const { job, tr } = row;
+    const p = job.progress || {};
+    tr.querySelector('.c-state').replaceChildren(stateBadge(job.state));
+    setProgress(tr.querySelector('.progress'), job, p);
+    const running = job.state === 'running';
+    tr.querySelector('.c-rate').textContent = running || p.steps_per_s ? fmtNumber(p.steps_per_s, 1) : '—';
+    tr.querySelector('.c-eta').textContent = running ? fmtDuration(p.eta_s) : (TERMINAL.has(job.state) ? '—' : 'waiting');
+  }
+
+  function watchRow(row) {
+    const id = row.job.id;
+    if (TERMINAL.has(row.job.state) || list.subs.has(id)) return;
+    list.subs.set(id, subscribe(id, {
+      progress(p) {
+        row.job.progress = p;
+        if (row.job.state === 'queued') row.job.state = 'running';
+        updateRow(row);
+      },
+      state(s) {
+        row.job.state = s.state;
+        updateRow(row);
+        if (TERMINAL.has(s.state)) {
+          list.subs.delete(id);
+          // Pick up the final progress and summary.
+          api('GET', '/v1/jobs/' + id).then((j) => { row.job = j; updateRow(row); }).catch(() => {});
+        }
+      },
+    }));
+  }
+
+  async function loadJobs(append) {
+    const state = $('filter-state').value;
+    const q = new URLSearchParams({ limit: '50' });
+    if (state) q.set('state', state);
+    if (append && list.cursor) q.set('cursor', list.cursor);
+    let page;
+    try {
+      page = await api('GET', '/v1/jobs?' + q.toString());
+    } catch (e) {
+      if (!authHint(e)) showBanner('Could not load jobs: ' + e.message);
+      return;
+    }
+    showBanner('');
+    const jobs = Array.isArray(page) ? page : (page.jobs || []);
+    list.cursor = page.next_cursor || null;
+    const body = $('jobs-body');
+    if (!append) {
+      closeListSubs();
+      list.rows.clear();
+      body.replaceChildren();
+    }
+    for (const job of jobs) {
+      const row = renderRow(job);
+      list.rows.set(job.id, row);
+      body.append(row.tr);
+      watchRow(row);
+    }
+    $('jobs-empty').hidden = list.rows.size > 0;
+    $('jobs-more').hidden = !list.cursor;
+  }
+
+  // ---------- job page ----------
+  const page = { id: null, job: null, sub: null, history: [], artifacts: new Map(), shownSlices: new Map(), blobUrls: [] };
+
+  function closeJobPage() {
+    if (page.sub) page.sub.close();
+    for (const u of page.blobUrls) URL.revokeObjectURL(u);
+    Object.assign(page, { id: null, job: null, sub: null, history: [], artifacts: new Map(), shownSlices: new Map(), blobUrls: [] });
+  }
+
+  function fact(label, value, id) {
+    return el('div', {}, el('dt', { text: label }), el('dd', { id: id || null, text: value }));
+  }
+
+  function renderJobFacts() {
+    const j = page.job, p = j.progress || {}, s = j.scenario || {};
+    const wind = s.wind || {};
+    const res = s.resolution || {};
+    const facts = [
+      ['Job id', j.id],
+      ['Model', j.model_id],
+      ['Wind', fmtNumber(wind.speed_m_s, 2) + ' m/s from ' + fmtNumber(wind.direction_deg, 1) + '°'],
+      ['Resolution', res.particle_spacing_m ? res.particle_spacing_m + ' m spacing' : fmtNumber(res.target_particles, 0) + ' particles (target)'],
+      ['Step', fmtNumber(p.step, 0)],
+      ['Simulated time', fmtNumber(p.sim_time_s, 2) + ' / ' + fmtNumber(p.duration_s || s.duration_s, 2) + ' s'],
+      ['Particles', fmtNumber(p.particles, 0)],
+      ['Steps per second', fmtNumber(p.steps_per_s, 1)],
+      ['ETA', j.state === 'running' ? fmtDuration(p.eta_s) : '—'],
+      ['Worker', j.worker_id || '—'],
+      ['Attempts', String(j.attempts) + (j.max_attempts ? ' of ' + j.max_attempts : '')],
+      ['Created', fmtTime(j.created_at)],
+      ['Started', fmtTime(j.started_at)],
+      ['Finished', fmtTime(j.finished_at)],
+      ['Status', p.message || '—'],
+    ];
+    $('job-facts').replaceChildren(...facts.map(([k, v]) => fact(k, v)));
+    $('job-title').textContent = jobLabel(j);
+    $('job-state').replaceChildren(stateBadge(j.state));
+    setProgress($('job-progress'), j, p);
+    $('job-cancel').disabled = TERMINAL.has(j.state) || j.cancel_requested;
+    $('job-cancel').textContent = j.cancel_requested && !TERMINAL.has(j.state) ? 'Cancel requested' : 'Cancel job';
+    const err = $('job-error');
+    err.hidden = !j.error;
+    err.textContent = j.error ? 'Error: ' + j.error : '';
+  }
+
+  function pushHistory(t, fraction) {
+    if (!isFinite(t) || !isFinite(fraction)) return;
+    const last = page.history[page.history.length - 1];
+    // Replayed events arrive all at once on (re)connect; only forward progress is charted.
+    if (last && (fraction < last.f || t < last.t)) return;
+    if (last && fraction === last.f && t - last.t < 1) return;
+    page.history.push({ t, f: fraction });
+  }
+
+  function renderChart() {
+    const W = 640, H = 240, L = 48, R = 14, T = 12, B = 36;
+    const svg = svgEl('svg', { viewBox: `0 0 ${W} ${H}`, role: 'img', 'aria-label': 'Progress (percent) against wall-clock time' });
+    const hist = page.history;
+    const t0 = hist.length ? hist[0].t : Date.now() / 1000;
+    let t1 = hist.length ? hist[hist.length - 1].t : t0 + 1;
+    if (t1 - t0 < 10) t1 = t0 + 10;
+    const x = (t) => L + (t - t0) / (t1 - t0) * (W - L - R);
+    const y = (f) => T + (1 - f) * (H - T - B);
+    for (let k = 0; k <= 4; k++) {
+      const f = k / 4;
+      svg.append(svgEl('line', { class: 'gridline', x1: L, x2: W - R, y1: y(f), y2: y(f) }));
+      svg.append(svgEl('text', { x: L - 6, y: y(f) + 4, 'text-anchor': 'end', text: (f * 100) + ' %' }));
+    }
+    const span = t1 - t0;
+    const step = [1, 2, 5, 10, 15, 30, 60, 120, 300, 600, 900, 1800, 3600, 7200, 14400].find((s) => span / s <= 6) || 28800;
+    for (let s = 0; s <= span + 1e-9; s += step) {
+      svg.append(svgEl('line', { class: 'gridline', x1: x(t0 + s), x2: x(t0 + s), y1: T, y2: H - B }));
+      svg.append(svgEl('text', { x: x(t0 + s), y: H - B + 16, 'text-anchor': 'middle', text: fmtDuration(s) }));
+    }
+    svg.append(svgEl('line', { class: 'axis', x1: L, x2: L, y1: T, y2: H - B }));
+    svg.append(svgEl('line', { class: 'axis', x1: L, x2: W - R, y1: H - B, y2: H - B }));
+    svg.append(svgEl('text', { x: (L + W - R) / 2, y: H - 4, 'text-anchor': 'middle', text: 'wall-clock time since start' }));
+    if (hist.length) {
+      const pts = hist.map((h) => x(h.t).toFixed(1) + ',' + y(h.f).toFixed(1)).join(' ');
+      svg.append(svgEl('polyline', { class: 'series', points: pts }));
+      for (const h of hist.slice(-1)) svg.append(svgEl('circle', { cx: x(h.t), cy: y(h.f), r: 3.5, fill: '#21918c' }));
+    }
+    $('job-chart').replaceChildren(svg);
+  }
+
+  function addLog(message, at) {
+    const li = el('li', {}, el('time', { text: at ? new Date(at).toLocaleTimeString() : new Date().toLocaleTimeString() }), message);
+    $('job-log').append(li);
+    li.scrollIntoView({ block: 'nearest' });
+  }
+
+  async function downloadWithToken(ev) {
+    if (!token()) return; // plain link works without auth
+    ev.preventDefault();
+    const a = ev.currentTarget;
+    try {
+      const res = await fetch(a.href, { headers: headers() });
+      if (!res.ok) throw new ApiError(res.status, await res.json().catch(() => null));
+      const url = URL.createObjectURL(await res.blob());
+      const tmp = el('a', { href: url, download: a.getAttribute('download') || '' });
+      document.body.append(tmp);
+      tmp.click();
+      tmp.remove();
+      setTimeout(() => URL.revokeObjectURL(url), 60000);
+    } catch (e) {
+      if (!authHint(e)) showBanner('Download failed: ' + e.message);
+    }
+  }
+
+  function renderArtifacts() {
+    const rows = [...page.artifacts.values()].sort((a, b) => a.name.localeCompare(b.name));
+    $('job-artifacts').replaceChildren(...rows.map((a) => el('tr', {},
+      el('td', {}, el('a', { href: artifactUrl(page.id, a.name), download: a.name.split('/').pop(), onclick: downloadWithToken, text: a.name })),
+      el('td', { class: 'num', text: fmtBytes(a.bytes) }),
+      el('td', { text: a.content_type || '' }),
+      el('td', { text: fmtTime(a.created_at) }))));
+    if (!rows.length) {
+      $('job-artifacts').replaceChildren(el('tr', {}, el('td', { colspan: 4, class: 'muted', text: 'No artifacts yet.' })));
+    }
+    renderSlices();
+  }
+
+  // slices/<name>_t<seconds>.png while running, slices/mean_<name>.png at the end.
+  function latestSlices() {
+    const latest = new Map();
+    const means = [];
+    for (const a of page.artifacts.values()) {
+      let m = a.name.match(/^slices\/mean_(.+)\.png$/);
+      if (m) { means.push({ key: 'mean_' + m[1], name: a.name, caption: m[1] + ' — time average' }); continue; }
+      m = a.name.match(/^slices\/(.+)_t(\d+(?:\.\d+)?)\.png$/);
+      if (m) {
+        const t = parseFloat(m[2]);
+        const cur = latest.get(m[1]);
+        if (!cur || t > cur.t) latest.set(m[1], { key: m[1], name: a.name, t, caption: m[1] + ' — t = ' + t + ' s' });
+        continue;
+      }
+      m = a.name.match(/^slices\/(.+)\.png$/);
+      if (m && !latest.has(m[1])) latest.set(m[1], { key: m[1], name: a.name, t: -1, caption: m[1] });
+    }
+    const byKey = (a, b) => a.key.localeCompare(b.key);
+    return means.sort(byKey).concat([...latest.values()].sort(byKey));
+  }
+
+  async function imageSrc(name) {
+    const url = artifactUrl(page.id, name);
+    if (!token()) return url;
+    const res = await fetch(url, { headers: headers() });
+    if (!res.ok) throw new ApiError(res.status, null);
+    const blobUrl = URL.createObjectURL(await res.blob());
+    page.blobUrls.push(blobUrl);
+    return blobUrl;
+  }
+
+  function renderSlices() {
+    const box = $('job-slices');
+    const items = latestSlices();
+    $('slices-empty').hidden = items.length > 0;
+    for (const it of items) {
+      let fig = box.querySelector(`figure[data-key="${CSS.escape(it.key)}"]`);
+      if (!fig) {
+        fig = el('figure', { 'data-key': it.key },
+          el('img', { alt: 'Slice ' + it.caption, loading: 'eager' }),
+          el('figcaption'));
+        box.append(fig);
+      }
+      if (page.shownSlices.get(it.key) === it.name) continue;
+      page.shownSlices.set(it.key, it.name);
+      const img = fig.querySelector('img');
+      const jobId = page.id;
+      imageSrc(it.name).then((src) => {
+        if (page.id !== jobId) return;
+        img.src = src;
+        img.alt = 'Slice ' + it.caption;
+        img.dataset.artifact = it.name;
+        fig.querySelector('figcaption').textContent = it.caption;
+      }).catch((e) => { authHint(e); });
+    }
+  }
+
+  async function loadJobPage(id) {
+    closeJobPage();
+    page.id = id;
+    $('job-log').replaceChildren();
+    $('job-slices').replaceChildren();
+    $('job-facts').replaceChildren();
+    $('job-scenario').textContent = '';
+    $('job-title').textContent = 'Job ' + id;
+    let job, arts;
+    try {
+      [job, arts] = await Promise.all([
+        api('GET', '/v1/jobs/' + encodeURIComponent(id)),
+        api('GET', '/v1/jobs/' + encodeURIComponent(id) + '/artifacts').catch(() => []),
+      ]);
+    } catch (e) {
+      if (!authHint(e)) showBanner('Could not load job ' + id + ': ' + e.message);
+      return;
+    }
+    if (page.id !== id) return;
+    showBanner('');
+    page.job = job;
+    const list = Array.isArray(arts) ? arts : (arts && arts.artifacts) || [];
+    for (const a of list) page.artifacts.set(a.name, a);
+    $('job-scenario').textContent = JSON.stringify(job.scenario, null, 2);
+    if (job.started_at) pushHistory(new Date(job.started_at).getTime() / 1000, 0);
+    const p = job.progress || {};
+    const now = job.finished_at ? new Date(job.finished_at).getTime() / 1000 : Date.now() / 1000;
+    if (job.started_at && isFinite(p.fraction)) pushHistory(now, job.state === 'succeeded' ? 1 : p.fraction);
+    renderJobFacts();
+    renderChart();
+    renderArtifacts();
+    if (TERMINAL.has(job.state)) return;
+    page.sub = subscribe(id, {
+      progress(pr) {
+        if (page.id !== id) return;
+        page.job.progress = pr;
+        if (page.job.state === 'queued') page.job.state = 'running';
+        if (!page.history.length) pushHistory(Date.now() / 1000, 0);
+        pushHistory(Date.now() / 1000, pr.fraction);
+        renderJobFacts();
+        renderChart();
+      },
+      state(s) {
+        if (page.id !== id) return;
+        page.job.state = s.state;
+        if (s.error) page.job.error = s.error;
+        if (s.worker_id) page.job.worker_id = s.worker_id;
+        addLog('state: ' + s.state + (s.error ? ' — ' + s.error : ''), s.at);
+        if (s.state === 'running' && !page.history.length) pushHistory(new Date(s.at || Date.now()).getTime() / 1000, 0);
+        renderJobFacts();
+        if (TERMINAL.has(s.state)) {
+          if (s.state === 'succeeded') { pushHistory(Date.now() / 1000, 1); renderChart(); }
+          // Final numbers, summary and the artifacts list as stored.
+          Promise.all([
+            api('GET', '/v1/jobs/' + encodeURIComponent(id)),
+            api('GET', '/v1/jobs/' + encodeURIComponent(id) + '/artifacts'),
+          ]).then(([j, a]) => {
+            if (page.id !== id) return;
+            page.job = j;
+            for (const x of (Array.isArray(a) ? a : [])) page.artifacts.set(x.name, x);
+            renderJobFacts();
+            renderArtifacts();
+          }).catch(() => {});
+        }
+      },
+      artifact(a) {
+        if (page.id !== id) return;
+        page.artifacts.set(a.name, a);
+        renderArtifacts();
+      },
+      log(l) {
+        if (page.id !== id) return;
+        addLog((l.source ? '[' + l.source + '] ' : '') + l.message, l.at);
+      },
+    });
+  }
+
+  async function cancelJob() {
+    if (!page.id) return;
+    const btn = $('job-cancel');
+    btn.disabled = true;
+    try {
+      await api('POST', '/v1/jobs/' + encodeURIComponent(page.id) + '/cancel');
+      addLog('cancel requested');
+      const j = await api('GET', '/v1/jobs/' + encodeURIComponent(page.id));
+      page.job = j;
+      renderJobFacts();
+    } catch (e) {
+      btn.disabled = false;
+      if (!authHint(e)) showBanner('Cancel failed: ' + e.message);
+    }
+  }
+
+  // ---------- new job form ----------
+  const FIELD_INPUTS = {
+    'model_id': 'model-id', 'name': 'f-name', 'wind.speed_m_s': 'f-speed', 'wind.direction_deg': 'f-direction',
+    'wind.reference_height_m': 'f-refheight', 'wind.profile.roughness_length_m': 'f-z0', 'wind.profile.exponent': 'f-alpha',
+    'air.temperature_c': 'f-temp', 'air.pressure_pa': 'f-pressure', 'air.lapse_rate_k_per_km': 'f-lapse',
+    'resolution.target_particles': 'f-target', 'resolution.particle_spacing_m': 'f-spacing', 'duration_s': 'f-duration',
+    'domain.upstream_m': 'f-upstream', 'domain.downstream_m': 'f-downstream', 'domain.lateral_m': 'f-lateral',
+    'domain.height_m': 'f-height', 'domain.ground_z_m': 'f-groundz', 'outputs.snapshot_interval_s': 'f-interval',
+    'outputs.slice_heights_m': 'f-heights', 'outputs.vertical_slices': 'f-vslices', 'outputs.point_cloud_stride': 'f-stride',
+    'outputs.probes': 'f-probes', 'backend': 'f-backend',
+  };
+
+  function inputFor(field) {
+    let f = field;
+    while (f) {
+      if (FIELD_INPUTS[f]) return $(FIELD_INPUTS[f]);
+      const next = f.replace(/(\[\d+\]|\.[^.[\]]+)$/, '');
+      if (next === f) break;
+      f = next;
+    }
+    return null;
+  }
+
+  class FormError extends Error {
+    constructor(field, message) { super(message); this.field = field; }
+  }
+
+  function num(id, field, required) {
+    const raw = $(id).value.trim();
+    if (raw === '') {
+      if (required) throw new FormError(field, 'is required');
+      return null;
+    }
+    const v = Number(raw);
+    if (!isFinite(v)) throw new FormError(field, 'must be a number, got "' + raw + '"');
+    return v;
+  }
+
+  function listOfNumbers(id, field) {
+    const raw = $(id).value.trim();
+    if (!raw) return [];
+    return raw.split(/[\s,;]+/).filter(Boolean).map((s) => {
+      const v = Number(s);
+      if (!isFinite(v)) throw new FormError(field, 'must be numbers separated by commas, got "' + s + '"');
+      return v;
+    });
+  }
+
+  function buildScenario(modelId) {
+    const profileKind = $('f-profile').value;
+    const profile = profileKind === 'log' ? { kind: 'log', roughness_length_m: num('f-z0', 'wind.profile.roughness_length_m', true) }
+      : profileKind === 'power' ? { kind: 'power', exponent: num('f-alpha', 'wind.profile.exponent', true) }
+        : { kind: 'uniform' };
+    const resolution = $('f-resmode').value === 'spacing'
+      ? { particle_spacing_m: num('f-spacing', 'resolution.particle_spacing_m', true) }
+      : { target_particles: num('f-target', 'resolution.target_particles', true) };
+    const vslices = $('f-vslices').value.trim() ? $('f-vslices').value.trim().split(/[\s,;]+/).filter(Boolean).map((s) => {
+      const m = s.match(/^([xyXY])\s*[:=]\s*(-?[\d.eE+-]+)$/);
+      if (!m || !isFinite(Number(m[2]))) throw new FormError('outputs.vertical_slices', 'write each as axis:offset, e.g. y:0 or x:-20; got "' + s + '"');
+      return { axis: m[1].toLowerCase(), offset_m: Number(m[2]) };
+    }) : [];
+    const probes = $('f-probes').value.split('\n').map((l) => l.trim()).filter(Boolean).map((line) => {
+      const parts = line.split(/[\s,;]+/);
+      const xyz = parts.slice(1).map(Number);
+      if (parts.length !== 4 || !xyz.every(isFinite)) throw new FormError('outputs.probes', 'write each probe as "name x y z", got "' + line + '"');
+      return { name: parts[0], position_m: xyz };
+    });
+    const scenario = {
+      model_id: modelId,
+      wind: {
+        speed_m_s: num('f-speed', 'wind.speed_m_s', true),
+        direction_deg: num('f-direction', 'wind.direction_deg', true),
+        reference_height_m: num('f-refheight', 'wind.reference_height_m', true),
+        profile,
+      },
+      air: {
+        temperature_c: num('f-temp', 'air.temperature_c', true),
+        pressure_pa: num('f-pressure', 'air.pressure_pa', true),
+        lapse_rate_k_per_km: num('f-lapse', 'air.lapse_rate_k_per_km', true),
+      },
+      resolution,
+      domain: {
+        upstream_m: num('f-upstream', 'domain.upstream_m', false),
+        downstream_m: num('f-downstream', 'domain.downstream_m', false),
+        lateral_m: num('f-lateral', 'domain.lateral_m', false),
+        height_m: num('f-height', 'domain.height_m', false),
+        ground_z_m: num('f-groundz', 'domain.ground_z_m', false),
+      },
+      duration_s: num('f-duration', 'duration_s', true),
+      outputs: {
+        snapshot_interval_s: num('f-interval', 'outputs.snapshot_interval_s', true),
+        slice_heights_m: listOfNumbers('f-heights', 'outputs.slice_heights_m'),
+        vertical_slices: vslices,
+        point_cloud_stride: num('f-stride', 'outputs.point_cloud_stride', true),
+        probes,
+      },
+      backend: $('f-backend').value,
+    };
+    const name = $('f-name').value.trim();
+    if (name) scenario.name = name;
+    return scenario;
+  }
+
+  function clearFormErrors() {
+    $('form-errors').replaceChildren();
+    for (const e of document.querySelectorAll('#new-form [aria-invalid]')) e.removeAttribute('aria-invalid');
+  }
+
+  function showFormErrors(items) {
+    const ul = $('form-errors');
+    ul.replaceChildren(...items.map(({ field, message }) => el('li', {}, field ? el('code', { text: field }) : null, field ? ' ' : null, message)));
+    let first = null;
+    for (const { field } of items) {
+      const input = field ? inputFor(field) : null;
+      if (input) { input.setAttribute('aria-invalid', 'true'); first = first || input; }
+    }
+    if (first) first.focus();
+  }
+
+  function apiErrorItems(e) {
+    if (e instanceof ApiError && e.details && Array.isArray(e.details.errors) && e.details.errors.length) {
+      return e.details.errors.map((x) => ({ field: x.field, message: x.message }));
+    }
+    const field = e instanceof ApiError && e.details && typeof e.details.field === 'string' ? e.details.field : null;
+    return [{ field, message: e.message }];
+  }
+
+  async function loadModels() {
+    const sel = $('model-id');
+    try {
+      const res = await api('GET', '/v1/models');
+      const models = Array.isArray(res) ? res : (res.models || []);
+      sel.replaceChildren(...models.map((m) => el('option', { value: m.id,
+        text: m.name + ' — ' + fmtNumber(m.triangles, 0) + ' triangles, ' + fmtTime(m.created_at) })));
+      if (!models.length) sel.replaceChildren(el('option', { value: '', text: 'no models uploaded yet' }));
+    } catch (e) {
+      sel.replaceChildren(el('option', { value: '', text: 'could not list models: ' + e.message }));
+    }
+  }
+
+  function syncFormVisibility() {
+    const upload = $('model-source').value === 'upload';
+    for (const e of document.querySelectorAll('#new-form .upload')) e.hidden = !upload;
+    for (const e of document.querySelectorAll('#new-form .existing')) e.hidden = upload;
+    $('submit-job').textContent = upload ? 'Upload and submit' : 'Submit job';
+    const prof = $('f-profile').value;
+    for (const e of document.querySelectorAll('#new-form .p-log')) e.hidden = prof !== 'log';
+    for (const e of document.querySelectorAll('#new-form .p-power')) e.hidden = prof !== 'power';
+    const spacing = $('f-resmode').value === 'spacing';
+    for (const e of document.querySelectorAll('#new-form .r-spacing')) e.hidden = !spacing;
+    for (const e of document.querySelectorAll('#new-form .r-target')) e.hidden = spacing;
+  }
+
+  async function submitForm(ev) {
+    ev.preventDefault();
+    clearFormErrors();
+    const status = $('submit-status');
+    const btn = $('submit-job');
+    btn.disabled = true;
+    try {
+      let modelId;
+      if ($('model-source').value === 'upload') {
+        const file = $('stl-file').files[0];
+        if (!file) throw new FormError(null, 'Choose an STL file to upload.');
+        buildScenario('00000000-0000-0000-0000-000000000000'); // check the form before uploading
+        const name = $('model-name').value.trim() || file.name.replace(/\.stl$/i, '');
+        const q = new URLSearchParams({ name, units: $('model-units').value });
+        status.textContent = 'Uploading ' + file.name + ' (' + fmtBytes(file.size) + ')…';
+        const model = await api('POST', '/v1/models?' + q.toString(), file);
+        modelId = model.id;
+        status.textContent = 'Uploaded model ' + model.name + ': ' + fmtNumber(model.triangles, 0) + ' triangles. Submitting job…';
+      } else {
+        modelId = $('model-id').value;
+        if (!modelId) throw new FormError('model_id', 'Choose a model.');
+      }
+      const job = await api('POST', '/v1/jobs', buildScenario(modelId));
+      status.textContent = 'Job submitted.';
+      location.hash = '#/jobs/' + job.id;
+    } catch (e) {
+      status.textContent = '';
+      if (e instanceof FormError) showFormErrors([{ field: e.field, message: e.message }]);
+      else showFormErrors(apiErrorItems(e));
+    } finally {
+      btn.disabled = false;
+    }
+  }
+
+  // ---------- routing ----------
+  function route() {
+    const hash = location.hash || '#/';
+    let m;
+    closeListSubs();
+    if (list.timer) { clearInterval(list.timer); list.timer = null; }
+    for (const v of document.querySelectorAll('.view')) v.hidden = true;
+    for (const a of document.querySelectorAll('.top nav a')) a.removeAttribute('aria-current');
+    if ((m = hash.match(/^#\/jobs\/([0-9a-fA-F-]{8,})$/))) {
+      $('view-job').hidden = false;
+      document.title = 'Job ' + m[1].slice(0, 8) + ' — aerosph';
+      loadJobPage(m[1]);
+    } else if (hash === '#/new') {
+      closeJobPage();
+      $('view-new').hidden = false;
+      $('nav-new').setAttribute('aria-current', 'page');
+      document.title = 'New job — aerosph';
+      loadModels();
+      syncFormVisibility();
+    } else {
+      closeJobPage();
+      $('view-jobs').hidden = false;
+      $('nav-jobs').setAttribute('aria-current', 'page');
+      document.title = 'Jobs — aerosph';
+      loadJobs(false);
+      // New jobs submitted elsewhere show up without a reload.
+      list.timer = setInterval(() => { if (!document.hidden) loadJobs(false); }, 20000);
+    }
+  }
+
+  function initToken() {
+    const state = $('token-state');
+    const show = () => { state.textContent = token() ? 'token set' : ''; };
+    $('token-input').value = token();
+    show();
+    $('token-form').addEventListener('submit', (ev) => {
+      ev.preventDefault();
+      const v = $('token-input').value.trim();
+      try {
+        if (v) localStorage.setItem(TOKEN_KEY, v); else localStorage.removeItem(TOKEN_KEY);
+      } catch (_) { state.textContent = 'cannot store the token in this browser'; return; }
+      show();
+      showBanner('');
+      route();
+    });
+    $('token-clear').addEventListener('click', () => {
+      try { localStorage.removeItem(TOKEN_KEY); } catch (_) { /* nothing stored */ }
+      $('token-input').value = '';
+      show();
+      route();
+    });
+  }
+
+  document.addEventListener('DOMContentLoaded', () => {
+    initToken();
+    $('filter-state').addEventListener('change', () => loadJobs(false));
+    $('jobs-refresh').addEventListener('click', () => loadJobs(false));
+    $('jobs-more').addEventListener('click', () => loadJobs(true));
+    $('job-cancel').addEventListener('click', cancelJob);
+    $('new-form').addEventListener('submit', submitForm);
+    for (const id of ['model-source', 'f-profile', 'f-resmode']) $(id).addEventListener('change', syncFormVisibility);
+    window.addEventListener('hashchange', () => { route(); $('main').focus({ preventScroll: true }); });
+    route();
+  });
+})();
