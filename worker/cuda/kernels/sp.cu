@@ -1,28 +1,28 @@
 // SP: cell index, counting sort by cell with prefix sums, cell ranges,
 // reorder of the state (seed paper §2.4, Fig. 6).
 
-// Cell of each particle and its rank within that cell. Dead particles go
-// to the extra cell n_cells, so they sort to the end and no query sees them.
-extern "C" __global__ void sp_count(int n, const float* __restrict__ x,
-                                    const float* __restrict__ y,
-                                    const float* __restrict__ z,
-                                    const u8* __restrict__ kind, Grid g,
-                                    u32* __restrict__ cell,
+// Cell of each particle; live particles get their rank inside the cell
+// from the histogram's atomics (made stable afterwards by sp_stable_cells),
+// dead ones a flag whose prefix sum gives their rank in index order. Dead
+// particles go to the extra cell n_cells, so they sort to the end and no
+// neighbour query sees them.
+extern "C" __global__ void sp_count(int n, P p, Grid g, u32* __restrict__ cell,
                                     u32* __restrict__ rank,
+                                    u32* __restrict__ dead_flag,
                                     u32* __restrict__ count) {
     int i = blockIdx.x * blockDim.x + threadIdx.x;
     if (i >= n) return;
     u32 c;
-    if (kind[i] == T_DEAD) {
+    if (p.kind[i] == T_DEAD) {
         c = (u32)g.n_cells;
+        dead_flag[i] = 1u;
+        atomicAdd(&count[c], 1u);
     } else {
-        int cx = cell_coord(x[i], g.ox, g.inv_cell, g.nx);
-        int cy = cell_coord(y[i], g.oy, g.inv_cell, g.ny);
-        int cz = cell_coord(z[i], g.oz, g.inv_cell, g.nz);
-        c = (u32)(cx + g.nx * (cy + g.ny * cz));
+        c = (u32)cell_of(g, p.x[i], p.y[i], p.z[i]);
+        dead_flag[i] = 0u;
+        rank[i] = atomicAdd(&count[c], 1u);
     }
     cell[i] = c;
-    rank[i] = atomicAdd(&count[c], 1u);
 }
 
 // Exclusive prefix sum, first level: each block scans SCAN_ITEMS
@@ -92,14 +92,37 @@ extern "C" __global__ void scan_add(int n, u32* __restrict__ out,
     out[i] += offsets[i / SCAN_ITEMS];
 }
 
-// order[new position] = old index: cell start + rank.
+// order[new position] = old index: cell start + rank (dead particles:
+// their number among the dead before them, so they keep index order).
 extern "C" __global__ void sp_order(int n, const u32* __restrict__ cell,
                                     const u32* __restrict__ rank,
-                                    const u32* __restrict__ cell_start,
+                                    const u32* __restrict__ dead_before,
+                                    const u32* __restrict__ cell_start, int n_cells,
                                     u32* __restrict__ order) {
     int i = blockIdx.x * blockDim.x + threadIdx.x;
     if (i >= n) return;
-    order[cell_start[cell[i]] + rank[i]] = (u32)i;
+    u32 c = cell[i];
+    u32 r = (c == (u32)n_cells) ? dead_before[i] : rank[i];
+    order[cell_start[c] + r] = (u32)i;
+}
+
+// The CPU's counting sort is stable (index order inside a cell); the
+// atomics are not. Sorting each cell's few entries restores the CPU's
+// order exactly, so both backends sum neighbours in the same order.
+extern "C" __global__ void sp_stable_cells(int n_cells, const u32* __restrict__ cell_start,
+                                           u32* __restrict__ order) {
+    int c = blockIdx.x * blockDim.x + threadIdx.x;
+    if (c >= n_cells) return;
+    u32 s = cell_start[c], e = cell_start[c + 1];
+    for (u32 a = s + 1; a < e; ++a) {
+        u32 v = order[a];
+        u32 b = a;
+        while (b > s && order[b - 1] > v) {
+            order[b] = order[b - 1];
+            --b;
+        }
+        order[b] = v;
+    }
 }
 
 // Reorder: gathers read through the order, writes are coalesced.
@@ -110,16 +133,22 @@ extern "C" __global__ void gather_f32(int n, const u32* __restrict__ order,
     if (i < n) dst[i] = src[order[i]];
 }
 
-extern "C" __global__ void gather_u32(int n, const u32* __restrict__ order,
-                                      const u32* __restrict__ src,
-                                      u32* __restrict__ dst) {
+// kind and flags travel together through one 32-bit scratch word.
+extern "C" __global__ void gather_kind_flags(int n, const u32* __restrict__ order,
+                                             const u8* __restrict__ kind,
+                                             const u8* __restrict__ flags,
+                                             u32* __restrict__ packed) {
     int i = blockIdx.x * blockDim.x + threadIdx.x;
-    if (i < n) dst[i] = src[order[i]];
+    if (i >= n) return;
+    u32 o = order[i];
+    packed[i] = (u32)kind[o] | ((u32)flags[o] << 8);
 }
 
-extern "C" __global__ void gather_u8(int n, const u32* __restrict__ order,
-                                     const u8* __restrict__ src,
-                                     u8* __restrict__ dst) {
+extern "C" __global__ void unpack_kind_flags(int n, const u32* __restrict__ packed,
+                                             u8* __restrict__ kind, u8* __restrict__ flags) {
     int i = blockIdx.x * blockDim.x + threadIdx.x;
-    if (i < n) dst[i] = src[order[i]];
+    if (i >= n) return;
+    u32 v = packed[i];
+    kind[i] = (u8)(v & 0xffu);
+    flags[i] = (u8)(v >> 8);
 }

@@ -36,7 +36,12 @@ macro_rules! family {
     };
 }
 
+pub const BC: KernelSource = family!("bc");
 pub const SP: KernelSource = family!("sp");
+pub const DC: KernelSource = family!("dc");
+pub const HFC: KernelSource = family!("hfc");
+pub const US: KernelSource = family!("us");
+pub const DIAG: KernelSource = family!("diag");
 
 /// Every family, in stage order.
-pub const ALL: &[KernelSource] = &[SP];
+pub const ALL: &[KernelSource] = &[BC, SP, DC, HFC, US, DIAG];

@@ -1,0 +1,134 @@
+// DC: summation density (Summation mode, gas), the equation of state with
+// the hydrostatic perturbation, and the fixed particles' state extrapolated
+// from the moving ones (Adami, Hu & Adams 2012, for p − p₀(z)); mirrors
+// aerosph-sph cpu/dc.rs. Also caches what HFC reads of each neighbour and
+// would otherwise race with (HFC rewrites ∇·v, |∇×v| and |S| in place):
+// the Balsara factor and ν of every moving particle.
+
+extern "C" __global__ void dc_eos(int n, P p, Grid g, Phys ph,
+                                  const u32* __restrict__ cell_start) {
+    int i = blockIdx.x * blockDim.x + threadIdx.x;
+    int n_live = (int)cell_start[g.n_cells];
+    if (i >= n || i >= n_live) return;
+    u8 k = p.kind[i];
+    if (k == T_FIXED) return;
+    float xi = p.x[i], yi = p.y[i], zi = p.z[i];
+    float hi = h_of(p, ph, i);
+    if (ph.summation && k == T_GAS) {
+        float sum = 0.0f;
+        for_neighbours(g, cell_start, xi, yi, zi, [&](int j) {
+            float hij = 0.5f * (hi + h_of(p, ph, j));
+            float dx = min_image(g, 0, xi - p.x[j]);
+            float dy = min_image(g, 1, yi - p.y[j]);
+            float dz = min_image(g, 2, zi - p.z[j]);
+            float r2 = dx * dx + dy * dy + dz * dz;
+            if (r2 < 4.0f * hij * hij) sum += p.mass[j] * kernel_w(sqrtf(r2), hij);
+        });
+        p.rho[i] = sum;
+    }
+    double rho = (double)p.rho[i];
+    double pr = (1.4 - 1.0) * rho * (double)p.u[i];
+    double p0, rho0;
+    reference_at(ph, zi, &p0, &rho0);
+    double c = sqrt(1.4 * fmax(pr, 0.0) / rho);
+    float sound = (float)c;
+    p.p_pert[i] = (float)(pr - p0);
+    p.rho_pert[i] = (float)(rho - rho0);
+    p.sound[i] = sound;
+    float fb = 1.0f;
+    if (ph.balsara) {
+        float dv = fabsf(p.div_v[i]);
+        float eps = 1e-4f * sound / hi;
+        fb = dv / (dv + p.vort[i] + eps);
+    }
+    p.fb[i] = fb;
+    p.nu[i] = ph.nu_lam + ph.cs_delta2 * p.shear[i];
+}
+
+extern "C" __global__ void dc_walls(int n, P p, Grid g, Phys ph,
+                                    const u32* __restrict__ cell_start) {
+    int w = blockIdx.x * blockDim.x + threadIdx.x;
+    int n_live = (int)cell_start[g.n_cells];
+    if (w >= n || w >= n_live || p.kind[w] != T_FIXED) return;
+    float xw = p.x[w], yw = p.y[w], zw = p.z[w];
+    float hw = h_of(p, ph, w);
+    float gg = ph.g;
+    float sum_w = 0.0f, sum_p = 0.0f, sum_u = 0.0f;
+    float sv0 = 0.0f, sv1 = 0.0f, sv2 = 0.0f;
+    float gc0 = 0.0f, gc1 = 0.0f, gc2 = 0.0f;
+    for_neighbours(g, cell_start, xw, yw, zw, [&](int j) {
+        u8 kj = p.kind[j];
+        if (kj == T_FIXED || kj == T_DEAD) return;
+        float hij = 0.5f * (hw + h_of(p, ph, j));
+        float d0 = min_image(g, 0, xw - p.x[j]);
+        float d1 = min_image(g, 1, yw - p.y[j]);
+        float d2 = min_image(g, 2, zw - p.z[j]);
+        float r2 = d0 * d0 + d1 * d1 + d2 * d2;
+        if (r2 >= 4.0f * hij * hij) return;
+        float r = sqrtf(r2);
+        float wk = kernel_w(r, hij);
+        float hydro = (ph.with_ref ? p.rho_pert[j] : p.rho[j]) * (-gg * d2);
+        sum_w += wk;
+        sum_p += (p.p_pert[j] + hydro) * wk;
+        sum_u += p.u[j] * wk;
+        sv0 += p.vx[j] * wk;
+        sv1 += p.vy[j] * wk;
+        sv2 += p.vz[j] * wk;
+        float f = kernel_grad_factor(r, hij) * p.mass[j] / p.rho[j];
+        gc0 += d0 * f;
+        gc1 += d1 * f;
+        gc2 += d2 * f;
+    });
+    float vw0 = p.vx[w], vw1 = p.vy[w], vw2 = p.vz[w];
+    double p0, rho0;
+    reference_at(ph, zw, &p0, &rho0);
+    float wv0, wv1, wv2, vv0, vv1, vv2;
+    if (sum_w > 0.0f) {
+        double p_pert = (double)(sum_p / sum_w);
+        double u = (double)(sum_u / sum_w);
+        double pr = fmax(p0 + p_pert, 0.0);
+        double rho = u > 0.0 ? fmax(pr / ((1.4 - 1.0) * u), 1e-12) : (double)p.rho[w];
+        double c = sqrt(1.4 * pr / rho);
+        float vt0 = sv0 / sum_w, vt1 = sv1 / sum_w, vt2 = sv2 / sum_w;
+        if (p.flags[w] & FLAG_SLIP_WALL) {
+            float gn = sqrtf(gc0 * gc0 + gc1 * gc1 + gc2 * gc2);
+            float v0 = vt0, v1 = vt1, v2 = vt2;
+            if (gn > 0.0f) {
+                float n0 = gc0 / gn, n1 = gc1 / gn, n2 = gc2 / gn;
+                float vn = v0 * n0 + v1 * n1 + v2 * n2;
+                float wn = vw0 * n0 + vw1 * n1 + vw2 * n2;
+                v0 += (wn - vn) * n0;
+                v1 += (wn - vn) * n1;
+                v2 += (wn - vn) * n2;
+            }
+            wv0 = v0; wv1 = v1; wv2 = v2;
+            vv0 = v0; vv1 = v1; vv2 = v2;
+        } else {
+            wv0 = vw0; wv1 = vw1; wv2 = vw2;
+            vv0 = 2.0f * vw0 - vt0;
+            vv1 = 2.0f * vw1 - vt1;
+            vv2 = 2.0f * vw2 - vt2;
+        }
+        p.p_pert[w] = (float)(pr - p0);
+        p.rho[w] = (float)rho;
+        p.rho_pert[w] = (float)(rho - rho0);
+        p.u[w] = (float)u;
+        p.sound[w] = (float)c;
+    } else {
+        // No gas in reach: the wall rests at the reference state.
+        float pr;
+        if (ph.with_ref) {
+            p.p_pert[w] = 0.0f;
+            p.rho_pert[w] = 0.0f;
+            pr = (float)p0;
+        } else {
+            pr = p.p_pert[w];  // without a reference p_pert is p
+        }
+        p.sound[w] = sqrtf(1.4f * fmaxf(pr, 0.0f) / p.rho[w]);
+        wv0 = vw0; wv1 = vw1; wv2 = vw2;
+        vv0 = vw0; vv1 = vw1; vv2 = vw2;
+    }
+    // Fixed particles' rate slots carry the wall velocities (src/state.rs).
+    p.ax[w] = wv0; p.ay[w] = wv1; p.az[w] = wv2;
+    p.drho[w] = vv0; p.du[w] = vv1; p.fb[w] = vv2;
+}
