@@ -49,6 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cell_size_m: 1.0,
         ground_z_m: 0.0,
         bounds: None,
+        frame: aerosph_fields::FrameTransform::IDENTITY,
     };
     for spec in [
         SliceSpec::horizontal(2.0),

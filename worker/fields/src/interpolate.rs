@@ -14,6 +14,7 @@
 //! A point is *solid* when fixed particles dominate the unnormalised kernel
 //! sum there, *empty* when no fluid particle reaches it.
 
+use crate::frame::FrameTransform;
 use crate::grid::CellClass;
 use crate::kernel;
 use crate::neighbours::CellIndex;
@@ -49,6 +50,23 @@ fn quantities(p: &Particles, j: usize) -> [f64; QUANTITIES] {
         p.p_pert[j] as f64,
         p.temperature_k[j] as f64,
     ]
+}
+
+/// Samples at a model-frame point; the velocity comes back in model axes.
+pub fn sample_at_model(
+    p: &Particles,
+    index: &CellIndex,
+    frame: &FrameTransform,
+    q_model: [f64; 3],
+) -> Sample {
+    let mut s = sample_at(p, index, frame.point_to_wind(q_model));
+    if s.class == CellClass::Fluid {
+        let v = frame.vector_to_model([s.values[UX], s.values[UY], s.values[UZ]]);
+        s.values[UX] = v[0];
+        s.values[UY] = v[1];
+        s.values[UZ] = v[2];
+    }
+    s
 }
 
 /// Relative tolerance below which the neighbours' spread is treated as

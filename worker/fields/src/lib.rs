@@ -17,6 +17,7 @@ pub mod average;
 pub mod colormap;
 pub mod error;
 pub mod font;
+pub mod frame;
 pub mod grid;
 pub mod interpolate;
 pub mod kernel;
@@ -30,6 +31,7 @@ pub mod vtp;
 
 pub use average::{AverageWindow, TimeAverager};
 pub use error::FieldsError;
+pub use frame::FrameTransform;
 pub use grid::{CellClass, Grid, GridField};
 pub use neighbours::CellIndex;
 pub use particles::{Kind, Particles};

@@ -2,8 +2,9 @@
 
 use serde::Serialize;
 
+use crate::frame::FrameTransform;
 use crate::grid::CellClass;
-use crate::interpolate::{self, sample_at};
+use crate::interpolate::{self, sample_at_model};
 use crate::neighbours::CellIndex;
 use crate::particles::Particles;
 use crate::slice::KELVIN_OFFSET;
@@ -11,7 +12,7 @@ use crate::slice::KELVIN_OFFSET;
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Probe {
     pub name: String,
-    /// In the particles' frame.
+    /// In the model frame.
     pub position_m: [f64; 3],
 }
 
@@ -28,8 +29,15 @@ pub struct ProbeSample {
     pub temperature_c: Option<f64>,
 }
 
-pub fn sample_probe(p: &Particles, index: &CellIndex, probe: &Probe, t: f64) -> ProbeSample {
-    let s = sample_at(p, index, probe.position_m);
+/// Velocity in model axes.
+pub fn sample_probe(
+    p: &Particles,
+    index: &CellIndex,
+    frame: &FrameTransform,
+    probe: &Probe,
+    t: f64,
+) -> ProbeSample {
+    let s = sample_at_model(p, index, frame, probe.position_m);
     let fluid = s.class == CellClass::Fluid;
     let v = s.values;
     ProbeSample {
@@ -80,11 +88,17 @@ impl ProbeRecorder {
     }
 
     /// Samples every probe and appends to the series; returns this snapshot's readings.
-    pub fn record(&mut self, p: &Particles, index: &CellIndex, t: f64) -> Vec<ProbeSample> {
+    pub fn record(
+        &mut self,
+        p: &Particles,
+        index: &CellIndex,
+        frame: &FrameTransform,
+        t: f64,
+    ) -> Vec<ProbeSample> {
         let samples: Vec<ProbeSample> = self
             .probes
             .iter()
-            .map(|probe| sample_probe(p, index, probe, t))
+            .map(|probe| sample_probe(p, index, frame, probe, t))
             .collect();
         for (series, s) in self.series.iter_mut().zip(&samples) {
             series.sim_time_s.push(t);
@@ -143,8 +157,18 @@ mod tests {
                 position_m: [2.5, 2.5, 0.0],
             },
         ]);
-        let s = rec.record(&p, &index, 1.0);
-        rec.record(&p, &index, 2.0);
+        // Wind frame turned a quarter: wind-frame +x is model +y.
+        let frame = FrameTransform {
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+            origin_m: [0.0; 3],
+        };
+        let model = |w: [f64; 3]| frame.point_to_model(w);
+        rec.probes[0].position_m = model([2.5, 2.5, 3.25]);
+        rec.probes[1].position_m = model([2.5, 2.5, 0.0]);
+        let s = rec.record(&p, &index, &frame, 1.0);
+        rec.record(&p, &index, &frame, 2.0);
+        let v = s[0].velocity_m_s.unwrap();
+        assert!(v[0].abs() < 1e-5 && (v[1] - 3.25).abs() < 1e-5, "{v:?}");
         assert!((s[0].speed_m_s.unwrap() - 3.25).abs() < 1e-5);
         assert!((s[0].temperature_c.unwrap() - 20.0).abs() < 1e-4);
         assert_eq!(s[1].class, CellClass::Solid);

@@ -4,6 +4,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::error::FieldsError;
+use crate::frame::FrameTransform;
 use crate::grid::{CellClass, Grid, GridField};
 use crate::interpolate::{self, Sample};
 use crate::neighbours::CellIndex;
@@ -84,18 +85,21 @@ impl SliceSpec {
     }
 }
 
-/// How the grids are laid out.
+/// How the grids are laid out. Planes, bounds and the ground are in the
+/// model frame; the particles are in the wind frame `frame` describes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SliceParams {
     /// Grid cell size; the particle spacing.
     pub cell_size_m: f64,
-    /// z of the ground in the particles' frame.
+    /// z of the ground in the model frame.
     pub ground_z_m: f64,
-    /// Extent of the grids (min, max corner); `None` = the live particles' bounding box.
+    /// Extent of the grids (min, max corner, model frame); `None` = the
+    /// model-frame bounding box of the live particles.
     pub bounds: Option<([f64; 3], [f64; 3])>,
+    pub frame: FrameTransform,
 }
 
-/// Interpolates the snapshot onto the slice's plane.
+/// Interpolates the snapshot onto the slice's plane (velocity components in model axes).
 pub fn slice(
     p: &Particles,
     index: &CellIndex,
@@ -116,7 +120,10 @@ pub fn slice(
     };
     let (lo, hi) = params
         .bounds
-        .or_else(|| p.live_bounds())
+        .or_else(|| {
+            p.live_bounds()
+                .map(|(lo, hi)| params.frame.bounds_to_model(lo, hi))
+        })
         .ok_or_else(empty)?;
     let (origin, u_axis, v_axis, extent_u, extent_v, axis_names, plane_label) = match spec.plane {
         Plane::Horizontal {
@@ -189,7 +196,7 @@ pub fn slice(
         .into_par_iter()
         .map(|i| {
             let q = grid.cell_centre(i % columns, i / columns);
-            interpolate::sample_at(p, index, q)
+            interpolate::sample_at_model(p, index, &params.frame, q)
         })
         .collect();
     grid.cells = samples.iter().map(|s| s.class).collect();
@@ -257,6 +264,7 @@ mod tests {
             cell_size_m: 1.0,
             ground_z_m: 0.0,
             bounds: None,
+            frame: FrameTransform::IDENTITY,
         };
         let g = slice(&p, &index, &SliceSpec::horizontal(4.5), &params, 1.5).unwrap();
         assert_eq!((g.columns, g.rows), (19, 9));
@@ -272,5 +280,39 @@ mod tests {
         assert_eq!(g.cells[i], CellClass::Solid);
         assert!(ux[i].is_nan());
         assert!(g.fluid_fraction() > 0.8 && g.fluid_fraction() < 1.0);
+    }
+
+    #[test]
+    fn rotated_wind_frame_slices_in_model_axes() {
+        // Uniform wind of 5 m/s along wind-frame +x; the wind frame is the
+        // model frame turned by 90°, so in model axes the air moves north.
+        let mut p = Particles::default();
+        for k in 0..6 {
+            for j in 0..12 {
+                for i in 0..12 {
+                    let pos = [i as f32, j as f32, k as f32];
+                    p.push(pos, [5.0, 0.0, 0.0], 1.2, 1.2, 1.2, 0.0, 288.15, Kind::Gas);
+                }
+            }
+        }
+        let index = CellIndex::build(&p);
+        let frame = FrameTransform {
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+            origin_m: [100.0, 200.0, 10.0],
+        };
+        let params = SliceParams {
+            cell_size_m: 1.0,
+            ground_z_m: 10.0,
+            bounds: None,
+            frame,
+        };
+        let g = slice(&p, &index, &SliceSpec::horizontal(2.5), &params, 0.0).unwrap();
+        // Model-frame extent: x from 100 - 11 to 100, y from 200 to 211.
+        assert_eq!(g.origin, [89.0, 200.0, 12.5]);
+        let i = g.index(5, 5);
+        assert_eq!(g.cells[i], CellClass::Fluid);
+        assert!(g.field("ux").unwrap().values[i].abs() < 1e-5);
+        assert!((g.field("uy").unwrap().values[i] - 5.0).abs() < 1e-5);
+        assert!((g.field("speed").unwrap().values[i] - 5.0).abs() < 1e-5);
     }
 }

@@ -5,10 +5,12 @@
 //! (kg/m³), `pressure_perturbation` (Pa), `temperature_c` (°C), `type` (the
 //! particle kind code). Dead particles are left out; `stride` keeps every
 //! k-th of the rest. The simulated time is the field-data `TimeValue`.
+//! Points and velocities are written in the model frame.
 
 use std::io::Write;
 
 use crate::error::FieldsError;
+use crate::frame::FrameTransform;
 use crate::particles::{Kind, Particles};
 use crate::slice::KELVIN_OFFSET;
 
@@ -17,6 +19,7 @@ pub struct VtpOptions {
     /// Keep every `stride`-th live particle (1 = all).
     pub stride: usize,
     pub sim_time_s: f64,
+    pub frame: FrameTransform,
 }
 
 struct Array {
@@ -157,11 +160,13 @@ pub fn write_vtp<W: Write>(out: W, p: &Particles, opts: &VtpOptions) -> Result<u
         }
         Ok(())
     };
+    let frame = opts.frame;
     block(&mut w, sizes[0], &mut |w| {
         for &i in &selected {
-            w.write_all(&p.vx[i].to_le_bytes())?;
-            w.write_all(&p.vy[i].to_le_bytes())?;
-            w.write_all(&p.vz[i].to_le_bytes())?;
+            let v = frame.vector_to_model([p.vx[i] as f64, p.vy[i] as f64, p.vz[i] as f64]);
+            for c in v {
+                w.write_all(&(c as f32).to_le_bytes())?;
+            }
         }
         Ok(())
     })?;
@@ -181,9 +186,10 @@ pub fn write_vtp<W: Write>(out: W, p: &Particles, opts: &VtpOptions) -> Result<u
     })?;
     block(&mut w, sizes[6], &mut |w| {
         for &i in &selected {
-            w.write_all(&p.x[i].to_le_bytes())?;
-            w.write_all(&p.y[i].to_le_bytes())?;
-            w.write_all(&p.z[i].to_le_bytes())?;
+            let q = frame.point_to_model([p.x[i] as f64, p.y[i] as f64, p.z[i] as f64]);
+            for c in q {
+                w.write_all(&(c as f32).to_le_bytes())?;
+            }
         }
         Ok(())
     })?;

@@ -2,6 +2,7 @@
 //! the appended binary blocks are decoded from the offsets it gives, and the
 //! point count and values match what was written.
 
+use aerosph_fields::FrameTransform;
 use aerosph_fields::particles::{Kind, Particles};
 use aerosph_fields::vtp::{VtpOptions, write_vtp};
 
@@ -50,6 +51,11 @@ fn vtp_reads_back_with_right_point_count_and_values() {
         &VtpOptions {
             stride: 3,
             sim_time_s: 7.5,
+            // Shift only, so positions stay exact in f32.
+            frame: FrameTransform {
+                yaw_rad: 0.0,
+                origin_m: [100.0, 0.0, 0.0],
+            },
         },
     )
     .unwrap();
@@ -116,7 +122,7 @@ fn vtp_reads_back_with_right_point_count_and_values() {
     let points = f32s(points);
     assert_eq!(points.len(), 3 * n);
     for (k, &i) in expected.iter().enumerate() {
-        assert_eq!(points[3 * k], p.x[i]);
+        assert_eq!(points[3 * k], p.x[i] + 100.0);
         assert_eq!(points[3 * k + 1], p.y[i]);
     }
     let speed = f32s(array("speed").1);
