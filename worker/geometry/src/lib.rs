@@ -10,4 +10,14 @@ pub mod units;
 pub use mesh::{Aabb, Mesh, Triangle, Vec3};
 pub use stl::{StlError, StlFormat};
 pub use units::Units;
+pub mod domain;
+pub mod error;
+pub mod frame;
+pub mod lattice;
 pub mod stats;
+
+pub use error::GeometryError;
+mod distance;
+pub mod fill;
+mod raster;
+pub mod samples;
