@@ -19,5 +19,7 @@ pub mod stats;
 pub use error::GeometryError;
 mod distance;
 pub mod fill;
+pub mod layout;
+pub mod pipeline;
 mod raster;
 pub mod samples;
