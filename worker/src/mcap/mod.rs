@@ -6,13 +6,15 @@
 //! opens a fresh one per snapshot segment (`snapshots/NNNNNN.mcap`), so each
 //! segment carries its own schemas, channels and metadata and opens alone.
 
+mod grid;
 mod pointcloud;
 mod records;
 mod writer;
 
+pub use grid::{SOLID_FIELD, slice_to_grid};
 pub use pointcloud::{PointCloudBuilder, PointFields, decode_point_cloud};
 pub use records::{ProgressRecord, RunMetadata, TypeCounts};
-pub use writer::{McapWriteError, RunWriter, SegmentWriter, frame_pose};
+pub use writer::{McapWriteError, RunWriter, SegmentWriter};
 
 /// Topic names of the result layout (API.md, "MCAP result layout").
 pub mod topics {
@@ -27,7 +29,8 @@ pub mod topics {
 pub const METADATA_NAME: &str = "aerosph";
 
 /// Frame id of all spatial messages: the model's own axes (+x east, +y north,
-/// +z up). Messages carry a pose from the solver's wind frame into it.
+/// +z up). The runner rotates the solver's wind-frame data back into it, so
+/// results line up with the uploaded model.
 pub const MODEL_FRAME: &str = "model";
 
 /// Converts simulated seconds to the nanosecond log times of the MCAP files:

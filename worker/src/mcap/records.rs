@@ -69,11 +69,12 @@ pub(crate) const PROBES_SCHEMA: &str = r#"{
         "type": "object",
         "properties": {
           "name": {"type": "string"},
-          "position_m": {"type": "array", "items": {"type": "number"}},
-          "speed_m_s": {"type": "number"},
-          "velocity_m_s": {"type": "array", "items": {"type": "number"}},
-          "pressure_perturbation_pa": {"type": "number"},
-          "temperature_c": {"type": "number"}
+          "sim_time_s": {"type": "number"},
+          "class": {"type": "string", "enum": ["fluid", "solid", "empty"]},
+          "speed_m_s": {"type": ["number", "null"]},
+          "velocity_m_s": {"type": ["array", "null"], "items": {"type": "number"}},
+          "p_pert_pa": {"type": ["number", "null"]},
+          "temperature_c": {"type": ["number", "null"]}
         }
       }
     }

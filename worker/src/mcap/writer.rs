@@ -9,7 +9,7 @@ use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use foxglove::Encode;
-use foxglove::messages::{Grid, PointCloud, Pose, Quaternion, Vector3};
+use foxglove::messages::{Grid, PointCloud};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
 use serde::Serialize;
@@ -121,8 +121,14 @@ impl<W: Write + Seek> RunWriter<W> {
         self.write(ch, sim_time_s, &data)
     }
 
+    /// Appends a field slice as `/slices/<slice name>` at its simulated time.
+    pub fn write_slice(&mut self, slice: &aerosph_fields::Grid) -> Result<(), McapWriteError> {
+        let grid = super::grid::slice_to_grid(slice, sim_time_ns(slice.sim_time_s));
+        self.write_grid(&slice.name, &grid, slice.sim_time_s)
+    }
+
     /// Appends one `/probes` message: any JSON value, normally
-    /// `{"sim_time_s", "probes": [{"name", "position_m", "speed_m_s", ...}]}`.
+    /// `{"sim_time_s", "probes": [aerosph_fields::ProbeSample, ...]}`.
     pub fn write_probes<T: Serialize>(
         &mut self,
         probes: &T,
@@ -208,32 +214,11 @@ fn wall_clock_ns() -> u64 {
         .unwrap_or(0)
 }
 
-/// The pose that places wind-frame data in the model frame: the solver
-/// works in a frame rotated about +z by `yaw_rad` (wind-frame x expressed in
-/// model axes is `(cos yaw, sin yaw, 0)`) and shifted by `origin_m` (the
-/// wind-frame origin in model coordinates).
-pub fn frame_pose(yaw_rad: f64, origin_m: [f64; 3]) -> Pose {
-    let half = 0.5 * yaw_rad;
-    Pose {
-        position: Some(Vector3 {
-            x: origin_m[0],
-            y: origin_m[1],
-            z: origin_m[2],
-        }),
-        orientation: Some(Quaternion {
-            x: 0.0,
-            y: 0.0,
-            z: half.sin(),
-            w: half.cos(),
-        }),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::mcap::{PointCloudBuilder, TypeCounts, decode_point_cloud};
-    use foxglove::messages::{PackedElementField, Vector2};
+    use foxglove::messages::{PackedElementField, Pose, Vector2};
     use prost::Message as _;
     use std::io::Cursor;
 
@@ -279,7 +264,7 @@ mod tests {
         let mut b = PointCloudBuilder::default();
         b.push([1.0, 2.0, 3.0], 9.5, 0);
         b.push([4.0, 5.0, 6.0], 0.0, 1);
-        let cloud = b.finish(sim_time_ns(2.0), "model", frame_pose(0.3, [1.0, 2.0, 0.0]));
+        let cloud = b.finish(sim_time_ns(2.0), "model", Pose::default());
         w.write_point_cloud(&cloud, 2.0).unwrap();
         let grid = Grid {
             timestamp: None,
@@ -381,14 +366,5 @@ mod tests {
                 Err(McapWriteError::BadSliceName(_))
             ));
         }
-    }
-
-    #[test]
-    fn frame_pose_rotates_wind_x_onto_the_yaw_direction() {
-        let yaw = 1.0_f64;
-        let q = frame_pose(yaw, [0.0; 3]).orientation.unwrap();
-        // Rotating (1,0,0) by a z-quaternion gives (cos 2θ, sin 2θ, 0) with θ = yaw/2.
-        let (s, c) = (2.0 * q.z * q.w, q.w * q.w - q.z * q.z);
-        assert!((c - yaw.cos()).abs() < 1e-12 && (s - yaw.sin()).abs() < 1e-12);
     }
 }
