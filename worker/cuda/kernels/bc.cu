@@ -18,10 +18,10 @@ extern "C" __global__ void bc_flag_dead(int n, const u8* __restrict__ kind,
 // How many inserts can be made: min(k, dead count). One thread.
 extern "C" __global__ void bc_created(int n, const u8* __restrict__ kind,
                                       const u32* __restrict__ dead_before, int k,
-                                      u32* __restrict__ created) {
+                                      DiagResult* __restrict__ res) {
     if (blockIdx.x != 0 || threadIdx.x != 0) return;
     u32 total = n > 0 ? dead_before[n - 1] + (kind[n - 1] == T_DEAD ? 1u : 0u) : 0u;
-    *created = total < (u32)k ? total : (u32)k;
+    res->created = total < (u32)k ? total : (u32)k;
 }
 
 extern "C" __global__ void bc_insert(int n, P p, const u32* __restrict__ dead_before,

@@ -211,6 +211,7 @@ struct Partial {
     double max_mach;
     double dt;          // smallest step limit (+inf if none)
     u64 max_index;      // sorted index of the fastest gas particle
+    u64 dt_index;       // sorted index of the particle that limits dt
     u64 counts[5];      // by type
 };
 
@@ -221,4 +222,5 @@ struct DiagResult {
     double dt_prev;     // the step before (for the closing half kick)
     u32 non_finite;     // first sorted index with a non-finite value, or ~0
     u32 created;        // BC: inserts made
+    u32 pad[2];
 };

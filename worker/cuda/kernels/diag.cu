@@ -11,14 +11,14 @@ diag_finalize(int n_partials, const Partial* __restrict__ partials, double dt_ma
     double sum[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     double max_speed = 0.0, max_mach = 0.0;
     double dtmin = __longlong_as_double(0x7ff0000000000000LL);
-    u64 max_index = 0;
+    u64 max_index = 0, dt_index = 0;
     u64 cnt[5] = {0, 0, 0, 0, 0};
     for (int b = lane; b < n_partials; b += 32) {
         const Partial& pb = partials[b];
         for (int q = 0; q < 8; ++q) sum[q] += pb.sum[q];
         if (pb.max_speed > max_speed) { max_speed = pb.max_speed; max_index = pb.max_index; }
         max_mach = fmax(max_mach, pb.max_mach);
-        dtmin = fmin(dtmin, pb.dt);
+        if (pb.dt < dtmin) { dtmin = pb.dt; dt_index = pb.dt_index; }
         for (int q = 0; q < 5; ++q) cnt[q] += pb.counts[q];
     }
     for (int o = 16; o > 0; o >>= 1) {
@@ -27,7 +27,9 @@ diag_finalize(int n_partials, const Partial* __restrict__ partials, double dt_ma
         u64 mi = __shfl_down_sync(0xffffffffu, max_index, o);
         if (ms > max_speed || (ms == max_speed && ms > 0.0 && mi < max_index)) { max_speed = ms; max_index = mi; }
         max_mach = fmax(max_mach, __shfl_down_sync(0xffffffffu, max_mach, o));
-        dtmin = fmin(dtmin, __shfl_down_sync(0xffffffffu, dtmin, o));
+        double od = __shfl_down_sync(0xffffffffu, dtmin, o);
+        u64 oi = __shfl_down_sync(0xffffffffu, dt_index, o);
+        if (od < dtmin || (od == dtmin && oi < dt_index)) { dtmin = od; dt_index = oi; }
         for (int q = 0; q < 5; ++q) cnt[q] += __shfl_down_sync(0xffffffffu, cnt[q], o);
     }
     if (lane != 0) return;
@@ -37,6 +39,7 @@ diag_finalize(int n_partials, const Partial* __restrict__ partials, double dt_ma
     out.max_index = max_index;
     out.max_mach = max_mach;
     out.dt = dtmin;
+    out.dt_index = dt_index;
     for (int q = 0; q < 5; ++q) out.counts[q] = cnt[q];
     res->red = out;
     double dt = fmin(fmin(dtmin, dt_max), dt_cap);

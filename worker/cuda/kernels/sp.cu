@@ -25,6 +25,25 @@ extern "C" __global__ void sp_count(int n, P p, Grid g, u32* __restrict__ cell,
     cell[i] = c;
 }
 
+// Largest h over the live particles (the cell edge is 2 h_max), when h
+// varies between particles.
+extern "C" __global__ void sp_hmax(int n, const u8* __restrict__ kind, const float* __restrict__ h,
+                                   u32* __restrict__ hmax_bits) {
+    __shared__ float s_max[32];
+    int i = blockIdx.x * blockDim.x + threadIdx.x;
+    float v = 0.0f;
+    for (; i < n; i += gridDim.x * blockDim.x)
+        if (kind[i] != T_DEAD) v = fmaxf(v, h[i]);
+    for (int o = 16; o > 0; o >>= 1) v = fmaxf(v, __shfl_down_sync(0xffffffffu, v, o));
+    if ((threadIdx.x & 31) == 0) s_max[threadIdx.x >> 5] = v;
+    __syncthreads();
+    if (threadIdx.x == 0) {
+        float m = 0.0f;
+        for (int w = 0; w < (int)(blockDim.x >> 5); ++w) m = fmaxf(m, s_max[w]);
+        atomicMax(hmax_bits, __float_as_uint(m));
+    }
+}
+
 // Exclusive prefix sum, first level: each block scans SCAN_ITEMS
 // consecutive values and writes its total to block_sums.
 #define SCAN_THREADS 1024

@@ -14,12 +14,13 @@ us_close_reduce(int n, P p, Phys ph, int closing, const DiagResult* __restrict__
     __shared__ double s_mach[RED_THREADS / 32];
     __shared__ double s_dt[RED_THREADS / 32];
     __shared__ u64 s_idx[RED_THREADS / 32];
+    __shared__ u64 s_dti[RED_THREADS / 32];
     __shared__ u64 s_cnt[5][RED_THREADS / 32];
     float half = closing ? (float)(0.5 * res->dt) : 0.0f;  // the previous step
     double g = (double)ph.g;
     double sum[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     double max_speed = 0.0, max_mach = 0.0, dtmin = __longlong_as_double(0x7ff0000000000000LL);
-    u64 max_index = 0;
+    u64 max_index = 0, dt_index = 0;
     u64 cnt[5] = {0, 0, 0, 0, 0};
     for (int i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x) {
         u8 k = p.kind[i];
@@ -56,7 +57,7 @@ us_close_reduce(int n, P p, Phys ph, int closing, const DiagResult* __restrict__
         if (amag > 0.0) dt = fmin(dt, (double)ph.force * sqrt(h / amag));
         double nu = (double)(ph.nu_lam + ph.cs_delta2 * p.shear[i]);
         if (nu > 0.0) dt = fmin(dt, (double)ph.viscous_c * h * h / nu);
-        dtmin = fmin(dtmin, dt);
+        if (dt < dtmin) { dtmin = dt; dt_index = (u64)i; }
     }
     // Warp, then block: fixed shapes, so the order of the sums is fixed.
     int lane = threadIdx.x & 31, warp = threadIdx.x >> 5;
@@ -66,13 +67,15 @@ us_close_reduce(int n, P p, Phys ph, int closing, const DiagResult* __restrict__
         u64 mi = __shfl_down_sync(0xffffffffu, max_index, o);
         if (ms > max_speed || (ms == max_speed && ms > 0.0 && mi < max_index)) { max_speed = ms; max_index = mi; }
         max_mach = fmax(max_mach, __shfl_down_sync(0xffffffffu, max_mach, o));
-        dtmin = fmin(dtmin, __shfl_down_sync(0xffffffffu, dtmin, o));
+        double od = __shfl_down_sync(0xffffffffu, dtmin, o);
+        u64 oi = __shfl_down_sync(0xffffffffu, dt_index, o);
+        if (od < dtmin || (od == dtmin && oi < dt_index)) { dtmin = od; dt_index = oi; }
         for (int q = 0; q < 5; ++q) cnt[q] += __shfl_down_sync(0xffffffffu, cnt[q], o);
     }
     if (lane == 0) {
         for (int q = 0; q < 8; ++q) s_sum[q][warp] = sum[q];
         s_max[warp] = max_speed; s_idx[warp] = max_index;
-        s_mach[warp] = max_mach; s_dt[warp] = dtmin;
+        s_mach[warp] = max_mach; s_dt[warp] = dtmin; s_dti[warp] = dt_index;
         for (int q = 0; q < 5; ++q) s_cnt[q][warp] = cnt[q];
     }
     __syncthreads();
@@ -81,12 +84,13 @@ us_close_reduce(int n, P p, Phys ph, int closing, const DiagResult* __restrict__
         for (int q = 0; q < 8; ++q) out.sum[q] = 0.0;
         out.max_speed = 0.0; out.max_index = 0; out.max_mach = 0.0;
         out.dt = __longlong_as_double(0x7ff0000000000000LL);
+        out.dt_index = 0;
         for (int q = 0; q < 5; ++q) out.counts[q] = 0;
         for (int w = 0; w < RED_THREADS / 32; ++w) {
             for (int q = 0; q < 8; ++q) out.sum[q] += s_sum[q][w];
             if (s_max[w] > out.max_speed) { out.max_speed = s_max[w]; out.max_index = s_idx[w]; }
             out.max_mach = fmax(out.max_mach, s_mach[w]);
-            out.dt = fmin(out.dt, s_dt[w]);
+            if (s_dt[w] < out.dt) { out.dt = s_dt[w]; out.dt_index = s_dti[w]; }
             for (int q = 0; q < 5; ++q) out.counts[q] += s_cnt[q][w];
         }
         partials[blockIdx.x] = out;

@@ -1,6 +1,6 @@
 //! Launch geometry and argument types shared by the stage wrappers.
 
-use cudarc::driver::{DeviceRepr, LaunchConfig};
+use cudarc::driver::LaunchConfig;
 
 /// Threads per block of the one-particle-per-thread kernels (matches
 /// `BLOCK` in common.cuh).
@@ -15,20 +15,3 @@ pub fn cover(n: usize) -> LaunchConfig {
         shared_mem_bytes: 0,
     }
 }
-
-/// The neighbour grid as the kernels see it (`struct Grid` in common.cuh).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GridArg {
-    pub ox: f32,
-    pub oy: f32,
-    pub oz: f32,
-    pub inv_cell: f32,
-    pub nx: i32,
-    pub ny: i32,
-    pub nz: i32,
-    pub n_cells: i32,
-}
-
-// SAFETY: plain-old-data with the C layout of `struct Grid`.
-unsafe impl DeviceRepr for GridArg {}

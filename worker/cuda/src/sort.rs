@@ -1,117 +1,242 @@
-//! SP on the device: counting sort of the particles by cell. Count per
-//! cell (with each particle's rank inside its cell), exclusive prefix sum
-//! of the counts (cell starts; cell ends are the next start), the order
-//! array (new position → old index), then each field is gathered through
-//! it into one scratch buffer that is swapped in.
+//! SP on the device: counting sort of the particles by cell, the same
+//! algorithm as aerosph_sph::grid::CellGrid::sort. Histogram per cell (with
+//! each particle's rank from the atomics), exclusive prefix sum of the
+//! counts (cell starts; a cell's end is the next start), the order array
+//! (new position → old index), each cell's few entries sorted so the order
+//! is the CPU's stable one, then every persistent field gathered through
+//! the order into a scratch array that is swapped in.
 
 use crate::device::Gpu;
 use crate::error::CudaError;
-use crate::launch::{GridArg, cover};
+use crate::launch::cover;
+use crate::params::GridArg;
+use crate::state::DeviceState;
 use cudarc::driver::{CudaSlice, LaunchConfig, PushKernelArg};
 
 /// Items one `scan_blocks` block handles (SCAN_ITEMS in sp.cu).
 const SCAN_ITEMS: usize = 4096;
 const SCAN_THREADS: u32 = 1024;
 
+/// Block sums of each level of a scan of up to `len` items; the last level
+/// has one entry.
+pub struct ScanLevels(pub Vec<CudaSlice<u32>>);
+
+impl ScanLevels {
+    pub fn new(gpu: &Gpu, len: usize) -> Result<Self, CudaError> {
+        let mut levels = Vec::new();
+        let mut l = len.max(1);
+        loop {
+            l = l.div_ceil(SCAN_ITEMS);
+            levels.push(
+                gpu.stream
+                    .alloc_zeros::<u32>(l)
+                    .map_err(CudaError::driver("allocate scan block sums"))?,
+            );
+            if l == 1 {
+                break;
+            }
+        }
+        Ok(ScanLevels(levels))
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.0.iter().map(|l| l.num_bytes()).sum()
+    }
+}
+
 pub struct CellSort {
     pub grid: GridArg,
-    /// Cell of each particle (before the reorder).
-    pub cell: CudaSlice<u32>,
-    pub rank: CudaSlice<u32>,
-    /// order[new] = old.
-    pub order: CudaSlice<u32>,
     /// Counts per cell, n_cells + 2 entries (the dead cell, and a zero so
     /// that the scan's last entry is the total).
     count: CudaSlice<u32>,
     /// Exclusive prefix sum of `count`: cell c holds sorted positions
-    /// cell_start[c] .. cell_start[c + 1].
+    /// cell_start[c] .. cell_start[c + 1]; cell_start[n_cells] is the
+    /// number of live particles.
     pub cell_start: CudaSlice<u32>,
-    /// Block sums of each scan level; the last has one entry.
-    levels: Vec<CudaSlice<u32>>,
+    cell_levels: ScanLevels,
+    /// For scans over the particles (dead flags).
+    pub particle_levels: ScanLevels,
+    capacity_cells: usize,
 }
 
 impl CellSort {
     pub fn new(gpu: &Gpu, n: usize, grid: GridArg) -> Result<Self, CudaError> {
-        let s = &gpu.stream;
+        let m = grid.n_cells as usize + 2;
         let alloc = |len: usize, what: &str| {
-            s.alloc_zeros::<u32>(len.max(1))
+            gpu.stream
+                .alloc_zeros::<u32>(len.max(1))
                 .map_err(CudaError::driver(format!("allocate {what}")))
         };
-        let m = grid.n_cells as usize + 2;
-        // One buffer of block sums per scan level, down to a single sum.
-        let mut levels = Vec::new();
-        let mut len = m;
-        loop {
-            len = len.div_ceil(SCAN_ITEMS);
-            levels.push(alloc(len, "scan block sums")?);
-            if len == 1 {
-                break;
-            }
-        }
         Ok(Self {
             grid,
-            cell: alloc(n, "cell index")?,
-            rank: alloc(n, "cell rank")?,
-            order: alloc(n, "sort order")?,
             count: alloc(m, "cell counts")?,
             cell_start: alloc(m, "cell starts")?,
-            levels,
+            cell_levels: ScanLevels::new(gpu, m)?,
+            particle_levels: ScanLevels::new(gpu, n)?,
+            capacity_cells: m,
         })
     }
 
-    /// Device bytes held, for the memory report.
-    pub fn bytes(&self) -> usize {
-        self.cell.num_bytes()
-            + self.rank.num_bytes()
-            + self.order.num_bytes()
-            + self.count.num_bytes()
-            + self.cell_start.num_bytes()
-            + self.levels.iter().map(|l| l.num_bytes()).sum::<usize>()
+    /// Takes a new grid; reallocates the cell arrays only when it has more
+    /// cells than any before.
+    pub fn set_grid(&mut self, gpu: &Gpu, grid: GridArg) -> Result<(), CudaError> {
+        let m = grid.n_cells as usize + 2;
+        if m > self.capacity_cells {
+            let alloc = |len: usize, what: &str| {
+                gpu.stream
+                    .alloc_zeros::<u32>(len)
+                    .map_err(CudaError::driver(format!("allocate {what}")))
+            };
+            self.count = alloc(m, "cell counts")?;
+            self.cell_start = alloc(m, "cell starts")?;
+            self.cell_levels = ScanLevels::new(gpu, m)?;
+            self.capacity_cells = m;
+        }
+        self.grid = grid;
+        Ok(())
     }
 
-    /// Count, scan and order: after this `order` and `cell_start` describe
-    /// the sorted state (the fields themselves are gathered by the caller).
-    pub fn build(
-        &mut self,
-        gpu: &Gpu,
-        n: usize,
-        x: &CudaSlice<f32>,
-        y: &CudaSlice<f32>,
-        z: &CudaSlice<f32>,
-        kind: &CudaSlice<u8>,
-    ) -> Result<(), CudaError> {
+    pub fn bytes(&self) -> usize {
+        self.count.num_bytes()
+            + self.cell_start.num_bytes()
+            + self.cell_levels.bytes()
+            + self.particle_levels.bytes()
+    }
+
+    /// The whole SP stage on `st`.
+    pub fn sort(&mut self, gpu: &Gpu, st: &mut DeviceState) -> Result<(), CudaError> {
         let s = &gpu.stream;
+        let n = st.n;
+        let ni = n as i32;
+        let m = self.grid.n_cells as usize + 2;
+        let n_cells = self.grid.n_cells;
+        let ptrs = st.ptrs(s);
         s.memset_zeros(&mut self.count)
             .map_err(CudaError::driver("clear cell counts"))?;
-        let ni = n as i32;
-        // SAFETY: argument list matches sp_count's signature; buffers hold n items.
+        // Scratch: cell = ax, rank = ay, order = az, dead flags = drho,
+        // gather buffer = du (all dead between US and HFC).
+        // SAFETY: argument list matches sp_count; every array holds n items.
         unsafe {
             s.launch_builder(gpu.func("sp_count")?)
                 .arg(&ni)
-                .arg(x)
-                .arg(y)
-                .arg(z)
-                .arg(kind)
+                .arg(&ptrs)
                 .arg(&self.grid)
-                .arg(&mut self.cell)
-                .arg(&mut self.rank)
+                .arg(&mut st.ax)
+                .arg(&mut st.ay)
+                .arg(&mut st.drho)
                 .arg(&mut self.count)
                 .launch(cover(n))
         }
         .map_err(CudaError::driver("launch sp_count"))?;
-        let m = self.grid.n_cells as usize + 2;
-        scan(gpu, &self.count, &mut self.cell_start, m, &mut self.levels)?;
+        scan(
+            gpu,
+            &self.count,
+            &mut self.cell_start,
+            m,
+            &mut self.cell_levels.0,
+        )?;
+        scan_in_place(gpu, &mut st.drho, n, &mut self.particle_levels.0)?;
         // SAFETY: argument list matches sp_order.
         unsafe {
             s.launch_builder(gpu.func("sp_order")?)
                 .arg(&ni)
-                .arg(&self.cell)
-                .arg(&self.rank)
+                .arg(&st.ax)
+                .arg(&st.ay)
+                .arg(&st.drho)
                 .arg(&self.cell_start)
-                .arg(&mut self.order)
+                .arg(&n_cells)
+                .arg(&mut st.az)
                 .launch(cover(n))
         }
         .map_err(CudaError::driver("launch sp_order"))?;
+        // SAFETY: argument list matches sp_stable_cells; one thread per live cell.
+        unsafe {
+            s.launch_builder(gpu.func("sp_stable_cells")?)
+                .arg(&n_cells)
+                .arg(&self.cell_start)
+                .arg(&mut st.az)
+                .launch(cover(n_cells as usize))
+        }
+        .map_err(CudaError::driver("launch sp_stable_cells"))?;
+        self.gather_all(gpu, st)
+    }
+
+    fn gather_all(&self, gpu: &Gpu, st: &mut DeviceState) -> Result<(), CudaError> {
+        let s = &gpu.stream;
+        let n = st.n;
+        let ni = n as i32;
+        let gather = gpu.func("gather_f32")?;
+        macro_rules! g {
+            ($field:expr) => {{
+                // SAFETY: argument list matches gather_f32; order, source and
+                // destination hold n items.
+                unsafe {
+                    s.launch_builder(gather)
+                        .arg(&ni)
+                        .arg(&st.az)
+                        .arg(&$field)
+                        .arg(&mut st.du)
+                        .launch(cover(n))
+                }
+                .map_err(CudaError::driver("launch gather_f32"))?;
+                std::mem::swap(&mut $field, &mut st.du);
+            }};
+        }
+        g!(st.x);
+        g!(st.y);
+        g!(st.z);
+        g!(st.vx);
+        g!(st.vy);
+        g!(st.vz);
+        g!(st.hx);
+        g!(st.hy);
+        g!(st.hz);
+        g!(st.rho);
+        g!(st.rho_half);
+        g!(st.u);
+        g!(st.u_half);
+        g!(st.mass);
+        g!(st.id);
+        g!(st.alpha);
+        g!(st.div_v);
+        g!(st.shear);
+        g!(st.vort);
+        g!(st.p_pert);
+        // Fixed particles without gas in reach keep their sound speed.
+        g!(st.sound);
+        if let Some(h) = st.h.as_mut() {
+            // SAFETY: as above.
+            unsafe {
+                s.launch_builder(gather)
+                    .arg(&ni)
+                    .arg(&st.az)
+                    .arg(&*h)
+                    .arg(&mut st.du)
+                    .launch(cover(n))
+            }
+            .map_err(CudaError::driver("launch gather_f32"))?;
+            std::mem::swap(h, &mut st.du);
+        }
+        // SAFETY: argument lists match gather_kind_flags / unpack_kind_flags.
+        unsafe {
+            s.launch_builder(gpu.func("gather_kind_flags")?)
+                .arg(&ni)
+                .arg(&st.az)
+                .arg(&st.kind)
+                .arg(&st.flags)
+                .arg(&mut st.du)
+                .launch(cover(n))
+        }
+        .map_err(CudaError::driver("launch gather_kind_flags"))?;
+        unsafe {
+            s.launch_builder(gpu.func("unpack_kind_flags")?)
+                .arg(&ni)
+                .arg(&st.du)
+                .arg(&mut st.kind)
+                .arg(&mut st.flags)
+                .launch(cover(n))
+        }
+        .map_err(CudaError::driver("launch unpack_kind_flags"))?;
         Ok(())
     }
 }
@@ -131,8 +256,7 @@ fn scan(
     let (sums, rest) = levels
         .split_first_mut()
         .ok_or_else(|| CudaError::Invalid("scan levels exhausted".into()))?;
-    // SAFETY: argument list matches scan_blocks; `sums` holds one entry
-    // per block.
+    // SAFETY: argument list matches scan_blocks; `sums` holds one entry per block.
     unsafe {
         s.launch_builder(gpu.func("scan_blocks")?)
             .arg(&li)
@@ -144,12 +268,42 @@ fn scan(
     .map_err(CudaError::driver("launch scan_blocks"))?;
     let blocks = len.div_ceil(SCAN_ITEMS);
     if blocks > 1 {
-        scan_in_place(gpu, sums, blocks, rest)?;
-        // SAFETY: argument list matches scan_add; `sums` has one entry per block.
+        scan_in_place_u32(gpu, sums, blocks, rest)?;
+        add_offsets(gpu, out, sums, len)?;
+    }
+    Ok(())
+}
+
+/// In-place exclusive scan of u32 values stored in an f32 array (the
+/// kernels see only bits).
+pub fn scan_in_place(
+    gpu: &Gpu,
+    data: &mut CudaSlice<f32>,
+    len: usize,
+    levels: &mut [CudaSlice<u32>],
+) -> Result<(), CudaError> {
+    let s = &gpu.stream;
+    let li = len as i32;
+    let (sums, rest) = levels
+        .split_first_mut()
+        .ok_or_else(|| CudaError::Invalid("scan levels exhausted".into()))?;
+    // SAFETY: argument list matches scan_blocks_inplace.
+    unsafe {
+        s.launch_builder(gpu.func("scan_blocks_inplace")?)
+            .arg(&li)
+            .arg(&mut *data)
+            .arg(&mut *sums)
+            .launch(scan_cfg(len))
+    }
+    .map_err(CudaError::driver("launch scan_blocks_inplace"))?;
+    let blocks = len.div_ceil(SCAN_ITEMS);
+    if blocks > 1 {
+        scan_in_place_u32(gpu, sums, blocks, rest)?;
+        // SAFETY: argument list matches scan_add.
         unsafe {
             s.launch_builder(gpu.func("scan_add")?)
                 .arg(&li)
-                .arg(out)
+                .arg(data)
                 .arg(&*sums)
                 .launch(cover(len))
         }
@@ -158,7 +312,7 @@ fn scan(
     Ok(())
 }
 
-fn scan_in_place(
+fn scan_in_place_u32(
     gpu: &Gpu,
     data: &mut CudaSlice<u32>,
     len: usize,
@@ -180,23 +334,35 @@ fn scan_in_place(
     .map_err(CudaError::driver("launch scan_blocks_inplace"))?;
     let blocks = len.div_ceil(SCAN_ITEMS);
     if blocks > 1 {
-        scan_in_place(gpu, sums, blocks, rest)?;
-        // SAFETY: argument list matches scan_add.
-        unsafe {
-            s.launch_builder(gpu.func("scan_add")?)
-                .arg(&li)
-                .arg(data)
-                .arg(&*sums)
-                .launch(cover(len))
-        }
-        .map_err(CudaError::driver("launch scan_add"))?;
+        scan_in_place_u32(gpu, sums, blocks, rest)?;
+        add_offsets(gpu, data, sums, len)?;
     }
+    Ok(())
+}
+
+fn add_offsets(
+    gpu: &Gpu,
+    data: &mut CudaSlice<u32>,
+    sums: &CudaSlice<u32>,
+    len: usize,
+) -> Result<(), CudaError> {
+    let li = len as i32;
+    // SAFETY: argument list matches scan_add; `sums` has one entry per block.
+    unsafe {
+        gpu.stream
+            .launch_builder(gpu.func("scan_add")?)
+            .arg(&li)
+            .arg(data)
+            .arg(sums)
+            .launch(cover(len))
+    }
+    .map_err(CudaError::driver("launch scan_add"))?;
     Ok(())
 }
 
 fn scan_cfg(len: usize) -> LaunchConfig {
     LaunchConfig {
-        grid_dim: (len.div_ceil(SCAN_ITEMS) as u32, 1, 1),
+        grid_dim: (len.div_ceil(SCAN_ITEMS).max(1) as u32, 1, 1),
         block_dim: (SCAN_THREADS, 1, 1),
         shared_mem_bytes: 0,
     }

@@ -125,3 +125,79 @@ fn ptx_cache_is_keyed_by_source() {
     assert_ne!(other.ptx, first.ptx);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The Rust mirrors of the kernels' by-value structs (src/params.rs) must
+/// have the sizes NVRTC gives the C structs, or every launch reads garbage.
+#[test]
+fn struct_layouts_match_nvrtc() {
+    if !compile::nvrtc_present() {
+        eprintln!("SKIPPED struct_layouts_match_nvrtc: no libnvrtc.so.13");
+        assert!(!nvrtc_required(), "libnvrtc.so.13 is required here");
+        return;
+    }
+    let probe = kernels::KernelSource {
+        name: "layout",
+        file: "layout.cu",
+        text: "extern \"C\" __global__ void sizes(int* out) {\n\
+               out[0] = sizeof(Grid); out[1] = sizeof(Phys); out[2] = sizeof(P);\n\
+               out[3] = sizeof(Partial); out[4] = sizeof(DiagResult);\n\
+               out[5] = (int)(unsigned long long)&(((Phys*)0)->g); out[6] = (int)(unsigned long long)&(((Phys*)0)->dmax);\n\
+               out[7] = (int)(unsigned long long)&(((DiagResult*)0)->dt);\n}\n",
+    };
+    let ptx = compile::compile_uncached(&probe, "compute_90").expect("layout probe compiles");
+    // Constants are stored as `mov.u32 %r, VALUE; st.global.u32 [%rd+OFF], %r;`
+    // (or immediates); collect the immediates in store order.
+    let mut values = Vec::new();
+    for line in ptx.lines() {
+        let l = line.trim();
+        if let Some(rest) = l.strip_prefix("st.global.u32") {
+            let v = rest
+                .rsplit(',')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .trim_end_matches(';');
+            values.push(v.to_string());
+        }
+    }
+    let movs: std::collections::HashMap<String, String> = ptx
+        .lines()
+        .filter_map(|l| {
+            let l = l
+                .trim()
+                .strip_prefix("mov.u32")?
+                .trim()
+                .trim_end_matches(';');
+            let (reg, val) = l.split_once(',')?;
+            Some((reg.trim().to_string(), val.trim().to_string()))
+        })
+        .collect();
+    let resolved: Vec<i64> = values
+        .iter()
+        .map(|v| {
+            movs.get(v)
+                .unwrap_or(v)
+                .parse::<i64>()
+                .expect("integer constant")
+        })
+        .collect();
+    use aerosph_cuda::params::*;
+    let expect = [
+        std::mem::size_of::<GridArg>() as i64,
+        std::mem::size_of::<PhysArg>() as i64,
+        std::mem::size_of::<StatePtrs>() as i64,
+        (PARTIAL_WORDS * 8) as i64,
+        (DIAG_WORDS * 8) as i64,
+        std::mem::offset_of!(PhysArg, g) as i64,
+        std::mem::offset_of!(PhysArg, dmax) as i64,
+        (18 * 8) as i64,
+    ];
+    let mut got = resolved.clone();
+    got.sort();
+    let mut want = expect.to_vec();
+    want.sort();
+    assert_eq!(
+        got, want,
+        "C sizes/offsets {resolved:?} vs Rust {expect:?}\n{ptx}"
+    );
+}

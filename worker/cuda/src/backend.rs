@@ -1,0 +1,516 @@
+//! `CudaBackend`: aerosph_sph's `Backend` on the device, stage for stage.
+//!
+//! Per step the host launches kernels and reads back only what the trait
+//! must return: US's report (176 bytes, one synchronisation per step), BC's
+//! count of inserts when there are inserts, and h_max when smoothing
+//! lengths differ between particles (the grid is sized from it). The step
+//! dt itself is computed, used and kept on the device.
+
+use crate::device::Gpu;
+use crate::error::CudaError;
+use crate::launch::{BLOCK, cover};
+use crate::params::{
+    DIAG_WORDS, DiagWords, GridArg, InsertArg, PARTIAL_WORDS, PhysArg, RED_BLOCKS, RED_THREADS,
+};
+use crate::sort::{CellSort, scan_in_place};
+use crate::state::DeviceState;
+use aerosph_sph::backend::{Backend, InflowInsert, UsReport};
+use aerosph_sph::config::SimConfig;
+use aerosph_sph::diagnostics::Diagnostics;
+use aerosph_sph::error::SolverError;
+use aerosph_sph::grid::CellGrid;
+use aerosph_sph::kernel::SUPPORT;
+use aerosph_sph::state::{DEAD, State, TypeCounts};
+use cudarc::driver::{CudaEvent, CudaSlice, LaunchConfig, PushKernelArg, sys};
+use std::path::Path;
+
+impl From<CudaError> for SolverError {
+    fn from(e: CudaError) -> Self {
+        SolverError::Backend {
+            backend: "cuda".into(),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// Device time per stage, summed over the steps profiled (CUDA events).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageMs {
+    pub bc: f64,
+    pub sp: f64,
+    pub dc: f64,
+    pub hfc: f64,
+    pub us: f64,
+    pub steps: u64,
+}
+
+struct Profiler {
+    /// Start of bc, sp, dc, hfc, us, and the end of us.
+    marks: Vec<CudaEvent>,
+    totals: StageMs,
+}
+
+/// Everything that exists between `upload` and the next `upload`.
+struct Run {
+    config: SimConfig,
+    st: DeviceState,
+    sort: CellSort,
+    phys: PhysArg,
+    res: CudaSlice<u64>,
+    partials: CudaSlice<u64>,
+    inserts: Option<CudaSlice<InsertArg>>,
+    hmax_bits: CudaSlice<u32>,
+    closing: bool,
+    cpu_grid: CellGrid,
+}
+
+pub struct CudaBackend {
+    gpu: Gpu,
+    run: Option<Run>,
+    profiler: Option<Profiler>,
+}
+
+impl std::fmt::Debug for CudaBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CudaBackend")
+            .field("device", &self.gpu.info)
+            .finish()
+    }
+}
+
+impl CudaBackend {
+    /// Opens device 0 and prepares the kernels (PTX from `cache_dir`, or
+    /// the default cache, compiled on a miss).
+    pub fn new(cache_dir: Option<&Path>) -> Result<Self, CudaError> {
+        Ok(CudaBackend {
+            gpu: Gpu::open(cache_dir)?,
+            run: None,
+            profiler: None,
+        })
+    }
+
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+
+    /// Device bytes held for the uploaded state (state arrays, cell
+    /// arrays, reductions).
+    pub fn device_bytes(&self) -> usize {
+        self.run.as_ref().map_or(0, |r| {
+            r.st.bytes()
+                + r.sort.bytes()
+                + r.res.num_bytes()
+                + r.partials.num_bytes()
+                + r.inserts.as_ref().map_or(0, |i| i.num_bytes())
+        })
+    }
+
+    /// Starts timing every stage with CUDA events (adds no host sync: the
+    /// events are read when US synchronises anyway).
+    pub fn enable_profiling(&mut self) -> Result<(), CudaError> {
+        let mut marks = Vec::new();
+        for _ in 0..6 {
+            marks.push(
+                self.gpu
+                    .ctx
+                    .new_event(Some(sys::CUevent_flags::CU_EVENT_DEFAULT))
+                    .map_err(CudaError::driver("create timing event"))?,
+            );
+        }
+        self.profiler = Some(Profiler {
+            marks,
+            totals: StageMs::default(),
+        });
+        Ok(())
+    }
+
+    /// Stage times so far; resets the totals.
+    pub fn take_stage_ms(&mut self) -> StageMs {
+        match &mut self.profiler {
+            Some(p) => std::mem::take(&mut p.totals),
+            None => StageMs::default(),
+        }
+    }
+
+    fn mark(&self, k: usize) -> Result<(), CudaError> {
+        if let Some(p) = &self.profiler {
+            p.marks[k]
+                .record(&self.gpu.stream)
+                .map_err(CudaError::driver("record timing event"))?;
+        }
+        Ok(())
+    }
+
+    fn read_result(&self, run: &Run) -> Result<DiagWords, CudaError> {
+        let v = self
+            .gpu
+            .stream
+            .clone_dtoh(&run.res)
+            .map_err(CudaError::driver("read back US diagnostics"))?;
+        let mut w = [0u64; DIAG_WORDS];
+        w.copy_from_slice(&v[..DIAG_WORDS]);
+        Ok(DiagWords(w))
+    }
+}
+
+fn live_h_max(st: &State) -> f32 {
+    st.h.iter()
+        .zip(&st.kind)
+        .filter(|(_, k)| **k != DEAD)
+        .fold(0.0f32, |m, (h, _)| m.max(*h))
+}
+
+impl Backend for CudaBackend {
+    fn name(&self) -> &str {
+        "cuda"
+    }
+
+    fn upload(&mut self, state: &State, config: &SimConfig) -> Result<(), SolverError> {
+        config.validate()?;
+        state.validate()?;
+        // Free the previous run's memory before allocating the new one.
+        self.run = None;
+        let gpu = &self.gpu;
+        let st = DeviceState::upload(gpu, state)?;
+        let phys = PhysArg::from_config(config, st.h_const);
+        let mut cpu_grid = CellGrid::default();
+        cpu_grid.configure(&config.domain, SUPPORT * live_h_max(state))?;
+        let sort = CellSort::new(gpu, st.n, GridArg::from_cell_grid(&cpu_grid))?;
+        let s = &gpu.stream;
+        let alloc = |len: usize, what: &str| {
+            s.alloc_zeros::<u64>(len)
+                .map_err(CudaError::driver(format!("allocate {what}")))
+        };
+        let res = alloc(DIAG_WORDS, "diagnostics")?;
+        let partials = alloc(RED_BLOCKS * PARTIAL_WORDS, "reduction partials")?;
+        let hmax_bits = s
+            .alloc_zeros::<u32>(1)
+            .map_err(CudaError::driver("allocate h_max"))?;
+        self.run = Some(Run {
+            config: config.clone(),
+            st,
+            sort,
+            phys,
+            res,
+            partials,
+            inserts: None,
+            hmax_bits,
+            closing: false,
+            cpu_grid,
+        });
+        Ok(())
+    }
+
+    fn download(&mut self, state: &mut State) -> Result<(), SolverError> {
+        let run = self
+            .run
+            .as_ref()
+            .ok_or_else(|| CudaError::Invalid("download before upload".into()))?;
+        let reference = |z: f32| match &run.config.physics.reference {
+            Some(a) => a.pressure(z as f64),
+            None => 0.0,
+        };
+        run.st.download(&self.gpu, state, reference)?;
+        Ok(())
+    }
+
+    fn bc(&mut self, inserts: &[InflowInsert]) -> Result<usize, SolverError> {
+        self.mark(0)?;
+        if inserts.is_empty() {
+            return Ok(0);
+        }
+        let gpu = &self.gpu;
+        let run = self
+            .run
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("bc before upload".into()))?;
+        if run.st.h.is_none()
+            && inserts
+                .iter()
+                .any(|q| q.h.to_bits() != run.st.h_const.to_bits())
+        {
+            run.st.materialise_h(gpu)?;
+            run.phys.h_const = 0.0;
+        }
+        let host: Vec<InsertArg> = inserts
+            .iter()
+            .map(|q| InsertArg {
+                pos: q.pos,
+                vel: q.vel,
+                rho: q.rho,
+                u: q.u,
+                mass: q.mass,
+                h: q.h,
+            })
+            .collect();
+        let s = &gpu.stream;
+        let need = host.len();
+        let fits = run.inserts.as_ref().is_some_and(|b| b.len() >= need);
+        if !fits {
+            run.inserts = Some(
+                s.alloc_zeros::<InsertArg>(need.next_power_of_two())
+                    .map_err(CudaError::driver("allocate inserts"))?,
+            );
+        }
+        let buf = run
+            .inserts
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("insert buffer missing".into()))?;
+        s.memcpy_htod(&host, &mut buf.slice_mut(0..need))
+            .map_err(CudaError::driver("upload inserts"))?;
+        let n = run.st.n;
+        let ni = n as i32;
+        let k = need as i32;
+        // Dead flags and their prefix sum live in `du` (dead until HFC).
+        // SAFETY: argument lists match bc.cu's kernels; arrays hold n items.
+        unsafe {
+            s.launch_builder(gpu.func("bc_flag_dead")?)
+                .arg(&ni)
+                .arg(&run.st.kind)
+                .arg(&mut run.st.du)
+                .launch(cover(n))
+        }
+        .map_err(CudaError::driver("launch bc_flag_dead"))?;
+        scan_in_place(gpu, &mut run.st.du, n, &mut run.sort.particle_levels.0)?;
+        unsafe {
+            s.launch_builder(gpu.func("bc_created")?)
+                .arg(&ni)
+                .arg(&run.st.kind)
+                .arg(&run.st.du)
+                .arg(&k)
+                .arg(&mut run.res)
+                .launch(LaunchConfig {
+                    grid_dim: (1, 1, 1),
+                    block_dim: (32, 1, 1),
+                    shared_mem_bytes: 0,
+                })
+        }
+        .map_err(CudaError::driver("launch bc_created"))?;
+        let ptrs = run.st.ptrs(s);
+        unsafe {
+            s.launch_builder(gpu.func("bc_insert")?)
+                .arg(&ni)
+                .arg(&ptrs)
+                .arg(&run.st.du)
+                .arg(&*buf)
+                .arg(&k)
+                .launch(cover(n))
+        }
+        .map_err(CudaError::driver("launch bc_insert"))?;
+        let run = self
+            .run
+            .as_ref()
+            .ok_or_else(|| CudaError::Invalid("bc before upload".into()))?;
+        let words = self.read_result(run)?;
+        Ok(words.created() as usize)
+    }
+
+    fn sp(&mut self) -> Result<(), SolverError> {
+        self.mark(1)?;
+        let gpu = &self.gpu;
+        let run = self
+            .run
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("sp before upload".into()))?;
+        let n = run.st.n;
+        let h_max = match &run.st.h {
+            Some(h) => {
+                let s = &gpu.stream;
+                s.memset_zeros(&mut run.hmax_bits)
+                    .map_err(CudaError::driver("clear h_max"))?;
+                let ni = n as i32;
+                let blocks = (n.div_ceil(BLOCK as usize)).clamp(1, RED_BLOCKS) as u32;
+                // SAFETY: argument list matches sp_hmax.
+                unsafe {
+                    s.launch_builder(gpu.func("sp_hmax")?)
+                        .arg(&ni)
+                        .arg(&run.st.kind)
+                        .arg(h)
+                        .arg(&mut run.hmax_bits)
+                        .launch(LaunchConfig {
+                            grid_dim: (blocks, 1, 1),
+                            block_dim: (BLOCK, 1, 1),
+                            shared_mem_bytes: 0,
+                        })
+                }
+                .map_err(CudaError::driver("launch sp_hmax"))?;
+                let v = s
+                    .clone_dtoh(&run.hmax_bits)
+                    .map_err(CudaError::driver("read back h_max"))?;
+                f32::from_bits(v[0])
+            }
+            None => run.st.h_const,
+        };
+        run.cpu_grid
+            .configure(&run.config.domain, SUPPORT * h_max)?;
+        let grid = GridArg::from_cell_grid(&run.cpu_grid);
+        if grid != run.sort.grid {
+            run.sort.set_grid(gpu, grid)?;
+        }
+        run.sort.sort(gpu, &mut run.st)?;
+        Ok(())
+    }
+
+    fn dc(&mut self) -> Result<(), SolverError> {
+        self.mark(2)?;
+        let gpu = &self.gpu;
+        let run = self
+            .run
+            .as_ref()
+            .ok_or_else(|| CudaError::Invalid("dc before upload".into()))?;
+        let s = &gpu.stream;
+        let n = run.st.n;
+        let ni = n as i32;
+        let ptrs = run.st.ptrs(s);
+        for name in ["dc_eos", "dc_walls"] {
+            // SAFETY: argument list matches dc.cu's kernels.
+            unsafe {
+                s.launch_builder(gpu.func(name)?)
+                    .arg(&ni)
+                    .arg(&ptrs)
+                    .arg(&run.sort.grid)
+                    .arg(&run.phys)
+                    .arg(&run.sort.cell_start)
+                    .launch(cover(n))
+            }
+            .map_err(CudaError::driver(format!("launch {name}")))?;
+        }
+        Ok(())
+    }
+
+    fn hfc(&mut self) -> Result<(), SolverError> {
+        self.mark(3)?;
+        let gpu = &self.gpu;
+        let run = self
+            .run
+            .as_ref()
+            .ok_or_else(|| CudaError::Invalid("hfc before upload".into()))?;
+        let s = &gpu.stream;
+        let n = run.st.n;
+        let ni = n as i32;
+        let ptrs = run.st.ptrs(s);
+        let cfg = LaunchConfig {
+            grid_dim: ((n as u32).div_ceil(128).max(1), 1, 1),
+            block_dim: (128, 1, 1),
+            shared_mem_bytes: 0,
+        };
+        // SAFETY: argument list matches hfc_rates.
+        unsafe {
+            s.launch_builder(gpu.func("hfc_rates")?)
+                .arg(&ni)
+                .arg(&ptrs)
+                .arg(&run.sort.grid)
+                .arg(&run.phys)
+                .arg(&run.sort.cell_start)
+                .launch(cfg)
+        }
+        .map_err(CudaError::driver("launch hfc_rates"))?;
+        Ok(())
+    }
+
+    fn us(&mut self, dt_cap: f64) -> Result<UsReport, SolverError> {
+        self.mark(4)?;
+        let gpu = &self.gpu;
+        let run = self
+            .run
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("us before upload".into()))?;
+        let s = &gpu.stream;
+        let n = run.st.n;
+        let ni = n as i32;
+        let ptrs = run.st.ptrs(s);
+        let closing = run.closing as i32;
+        let blocks = n.div_ceil(RED_THREADS as usize).clamp(1, RED_BLOCKS);
+        let nb = blocks as i32;
+        // SAFETY: argument lists match us.cu / diag.cu; `partials` holds
+        // RED_BLOCKS partials, `res` one DiagResult.
+        unsafe {
+            s.launch_builder(gpu.func("us_close_reduce")?)
+                .arg(&ni)
+                .arg(&ptrs)
+                .arg(&run.phys)
+                .arg(&closing)
+                .arg(&run.res)
+                .arg(&mut run.partials)
+                .launch(LaunchConfig {
+                    grid_dim: (blocks as u32, 1, 1),
+                    block_dim: (RED_THREADS, 1, 1),
+                    shared_mem_bytes: 0,
+                })
+        }
+        .map_err(CudaError::driver("launch us_close_reduce"))?;
+        let dt_max = run.config.time.dt_max_s;
+        unsafe {
+            s.launch_builder(gpu.func("diag_finalize")?)
+                .arg(&nb)
+                .arg(&run.partials)
+                .arg(&dt_max)
+                .arg(&dt_cap)
+                .arg(&mut run.res)
+                .launch(LaunchConfig {
+                    grid_dim: (1, 1, 1),
+                    block_dim: (32, 1, 1),
+                    shared_mem_bytes: 0,
+                })
+        }
+        .map_err(CudaError::driver("launch diag_finalize"))?;
+        unsafe {
+            s.launch_builder(gpu.func("us_open")?)
+                .arg(&ni)
+                .arg(&ptrs)
+                .arg(&run.phys)
+                .arg(&mut run.res)
+                .launch(cover(n))
+        }
+        .map_err(CudaError::driver("launch us_open"))?;
+        run.closing = true;
+        self.mark(5)?;
+        let run = self
+            .run
+            .as_ref()
+            .ok_or_else(|| CudaError::Invalid("us before upload".into()))?;
+        let w = self.read_result(run)?;
+        if let Some(p) = &mut self.profiler {
+            let e = |a: usize, b: usize| -> Result<f64, CudaError> {
+                Ok(p.marks[a]
+                    .elapsed_ms(&p.marks[b])
+                    .map_err(CudaError::driver("read timing event"))? as f64)
+            };
+            let (bc, sp, dc, hfc, us) = (e(0, 1)?, e(1, 2)?, e(2, 3)?, e(3, 4)?, e(4, 5)?);
+            p.totals.bc += bc;
+            p.totals.sp += sp;
+            p.totals.dc += dc;
+            p.totals.hfc += hfc;
+            p.totals.us += us;
+            p.totals.steps += 1;
+        }
+        let sums = w.sums();
+        let c = w.counts();
+        let diag = Diagnostics {
+            mass: sums[0],
+            gas_mass: sums[1],
+            momentum: [sums[2], sums[3], sums[4]],
+            kinetic_energy: sums[5],
+            internal_energy: sums[6],
+            potential_energy: sums[7],
+            total_energy: sums[5] + sums[6] + sums[7],
+            max_speed: w.max_speed(),
+            max_mach: w.max_mach(),
+            max_speed_index: w.max_index() as usize,
+            counts: TypeCounts {
+                gas: c[0],
+                fixed: c[1],
+                inflow: c[2],
+                outflow: c[3],
+                dead: c[4],
+            },
+        };
+        let nf = w.non_finite();
+        Ok(UsReport {
+            diag,
+            dt: w.dt(),
+            dt_limiter: w.dt_index() as usize,
+            non_finite: (nf != u32::MAX).then_some(nf as usize),
+        })
+    }
+}
