@@ -64,7 +64,6 @@ impl Builder {
 /// Ear-clipping triangulation of a simple polygon given counter-clockwise
 /// (indices into `pts`). Collinear vertices are kept and never become the
 /// tip of a zero-area ear.
-#[allow(dead_code)] // used by the stadium profiles
 pub fn triangulate(pts: &[[f64; 2]]) -> Vec<[usize; 3]> {
     let mut idx: Vec<usize> = (0..pts.len()).collect();
     let mut out = Vec::with_capacity(pts.len().saturating_sub(2));

@@ -3,5 +3,7 @@
 
 mod builder;
 mod shapes;
+mod stadium;
 
 pub use shapes::{cube, cuboid, hollow_box, plate, sphere, torus};
+pub use stadium::stadium;
