@@ -6,12 +6,10 @@
 //! opens a fresh one per snapshot segment (`snapshots/NNNNNN.mcap`), so each
 //! segment carries its own schemas, channels and metadata and opens alone.
 
-mod grid;
 mod pointcloud;
 mod records;
 mod writer;
 
-pub use grid::{SOLID_FIELD, slice_to_grid};
 pub use pointcloud::{PointCloudBuilder, PointFields, decode_point_cloud};
 pub use records::{ProgressRecord, RunMetadata, TypeCounts};
 pub use writer::{McapWriteError, RunWriter, SegmentWriter};

@@ -121,14 +121,9 @@ impl<W: Write + Seek> RunWriter<W> {
         self.write(ch, sim_time_s, &data)
     }
 
-    /// Appends a field slice as `/slices/<slice name>` at its simulated time.
-    pub fn write_slice(&mut self, slice: &aerosph_fields::Grid) -> Result<(), McapWriteError> {
-        let grid = super::grid::slice_to_grid(slice, sim_time_ns(slice.sim_time_s));
-        self.write_grid(&slice.name, &grid, slice.sim_time_s)
-    }
-
     /// Appends one `/probes` message: any JSON value, normally
-    /// `{"sim_time_s", "probes": [aerosph_fields::ProbeSample, ...]}`.
+    /// `{"sim_time_s", "probes": [aerosph_fields::ProbeSample, ...]}`
+    /// (see `crate::products::ProbesMessage`).
     pub fn write_probes<T: Serialize>(
         &mut self,
         probes: &T,

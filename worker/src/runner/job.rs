@@ -6,7 +6,9 @@
 //! reports the outcome: complete, fail, release (shutdown) or nothing (lease
 //! lost or cancelled, when the server no longer accepts this lease).
 
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use aerosph_api::{ClaimResponse, Progress};
@@ -86,7 +88,6 @@ impl JobError {
 }
 
 /// The artifact name of snapshot segment `index`.
-#[allow(dead_code)]
 pub fn segment_name(index: u32) -> String {
     format!("snapshots/{index:06}.mcap")
 }
@@ -137,12 +138,14 @@ pub async fn run(ctx: &Context, claim: ClaimResponse, shutdown: &CancellationTok
     settle(ctx, &claim, &stop, executed).await
 }
 
+/// Artifact names already stored on the server during this attempt.
+type Uploaded = Arc<Mutex<HashSet<String>>>;
+
 /// What the solver part produced.
 struct Executed {
     job_dir: PathBuf,
     result: Result<serde_json::Value, JobError>,
-    /// Segments not uploaded while running (upload failures), to retry at the end.
-    pending: Vec<Artifact>,
+    uploaded: Uploaded,
 }
 
 async fn execute(
@@ -154,10 +157,11 @@ async fn execute(
 ) -> Executed {
     let job = &claim.job;
     let job_dir = ctx.work_dir.join("jobs").join(job.id.to_string());
+    let uploaded = Uploaded::default();
     let fail = |e: JobError| Executed {
         job_dir: job_dir.clone(),
         result: Err(e),
-        pending: Vec::new(),
+        uploaded: uploaded.clone(),
     };
     let Some(backend) = ctx.caps.backend_for(job.scenario.backend) else {
         return fail(JobError::permanent(format!(
@@ -219,12 +223,13 @@ async fn execute(
     };
 
     let (segment_tx, segment_rx) = mpsc::unbounded_channel::<Artifact>();
-    let uploader = tokio::spawn(upload_segments(
+    let uploader = tokio::spawn(upload_while_running(
         ctx.client.clone(),
         job.id,
         claim.lease_token.clone(),
         segment_rx,
         stop.clone(),
+        uploaded.clone(),
     ));
 
     let input = solve::SolveInput {
@@ -232,6 +237,7 @@ async fn execute(
         backend,
         metadata,
         job_dir: job_dir.clone(),
+        cache_dir: ctx.work_dir.join("ptx-cache"),
         stop: stop.clone(),
         progress: progress_tx,
         log: log_tx,
@@ -241,24 +247,26 @@ async fn execute(
         Ok(r) => r,
         Err(e) => Err(JobError::permanent(format!("the solver thread died: {e}"))),
     };
-    let pending = uploader.await.unwrap_or_default();
+    if let Err(e) = uploader.await {
+        warn!(job = %job.id, error = %e, "the uploader task ended abnormally");
+    }
     Executed {
         job_dir,
         result,
-        pending,
+        uploaded,
     }
 }
 
-/// Uploads segments as the solver finishes them. Returns those that could
-/// not be uploaded (to try again at the end).
-async fn upload_segments(
+/// Uploads segments and product files as the solver finishes them; what
+/// fails here is uploaded again at the end (it is not in `uploaded`).
+async fn upload_while_running(
     client: ServerClient,
     job_id: Uuid,
     lease: String,
     mut rx: mpsc::UnboundedReceiver<Artifact>,
     stop: StopFlag,
-) -> Vec<Artifact> {
-    let mut pending = Vec::new();
+    uploaded: Uploaded,
+) {
     while let Some(a) = rx.recv().await {
         if matches!(
             stop.reason(),
@@ -267,17 +275,22 @@ async fn upload_segments(
             continue;
         }
         match upload_retrying(&client, job_id, &lease, &a).await {
-            Ok(()) => {}
+            Ok(()) => {
+                lock(&uploaded).insert(a.name);
+            }
             Err(e) if e.is_lease_lost() => {
                 stop.stop(StopReason::LeaseLost);
             }
             Err(e) => {
                 warn!(job = %job_id, artifact = %a.name, error = %e, "upload failed; will retry at the end");
-                pending.push(a);
             }
         }
     }
-    pending
+}
+
+fn lock(u: &Uploaded) -> std::sync::MutexGuard<'_, HashSet<String>> {
+    // A panic while holding the lock cannot leave the set inconsistent.
+    u.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 const ATTEMPTS: u32 = 5;
@@ -399,32 +412,31 @@ async fn report_failure(
     }
 }
 
-/// Uploads the segments that failed earlier, then every other file of the
-/// job directory (result.mcap, images, …), `summary.json` last.
+/// Uploads every finished file of the job directory not yet on the server
+/// (result.mcap, images, segments whose upload failed earlier…),
+/// `summary.json` last.
 async fn upload_rest(
     client: &ServerClient,
     job_id: Uuid,
     lease: &str,
     executed: &Executed,
 ) -> Result<(), ClientError> {
-    for a in &executed.pending {
-        upload_retrying(client, job_id, lease, a).await?;
-    }
-    let mut files = final_artifacts(&executed.job_dir).map_err(|e| ClientError::Io {
+    let mut files = finished_files(&executed.job_dir).map_err(|e| ClientError::Io {
         what: format!("listing {}", executed.job_dir.display()),
         source: e,
     })?;
+    files.retain(|a| !lock(&executed.uploaded).contains(&a.name));
     files.sort_by_key(|a| (a.name == "summary.json", a.name.clone()));
     for a in &files {
         upload_retrying(client, job_id, lease, a).await?;
+        lock(&executed.uploaded).insert(a.name.clone());
     }
     Ok(())
 }
 
-/// Files of the job directory that are uploaded at the end: everything but
-/// the snapshot segments (uploaded as they were written) and hidden files
-/// (work in progress).
-fn final_artifacts(job_dir: &Path) -> std::io::Result<Vec<Artifact>> {
+/// Files of the job directory under their artifact names; hidden files are
+/// work in progress and never uploaded.
+fn finished_files(job_dir: &Path) -> std::io::Result<Vec<Artifact>> {
     let mut out = Vec::new();
     if !job_dir.exists() {
         return Ok(out);
@@ -442,9 +454,7 @@ fn final_artifacts(job_dir: &Path) -> std::io::Result<Vec<Artifact>> {
             let rel = format!("{prefix}{name}");
             let ty = entry.file_type()?;
             if ty.is_dir() {
-                if rel != "snapshots" {
-                    stack.push((entry.path(), format!("{rel}/")));
-                }
+                stack.push((entry.path(), format!("{rel}/")));
             } else if ty.is_file() && aerosph_api::validate_artifact_name(&rel).is_ok() {
                 out.push(Artifact {
                     name: rel,
@@ -476,7 +486,7 @@ mod tests {
     }
 
     #[test]
-    fn final_artifacts_skip_segments_and_hidden_files() {
+    fn finished_files_are_named_as_artifacts_without_hidden_ones() {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         std::fs::create_dir_all(d.join("snapshots")).unwrap();
@@ -486,12 +496,20 @@ mod tests {
         std::fs::write(d.join(".result.mcap.part"), b"x").unwrap();
         std::fs::write(d.join("summary.json"), b"{}").unwrap();
         std::fs::write(d.join("slices/z002m.png"), b"x").unwrap();
-        let mut names: Vec<_> = final_artifacts(d)
+        let mut names: Vec<_> = finished_files(d)
             .unwrap()
             .into_iter()
             .map(|a| a.name)
             .collect();
         names.sort();
-        assert_eq!(names, ["result.mcap", "slices/z002m.png", "summary.json"]);
+        assert_eq!(
+            names,
+            [
+                "result.mcap",
+                "slices/z002m.png",
+                "snapshots/000000.mcap",
+                "summary.json"
+            ]
+        );
     }
 }

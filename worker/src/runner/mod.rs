@@ -5,6 +5,8 @@
 //! server (`--workers N`): both call [`run_worker`]. Workers hold no
 //! database connection; everything goes through [`crate::client`].
 
+mod bridge;
+mod cloud;
 pub mod device;
 mod heartbeat;
 mod job;

@@ -1,21 +1,32 @@
-//! The solver run of one job on a blocking thread.
+//! The solver run of one job, on a blocking thread: build the wind case,
+//! pick the backend, run to the scenario's duration with the [`Bridge`] as
+//! observer, write the last snapshot, close `result.mcap`, and write
+//! `summary.json`.
 
 use std::path::PathBuf;
 
 use aerosph_api::{Backend, Progress};
+use aerosph_fields::FrameTransform;
+use aerosph_fields::slice::Axis;
+use aerosph_sph::observer::Snapshot;
+use aerosph_sph::{Simulation, SolverError};
 use tokio::sync::{mpsc, watch};
+use tracing::info;
 
+use super::bridge::{Bridge, BridgeSetup};
 use super::job::{Artifact, JobError};
 use super::stop::StopFlag;
 use crate::mcap::RunMetadata;
-use crate::setup::Prepared;
+use crate::products::{Products, ProductsConfig};
+use crate::setup::{Prepared, wind};
 
-#[allow(dead_code)] // read once the solver is wired in (next commit)
 pub struct SolveInput {
     pub prepared: Prepared,
     pub backend: Backend,
     pub metadata: RunMetadata,
     pub job_dir: PathBuf,
+    /// Compiled-kernel cache of the CUDA backend.
+    pub cache_dir: PathBuf,
     pub stop: StopFlag,
     pub progress: watch::Sender<Progress>,
     pub log: mpsc::UnboundedSender<String>,
@@ -26,9 +37,164 @@ pub fn solver_version() -> String {
     concat!("aerosph-sph ", env!("CARGO_PKG_VERSION")).to_string()
 }
 
-/// Interim until aerosph-sph's wind case lands: says so instead of pretending.
-pub fn run(_input: SolveInput) -> Result<serde_json::Value, JobError> {
-    Err(JobError::permanent(
-        "this worker build has no SPH wind case yet (aerosph-sph wind::build missing)",
+/// The yaw of the wind frame in the model frame, for the field products.
+pub fn frame_transform(prepared: &Prepared) -> FrameTransform {
+    let d = prepared.frame.downwind_model();
+    FrameTransform {
+        yaw_rad: d[1].atan2(d[0]),
+        origin_m: [0.0; 3],
+    }
+}
+
+fn solver_error(e: SolverError) -> JobError {
+    JobError::permanent(format!("solver: {e}"))
+}
+
+fn make_backend(
+    backend: Backend,
+    cache_dir: &std::path::Path,
+) -> Result<Box<dyn aerosph_sph::Backend>, JobError> {
+    match backend {
+        Backend::Cuda => {
+            let b = aerosph_cuda::CudaBackend::new(Some(cache_dir))
+                .map_err(|e| JobError::transient(format!("opening the CUDA backend: {e}")))?;
+            Ok(Box::new(b))
+        }
+        Backend::Cpu | Backend::Auto => Ok(Box::new(aerosph_sph::CpuBackend::new())),
+    }
+}
+
+/// Runs the job's simulation. The returned JSON is `summary.json`.
+pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
+    let SolveInput {
+        prepared,
+        backend,
+        metadata,
+        job_dir,
+        cache_dir,
+        stop,
+        progress,
+        log,
+        segments,
+    } = input;
+    let spec = &prepared.spec;
+    let mut sim: Simulation = wind::build(&prepared).map_err(solver_error)?;
+    sim.snapshot_interval = Some(spec.snapshot_interval_s);
+    let particles = sim.state.len();
+    progress.send_modify(|p| {
+        p.particles = particles as u64;
+        p.message = Some(format!("starting the {backend} backend"));
+    });
+    let mut be = make_backend(backend, &cache_dir)?;
+
+    let frame = frame_transform(&prepared);
+    let products = Products::new(ProductsConfig::new(
+        job_dir.clone(),
+        prepared.spacing_m(),
+        prepared.ground_z_m,
+        frame,
+        spec.slice_heights_m.clone(),
+        spec.vertical_slices
+            .iter()
+            .map(|v| {
+                let axis = match v.axis {
+                    aerosph_api::SliceAxis::X => Axis::X,
+                    aerosph_api::SliceAxis::Y => Axis::Y,
+                };
+                (axis, v.offset_m)
+            })
+            .collect(),
+        spec.probes
+            .iter()
+            .map(|p| aerosph_fields::Probe {
+                name: p.name.clone(),
+                position_m: p.position_m,
+            })
+            .collect(),
+        spec.wind_speed_m_s,
+        spec.duration_s,
+        spec.point_cloud_stride as usize,
     ))
+    .map_err(|e| JobError::permanent(format!("field products: {e}")))?;
+
+    let mut bridge = Bridge::new(BridgeSetup {
+        stop: stop.clone(),
+        progress,
+        segments,
+        log,
+        metadata: metadata.clone(),
+        job_dir: job_dir.clone(),
+        products,
+        frame,
+        point_cloud_stride: spec.point_cloud_stride as usize,
+        duration_s: spec.duration_s,
+        snapshot_interval_s: spec.snapshot_interval_s,
+    })
+    .map_err(|e| JobError::permanent(format!("creating result.mcap: {e}")))?;
+
+    // The initial state is snapshot 0: what the run starts from.
+    bridge.snapshot(&Snapshot {
+        step: sim.step,
+        time: sim.time,
+        state: &sim.state,
+        config: &sim.config,
+    });
+    info!(particles, backend = %backend, "solver starting");
+    let outcome = sim.run(be.as_mut(), spec.duration_s, &mut bridge);
+
+    // A last snapshot at the end, unless the interval just wrote one; also
+    // after an early stop, so shutdown hands over the latest state.
+    let eps = 1e-9 * spec.duration_s.max(1.0);
+    if bridge.error.is_none() && bridge.last_snapshot_t.is_none_or(|t| t < sim.time - eps) {
+        bridge.snapshot(&Snapshot {
+            step: sim.step,
+            time: sim.time,
+            state: &sim.state,
+            config: &sim.config,
+        });
+    }
+    let fields = bridge.finish();
+    // A solver failure wins: the partial results stay on disk for upload.
+    let summary = outcome.map_err(solver_error)?;
+    if let Some(e) = bridge.error.take() {
+        return Err(e);
+    }
+    let fields = fields?;
+    let stopped = stop.reason().map(|r| format!("{r:?}").to_lowercase());
+    let summary = serde_json::json!({
+        "job_id": metadata.job_id,
+        "model_id": metadata.model_id,
+        "model_sha256": metadata.model_sha256,
+        "worker_id": metadata.worker_id,
+        "backend": summary.backend,
+        "device": metadata.device_name,
+        "solver_version": metadata.solver_version,
+        "frame": "model",
+        "wind_direction_deg": spec.direction_deg,
+        "particle_spacing_m": prepared.spacing_m(),
+        "particles": summary.particles,
+        "gas_particles": prepared.gas_count(),
+        "fixed_particles": prepared.fixed_count(),
+        "steps": summary.steps,
+        "sim_time_s": summary.time,
+        "duration_s": spec.duration_s,
+        "wall_s": summary.wall_s,
+        "particle_steps_per_s": summary.particle_steps_per_s,
+        "sim_s_per_wall_s": summary.sim_s_per_wall_s,
+        "min_dt_s": summary.min_dt,
+        "max_dt_s": summary.max_dt,
+        "stages_wall_s": summary.stages,
+        "inflow_starved_rows": summary.inflow_starved,
+        "snapshots": bridge.segments_written,
+        "stopped": stopped,
+        "first": summary.first,
+        "last": summary.last,
+        "fields": fields,
+    });
+    let path = job_dir.join("summary.json");
+    let text = serde_json::to_vec_pretty(&summary)
+        .map_err(|e| JobError::permanent(format!("encoding summary.json: {e}")))?;
+    std::fs::write(&path, text)
+        .map_err(|e| JobError::permanent(format!("writing {}: {e}", path.display())))?;
+    Ok(summary)
 }

@@ -1,43 +1,7 @@
-//! The scenario in solver units: SI throughout (K, Pa, K/m, radians), every
-//! default resolved, the wind direction turned into the rotation of the wind
-//! frame. Pure conversion, no geometry yet.
+//! The scenario in solver units: SI throughout (K, Pa, K/m), every default
+//! resolved. Pure conversion; the geometry comes after.
 
 use aerosph_api::{Scenario, SliceAxis, WindProfile};
-
-/// How the solver frame sits in the model frame.
-///
-/// The wind frame has +x along the flow (downwind), +z up; it is the model
-/// frame rotated about +z by `yaw_rad`. A meteorological direction `d`
-/// (where the wind comes FROM, clockwise from north = +y) means the air
-/// moves toward `(-sin d, -cos d)` in model axes (east, north).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WindFrame {
-    pub direction_deg: f64,
-    pub yaw_rad: f64,
-}
-
-impl WindFrame {
-    pub fn from_direction(direction_deg: f64) -> Self {
-        let d = direction_deg.to_radians();
-        let (dx, dy) = (-d.sin(), -d.cos());
-        Self {
-            direction_deg,
-            yaw_rad: dy.atan2(dx),
-        }
-    }
-
-    /// Model-frame horizontal vector → wind frame (rotation by −yaw).
-    pub fn to_wind(&self, v: [f64; 2]) -> [f64; 2] {
-        let (s, c) = self.yaw_rad.sin_cos();
-        [c * v[0] + s * v[1], -s * v[0] + c * v[1]]
-    }
-
-    /// Wind-frame horizontal vector → model frame (rotation by +yaw).
-    pub fn to_model(&self, v: [f64; 2]) -> [f64; 2] {
-        let (s, c) = self.yaw_rad.sin_cos();
-        [c * v[0] - s * v[1], s * v[0] + c * v[1]]
-    }
-}
 
 /// Inflow profile u(z) above ground.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,7 +57,8 @@ pub struct CaseSpec {
     pub wind_speed_m_s: f64,
     pub reference_height_m: f64,
     pub profile: Profile,
-    pub frame: WindFrame,
+    /// Meteorological: where the wind comes FROM, degrees clockwise from north (+y).
+    pub direction_deg: f64,
     pub air: AirSpec,
     pub resolution: ResolutionSpec,
     pub domain: DomainSizes,
@@ -130,7 +95,7 @@ impl CaseSpec {
             wind_speed_m_s: s.wind.speed_m_s,
             reference_height_m: s.wind.reference_height_m,
             profile,
-            frame: WindFrame::from_direction(s.wind.direction_deg),
+            direction_deg: s.wind.direction_deg,
             air: AirSpec {
                 ground_temperature_k: s.air.temperature_k(),
                 ground_pressure_pa: s.air.pressure_pa,
@@ -175,30 +140,32 @@ mod tests {
     use super::*;
     use serde_json::json;
 
-    fn close(a: [f64; 2], b: [f64; 2]) -> bool {
-        (a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12
+    fn close(a: [f64; 3], b: [f64; 3]) -> bool {
+        (0..3).all(|k| (a[k] - b[k]).abs() < 1e-12)
     }
 
+    /// The runner relies on the geometry's wind frame for the meteorological
+    /// convention; pin it down here as the scenario means it.
     #[test]
     fn meteorological_directions_map_onto_plus_x() {
-        // (direction the wind comes from, unit vector it blows toward in model axes)
+        use aerosph_geometry::frame::WindFrame;
         let s = std::f64::consts::FRAC_1_SQRT_2;
         for (d, toward) in [
-            (270.0, [1.0, 0.0]),  // westerly blows east
-            (0.0, [0.0, -1.0]),   // northerly blows south
-            (90.0, [-1.0, 0.0]),  // easterly blows west
-            (180.0, [0.0, 1.0]),  // southerly blows north
-            (225.0, [s, s]),      // south-westerly blows north-east
-            (360.0, [0.0, -1.0]), // 360 is north again
+            (270.0, [1.0, 0.0, 0.0]),  // westerly blows east
+            (0.0, [0.0, -1.0, 0.0]),   // northerly blows south
+            (90.0, [-1.0, 0.0, 0.0]),  // easterly blows west
+            (180.0, [0.0, 1.0, 0.0]),  // southerly blows north
+            (225.0, [s, s, 0.0]),      // south-westerly blows north-east
+            (360.0, [0.0, -1.0, 0.0]), // 360 is north again
         ] {
-            let f = WindFrame::from_direction(d);
+            let f = WindFrame::from_direction(d).unwrap();
             assert!(
-                close(f.to_wind(toward), [1.0, 0.0]),
+                close(f.to_wind(toward), [1.0, 0.0, 0.0]),
                 "{d}: {:?}",
                 f.to_wind(toward)
             );
-            assert!(close(f.to_model([1.0, 0.0]), toward), "{d}");
-            let v = [0.3, -2.0];
+            assert!(close(f.to_model([1.0, 0.0, 0.0]), toward), "{d}");
+            let v = [0.3, -2.0, 1.5];
             assert!(close(f.to_model(f.to_wind(v)), v));
         }
     }
@@ -236,7 +203,7 @@ mod tests {
         assert_eq!(c.slice_heights_m, vec![1.0, 3.0]);
         assert_eq!(c.vertical_slices[0].axis, SliceAxis::X);
         assert_eq!(c.probes[0].position_m, [1.0, 2.0, 3.0]);
-        assert!(c.frame.yaw_rad.abs() < 1e-12);
+        assert_eq!(c.direction_deg, 270.0);
     }
 
     #[test]

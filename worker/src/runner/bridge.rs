@@ -1,0 +1,333 @@
+//! The solver's [`Observer`] for a job: runs on the solver thread, writes
+//! `result.mcap` and the snapshot segments, and talks to the async side only
+//! through channels (latest progress in a `watch`, finished segments in an
+//! `mpsc`), so the solver never waits for the network.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use aerosph_api::Progress;
+use aerosph_sph::diagnostics::StepDiagnostics;
+use aerosph_sph::observer::{Control, Observer, Snapshot};
+use tokio::sync::{mpsc, watch};
+use tracing::warn;
+
+use aerosph_fields::FrameTransform;
+use foxglove::messages::PointCloud;
+
+use super::cloud::point_cloud;
+use super::job::{Artifact, JobError, segment_name};
+use super::stop::StopFlag;
+use crate::mcap::{McapWriteError, ProgressRecord, RunMetadata, RunWriter, TypeCounts};
+use crate::products::{Products, SnapshotOutput, particles_from_snapshot};
+
+/// Progress goes to the heartbeat task at most this often (wall seconds).
+const PROGRESS_PUBLISH_S: f64 = 0.5;
+/// `/progress` records per run, at most about this many (evenly in sim time).
+const PROGRESS_RECORDS: f64 = 2000.0;
+
+pub struct Bridge {
+    stop: StopFlag,
+    progress_tx: watch::Sender<Progress>,
+    segments_tx: mpsc::UnboundedSender<Artifact>,
+    log_tx: mpsc::UnboundedSender<String>,
+    metadata: RunMetadata,
+    job_dir: PathBuf,
+    result: Option<RunWriter<BufWriter<File>>>,
+    products: Products,
+    frame: FrameTransform,
+    stride: usize,
+    duration_s: f64,
+    /// Simulated seconds between `/progress` records.
+    progress_every_s: f64,
+    next_progress_t: f64,
+    /// Records since the last segment, so each segment carries its history.
+    since_segment: Vec<ProgressRecord>,
+    last_publish: Option<Instant>,
+    /// For the steps/s and ETA estimate: (wall s, step, sim time) at the last publish.
+    rate_mark: Option<(f64, u64, f64)>,
+    steps_per_s: f64,
+    sim_per_wall: f64,
+    pub segments_written: u32,
+    pub last_snapshot_t: Option<f64>,
+    pub last_record: Option<ProgressRecord>,
+    last_written_step: Option<u64>,
+    /// The first write error; the run stops on it.
+    pub error: Option<JobError>,
+}
+
+pub struct BridgeSetup {
+    pub stop: StopFlag,
+    pub progress: watch::Sender<Progress>,
+    pub segments: mpsc::UnboundedSender<Artifact>,
+    pub log: mpsc::UnboundedSender<String>,
+    pub metadata: RunMetadata,
+    pub job_dir: PathBuf,
+    pub products: Products,
+    pub frame: FrameTransform,
+    pub point_cloud_stride: usize,
+    pub duration_s: f64,
+    pub snapshot_interval_s: f64,
+}
+
+/// The partial name of `result.mcap` while it is written (hidden files are
+/// never uploaded).
+pub const RESULT_PART: &str = ".result.mcap.part";
+
+impl Bridge {
+    pub fn new(s: BridgeSetup) -> Result<Self, McapWriteError> {
+        let result = RunWriter::create(&s.job_dir.join(RESULT_PART), &s.metadata)?;
+        let progress_every_s = (s.duration_s / PROGRESS_RECORDS)
+            .min(s.snapshot_interval_s / 10.0)
+            .max(0.0);
+        Ok(Bridge {
+            stop: s.stop,
+            progress_tx: s.progress,
+            segments_tx: s.segments,
+            log_tx: s.log,
+            metadata: s.metadata,
+            job_dir: s.job_dir,
+            result: Some(result),
+            products: s.products,
+            frame: s.frame,
+            stride: s.point_cloud_stride.max(1),
+            duration_s: s.duration_s,
+            progress_every_s,
+            next_progress_t: 0.0,
+            since_segment: Vec::new(),
+            last_publish: None,
+            rate_mark: None,
+            steps_per_s: 0.0,
+            sim_per_wall: 0.0,
+            segments_written: 0,
+            last_snapshot_t: None,
+            last_record: None,
+            last_written_step: None,
+            error: None,
+        })
+    }
+
+    /// Writes one snapshot into `result.mcap` and as the next segment, with
+    /// its field products; the files go to the uploader at once.
+    pub fn snapshot(&mut self, snap: &Snapshot) {
+        if self.error.is_some() {
+            return;
+        }
+        let particles = particles_from_snapshot(snap);
+        let index = self.segments_written;
+        let out = match self
+            .products
+            .snapshot(u64::from(index), snap.time, &particles)
+        {
+            Ok(o) => o,
+            Err(e) => return self.fail(format!("field products: {e}")),
+        };
+        let (cloud, points) = point_cloud(&particles, &self.frame, self.stride, snap.time);
+        if let Err(e) = self.write_snapshot(&cloud, &out) {
+            return self.fail(format!("writing results: {e}"));
+        }
+        for name in &out.skipped_slices {
+            let _ = self
+                .log_tx
+                .send(format!("slice {name} lies outside the domain; skipped"));
+        }
+        let _ = self.log_tx.send(format!(
+            "snapshot {index} at t = {:.3} s: {points} points, {} slices",
+            snap.time,
+            out.grids.len()
+        ));
+        for f in out.files {
+            let _ = self.segments_tx.send(Artifact {
+                name: f.name,
+                path: f.path,
+            });
+        }
+        self.last_snapshot_t = Some(snap.time);
+    }
+
+    fn write_snapshot(
+        &mut self,
+        cloud: &PointCloud,
+        out: &SnapshotOutput,
+    ) -> Result<(), WriteError> {
+        if let Some(w) = self.result.as_mut() {
+            w.write_point_cloud(cloud, out.sim_time_s)?;
+            Products::write_mcap(out, w)?;
+        }
+        let name = segment_name(self.segments_written);
+        let final_path = self.job_dir.join(&name);
+        let part = part_path(&final_path);
+        let mut seg = RunWriter::create(&part, &self.metadata)?;
+        for r in &self.since_segment {
+            seg.write_progress(r)?;
+        }
+        seg.write_point_cloud(cloud, out.sim_time_s)?;
+        Products::write_mcap(out, &mut seg)?;
+        seg.finish()?;
+        std::fs::rename(&part, &final_path).map_err(|source| McapWriteError::Create {
+            path: final_path.display().to_string(),
+            source,
+        })?;
+        self.since_segment.clear();
+        self.segments_written += 1;
+        // The uploader may be gone (job stopping); the file stays on disk.
+        let _ = self.segments_tx.send(Artifact {
+            name,
+            path: final_path,
+        });
+        Ok(())
+    }
+
+    fn record(&mut self, d: &StepDiagnostics) -> ProgressRecord {
+        let c = d.diag.counts;
+        ProgressRecord {
+            step: d.step + 1,
+            sim_time_s: d.time + d.dt,
+            dt_s: d.dt,
+            particles: TypeCounts {
+                gas: c.gas,
+                fixed: c.fixed,
+                inflow: c.inflow,
+                outflow: c.outflow,
+                dead: c.dead,
+            },
+            mass_kg: d.diag.mass,
+            kinetic_energy_j: d.diag.kinetic_energy,
+            max_speed_m_s: d.diag.max_speed,
+            wall_s: d.wall_s,
+        }
+    }
+
+    fn publish(&mut self, r: &ProgressRecord, force: bool) {
+        let now = Instant::now();
+        if !force
+            && self
+                .last_publish
+                .is_some_and(|t| now.duration_since(t).as_secs_f64() < PROGRESS_PUBLISH_S)
+        {
+            return;
+        }
+        self.last_publish = Some(now);
+        if let Some((w0, s0, t0)) = self.rate_mark {
+            let dw = r.wall_s - w0;
+            if dw > 0.0 {
+                self.steps_per_s = (r.step - s0) as f64 / dw;
+                self.sim_per_wall = (r.sim_time_s - t0) / dw;
+            }
+        }
+        self.rate_mark = Some((r.wall_s, r.step, r.sim_time_s));
+        let remaining = (self.duration_s - r.sim_time_s).max(0.0);
+        let eta = (self.sim_per_wall > 0.0).then(|| remaining / self.sim_per_wall);
+        let progress = Progress {
+            step: r.step,
+            sim_time_s: r.sim_time_s,
+            duration_s: self.duration_s,
+            fraction: if self.duration_s > 0.0 {
+                (r.sim_time_s / self.duration_s).clamp(0.0, 1.0)
+            } else {
+                0.0
+            },
+            particles: r.particles.total(),
+            steps_per_s: self.steps_per_s,
+            eta_s: eta,
+            message: Some("time stepping".into()),
+        };
+        self.progress_tx.send_replace(progress);
+    }
+
+    fn fail(&mut self, message: String) {
+        warn!(error = %message, "stopping the run");
+        if self.error.is_none() {
+            self.error = Some(JobError::permanent(message));
+        }
+    }
+
+    /// Publishes the final progress, adds the time averages, and closes
+    /// `result.mcap` (renamed into place only when complete). Returns the
+    /// field products' part of the summary.
+    pub fn finish(&mut self) -> Result<serde_json::Value, JobError> {
+        if let Some(r) = self.last_record.clone() {
+            if self.last_written_step != Some(r.step)
+                && let Some(w) = self.result.as_mut()
+            {
+                w.write_progress(&r)
+                    .map_err(|e| JobError::permanent(format!("writing results: {e}")))?;
+            }
+            self.publish(&r, true);
+        }
+        let mut fields = serde_json::Value::Null;
+        if self.last_snapshot_t.is_some() {
+            let out = self
+                .products
+                .finish()
+                .map_err(|e| JobError::permanent(format!("field products: {e}")))?;
+            if let Some(w) = self.result.as_mut() {
+                Products::write_mean_mcap(&out, w)
+                    .map_err(|e| JobError::permanent(format!("writing results: {e}")))?;
+            }
+            fields = out.summary;
+        }
+        let Some(w) = self.result.take() else {
+            return Ok(fields);
+        };
+        let part = self.job_dir.join(RESULT_PART);
+        let done = self.job_dir.join("result.mcap");
+        w.finish()
+            .map_err(|e| JobError::permanent(format!("finishing result.mcap: {e}")))?;
+        std::fs::rename(&part, &done)
+            .map_err(|e| JobError::permanent(format!("moving result.mcap into place: {e}")))?;
+        Ok(fields)
+    }
+}
+
+/// Either writer's error, for `?` in [`Bridge::write_snapshot`].
+#[derive(Debug, thiserror::Error)]
+enum WriteError {
+    #[error(transparent)]
+    Mcap(#[from] McapWriteError),
+    #[error(transparent)]
+    Products(#[from] crate::products::ProductsError),
+}
+
+/// `snapshots/000001.mcap` → `snapshots/.000001.mcap.part`.
+fn part_path(p: &Path) -> PathBuf {
+    let name = p
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    p.with_file_name(format!(".{name}.part"))
+}
+
+impl Observer for Bridge {
+    fn on_step(&mut self, d: &StepDiagnostics) -> Control {
+        let r = self.record(d);
+        if r.sim_time_s >= self.next_progress_t {
+            if let Some(w) = self.result.as_mut()
+                && let Err(e) = w.write_progress(&r)
+            {
+                self.fail(format!("writing results: {e}"));
+            }
+            self.last_written_step = Some(r.step);
+            self.since_segment.push(r.clone());
+            while self.next_progress_t <= r.sim_time_s {
+                self.next_progress_t += self.progress_every_s.max(f64::MIN_POSITIVE);
+                if self.progress_every_s <= 0.0 {
+                    break;
+                }
+            }
+        }
+        self.publish(&r, false);
+        self.last_record = Some(r);
+        if self.error.is_some() || self.stop.reason().is_some() {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+
+    fn on_snapshot(&mut self, s: &Snapshot) {
+        self.snapshot(s);
+    }
+}
