@@ -4,5 +4,6 @@
 pub mod cli;
 pub mod client;
 pub mod mcap;
+pub mod products;
 pub mod runner;
 pub mod setup;

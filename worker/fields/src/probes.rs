@@ -21,6 +21,8 @@ pub struct Probe {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ProbeSample {
     pub name: String,
+    /// Model frame, m.
+    pub position_m: [f64; 3],
     pub sim_time_s: f64,
     pub class: CellClass,
     pub speed_m_s: Option<f64>,
@@ -42,6 +44,7 @@ pub fn sample_probe(
     let v = s.values;
     ProbeSample {
         name: probe.name.clone(),
+        position_m: probe.position_m,
         sim_time_s: t,
         class: s.class,
         speed_m_s: fluid.then(|| s.speed()),

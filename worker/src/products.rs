@@ -1,0 +1,670 @@
+//! Field products of a job, glued to the runner: at every snapshot the
+//! slices, probes, slice images and the VTP file; at the end the time
+//! averages, their images and the probe/average part of `summary.json`.
+//!
+//! Everything here is in the model frame (+x east, +y north, +z up): the
+//! particles come in the solver's wind frame and [`FrameTransform`] maps them.
+//! Files are written under the job directory with their artifact names
+//! (`slices/<name>_t<seconds>.png`, `slices/mean_<name>.png`,
+//! `snapshots/NNNNNN.vtp`); the runner uploads what [`SnapshotOutput`] and
+//! [`FinalOutput`] list.
+
+use std::io::{Seek, Write};
+use std::path::PathBuf;
+
+use aerosph_fields::average::{AverageWindow, TimeAverager};
+use aerosph_fields::render::{ColourRange, RenderOptions, render_png};
+use aerosph_fields::slice::{self, Axis, SliceParams, SliceSpec};
+use aerosph_fields::vtp::{VtpOptions, write_vtp};
+use aerosph_fields::{
+    CellClass, CellIndex, FieldsError, FrameTransform, Grid, Particles, Probe, ProbeRecorder,
+    ProbeSample,
+};
+use aerosph_sph::observer::Snapshot;
+use foxglove::messages::packed_element_field::NumericType;
+use foxglove::messages::{PackedElementField, Pose, Quaternion, Timestamp, Vector2, Vector3};
+use serde::Serialize;
+
+use crate::mcap::{McapWriteError, RunWriter};
+
+/// Pedestrian level for the comfort product: the middle of the 1.5–2 m band.
+pub const PEDESTRIAN_HEIGHT_M: f64 = 1.75;
+/// Slice name of the pedestrian-level plane.
+pub const PEDESTRIAN_SLICE: &str = "pedestrian";
+
+#[derive(Debug, thiserror::Error)]
+pub enum ProductsError {
+    #[error("field products: {0}")]
+    Fields(#[from] FieldsError),
+    #[error("writing {path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("writing MCAP: {0}")]
+    Mcap(#[from] McapWriteError),
+}
+
+/// What the products need to know about the run.
+#[derive(Debug, Clone)]
+pub struct ProductsConfig {
+    /// Files go under this folder, at their artifact names.
+    pub job_dir: PathBuf,
+    /// Grid cell size: the particle spacing, m.
+    pub cell_size_m: f64,
+    /// Ground level, model frame, m.
+    pub ground_z_m: f64,
+    pub frame: FrameTransform,
+    /// Heights above ground of the horizontal slices, m.
+    pub slice_heights_m: Vec<f64>,
+    /// Vertical planes `axis = offset` in the model frame.
+    pub vertical_slices: Vec<(Axis, f64)>,
+    /// Probe points, model frame.
+    pub probes: Vec<Probe>,
+    /// U_ref of the speed ratio: the scenario's wind speed at its reference height.
+    pub reference_speed_m_s: f64,
+    /// Time averages are taken over this window (the second half of the run by default).
+    pub average_window: AverageWindow,
+    /// Every k-th live particle goes into the VTP files.
+    pub vtp_stride: usize,
+}
+
+impl ProductsConfig {
+    /// The defaults of issue 6: slices from the scenario, the pedestrian
+    /// plane added, averages over the second half of `duration_s`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        job_dir: PathBuf,
+        cell_size_m: f64,
+        ground_z_m: f64,
+        frame: FrameTransform,
+        slice_heights_m: Vec<f64>,
+        vertical_slices: Vec<(Axis, f64)>,
+        probes: Vec<Probe>,
+        reference_speed_m_s: f64,
+        duration_s: f64,
+        vtp_stride: usize,
+    ) -> ProductsConfig {
+        ProductsConfig {
+            job_dir,
+            cell_size_m,
+            ground_z_m,
+            frame,
+            slice_heights_m,
+            vertical_slices,
+            probes,
+            reference_speed_m_s,
+            average_window: AverageWindow::second_half(duration_s),
+            vtp_stride: vtp_stride.max(1),
+        }
+    }
+}
+
+/// A file written for upload: artifact name and where it lies.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProductFile {
+    pub name: String,
+    pub path: PathBuf,
+}
+
+/// The products of one snapshot.
+#[derive(Debug, Clone)]
+pub struct SnapshotOutput {
+    pub sim_time_s: f64,
+    pub grids: Vec<Grid>,
+    pub probes: Vec<ProbeSample>,
+    pub files: Vec<ProductFile>,
+    /// Slices that did not intersect the domain (named, so the runner can log them).
+    pub skipped_slices: Vec<String>,
+}
+
+/// The products of the end of the run.
+#[derive(Debug, Clone)]
+pub struct FinalOutput {
+    pub mean_grids: Vec<Grid>,
+    pub files: Vec<ProductFile>,
+    /// Goes into `summary.json` under `"fields"`.
+    pub summary: serde_json::Value,
+}
+
+/// `/probes` message body: the readings of one snapshot.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProbesMessage<'a> {
+    pub sim_time_s: f64,
+    pub probes: &'a [ProbeSample],
+}
+
+pub struct Products {
+    cfg: ProductsConfig,
+    specs: Vec<SliceSpec>,
+    probes: ProbeRecorder,
+    averager: TimeAverager,
+    snapshots: u64,
+    last_grids: Vec<Grid>,
+}
+
+/// Converts a solver snapshot (wind frame, full pressure, internal energy)
+/// into the plain particle arrays of the field products: pressure relative
+/// to the hydrostatic reference, temperature from the equation of state.
+pub fn particles_from_snapshot(snapshot: &Snapshot) -> Particles {
+    let s = snapshot.state;
+    let n = s.pos.len();
+    let mut p = Particles::with_capacity(n);
+    for i in 0..n {
+        let [x, y, z] = s.pos[i];
+        let (p_ref, _) = snapshot.config.reference_at(z);
+        let t_k = aerosph_sph::air::temperature(s.p[i] as f64, s.rho[i] as f64);
+        p.x.push(x);
+        p.y.push(y);
+        p.z.push(z);
+        p.vx.push(s.vel[i][0]);
+        p.vy.push(s.vel[i][1]);
+        p.vz.push(s.vel[i][2]);
+        p.rho.push(s.rho[i]);
+        p.mass.push(s.mass[i]);
+        p.h.push(s.h[i]);
+        // Without a reference atmosphere `p_ref` is 0 and this is the full pressure.
+        p.p_pert.push(s.p[i] - p_ref);
+        p.temperature_k.push(if t_k.is_finite() {
+            t_k as f32
+        } else {
+            f32::NAN
+        });
+        p.kind.push(s.kind[i]);
+    }
+    p
+}
+
+fn field_title(field: &str) -> &'static str {
+    match field {
+        "speed" => "|U|",
+        "mean_speed" => "mean |U|",
+        "speed_ratio" => "U/U_ref",
+        "ux" => "u_x",
+        "uy" => "u_y",
+        "uz" => "u_z",
+        "p_pert" => "p - p0(z)",
+        "temperature_c" => "T",
+        _ => "field",
+    }
+}
+
+/// Seconds in artifact names: zero-padded so names sort by time (`0012.5`).
+pub fn time_token(t: f64) -> String {
+    format!("{:06.1}", t.max(0.0))
+}
+
+impl Products {
+    pub fn new(cfg: ProductsConfig) -> Result<Products, ProductsError> {
+        let mut specs: Vec<SliceSpec> = cfg
+            .slice_heights_m
+            .iter()
+            .map(|&h| SliceSpec::horizontal(h))
+            .collect();
+        specs.push(SliceSpec {
+            name: PEDESTRIAN_SLICE.to_string(),
+            plane: slice::Plane::Horizontal {
+                height_above_ground_m: PEDESTRIAN_HEIGHT_M,
+            },
+        });
+        specs.extend(
+            cfg.vertical_slices
+                .iter()
+                .map(|&(axis, offset)| SliceSpec::vertical(axis, offset)),
+        );
+        // Two heights that round to the same name would overwrite each other's files.
+        let mut seen = std::collections::HashSet::new();
+        specs.retain(|s| seen.insert(s.name.clone()));
+        let averager = TimeAverager::new(cfg.average_window, cfg.reference_speed_m_s)?;
+        Ok(Products {
+            probes: ProbeRecorder::new(cfg.probes.clone()),
+            cfg,
+            specs,
+            averager,
+            snapshots: 0,
+            last_grids: Vec::new(),
+        })
+    }
+
+    pub fn slice_specs(&self) -> &[SliceSpec] {
+        &self.specs
+    }
+
+    fn params(&self) -> SliceParams {
+        SliceParams {
+            cell_size_m: self.cfg.cell_size_m,
+            ground_z_m: self.cfg.ground_z_m,
+            bounds: None,
+            frame: self.cfg.frame,
+        }
+    }
+
+    fn write_file(&self, name: &str, bytes: &[u8]) -> Result<ProductFile, ProductsError> {
+        let path = self.cfg.job_dir.join(name);
+        let io = |source| ProductsError::Io {
+            path: path.display().to_string(),
+            source,
+        };
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        std::fs::write(&path, bytes).map_err(io)?;
+        Ok(ProductFile {
+            name: name.to_string(),
+            path,
+        })
+    }
+
+    /// Slices, probes, speed images and the VTP file of snapshot `index`.
+    pub fn snapshot(
+        &mut self,
+        index: u64,
+        sim_time_s: f64,
+        particles: &Particles,
+    ) -> Result<SnapshotOutput, ProductsError> {
+        particles.validate()?;
+        let cells = CellIndex::build(particles);
+        let params = self.params();
+        let mut grids = Vec::with_capacity(self.specs.len());
+        let mut skipped = Vec::new();
+        for spec in &self.specs {
+            match slice::slice(particles, &cells, spec, &params, sim_time_s) {
+                Ok(g) => grids.push(g),
+                Err(FieldsError::EmptySlice { name }) => skipped.push(name),
+                Err(e) => return Err(e.into()),
+            }
+        }
+        for g in &grids {
+            self.averager.add(g)?;
+        }
+        let probes = self
+            .probes
+            .record(particles, &cells, &self.cfg.frame, sim_time_s);
+
+        let mut files = Vec::new();
+        for g in &grids {
+            let title = format!(
+                "{} [m/s]  {}  t = {:.1} s",
+                field_title("speed"),
+                g.plane_label,
+                sim_time_s
+            );
+            let img = render_png(
+                g,
+                &RenderOptions::new("speed", title, ColourRange::FromZero),
+            )?;
+            let name = format!("slices/{}_t{}.png", g.name, time_token(sim_time_s));
+            files.push(self.write_file(&name, &img.png)?);
+        }
+
+        let vtp_name = format!("snapshots/{index:06}.vtp");
+        let vtp_path = self.cfg.job_dir.join(&vtp_name);
+        let io = |source| ProductsError::Io {
+            path: vtp_path.display().to_string(),
+            source,
+        };
+        if let Some(dir) = vtp_path.parent() {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        let file = std::fs::File::create(&vtp_path).map_err(io)?;
+        write_vtp(
+            file,
+            particles,
+            &VtpOptions {
+                stride: self.cfg.vtp_stride,
+                sim_time_s,
+                frame: self.cfg.frame,
+            },
+        )?;
+        files.push(ProductFile {
+            name: vtp_name,
+            path: vtp_path,
+        });
+
+        self.snapshots += 1;
+        self.last_grids = grids.clone();
+        Ok(SnapshotOutput {
+            sim_time_s,
+            grids,
+            probes,
+            files,
+            skipped_slices: skipped,
+        })
+    }
+
+    /// Time averages, their images and the summary part. When no snapshot
+    /// fell inside the averaging window (a run shorter than one interval),
+    /// the last snapshot stands in and the summary says so.
+    pub fn finish(&mut self) -> Result<FinalOutput, ProductsError> {
+        let mut window = self.averager.window();
+        let mut means = self.averager.means();
+        if means.is_empty() && !self.last_grids.is_empty() {
+            let t = self.last_grids[0].sim_time_s;
+            window = AverageWindow {
+                start_s: t,
+                end_s: t,
+            };
+            let mut fallback = TimeAverager::new(window, self.cfg.reference_speed_m_s)?;
+            for g in &self.last_grids {
+                fallback.add(g)?;
+            }
+            means = fallback.means();
+            self.averager = fallback;
+        }
+        let mut files = Vec::new();
+        let span = format!("{:.1}-{:.1} s", window.start_s, window.end_s);
+        for g in &means {
+            let title = format!(
+                "{} [m/s]  {}  mean over {span}",
+                field_title("mean_speed"),
+                g.plane_label
+            );
+            let img = render_png(
+                g,
+                &RenderOptions::new("mean_speed", title, ColourRange::FromZero),
+            )?;
+            files.push(self.write_file(&format!("slices/{}.png", g.name), &img.png)?);
+            if g.name == format!("mean_{PEDESTRIAN_SLICE}") {
+                let title = format!(
+                    "{}  {}  U_ref = {:.1} m/s  mean over {span}",
+                    field_title("speed_ratio"),
+                    g.plane_label,
+                    self.cfg.reference_speed_m_s
+                );
+                let img = render_png(
+                    g,
+                    &RenderOptions::new("speed_ratio", title, ColourRange::FromZero),
+                )?;
+                files.push(self.write_file(
+                    &format!("slices/mean_{PEDESTRIAN_SLICE}_speed_ratio.png"),
+                    &img.png,
+                )?);
+            }
+        }
+        let summary = self.summary(&means, window);
+        Ok(FinalOutput {
+            mean_grids: means,
+            files,
+            summary,
+        })
+    }
+
+    fn summary(&self, means: &[Grid], window: AverageWindow) -> serde_json::Value {
+        let slices: Vec<serde_json::Value> = means
+            .iter()
+            .map(|g| {
+                let stats = |field: &str| field_stats(g, field);
+                serde_json::json!({
+                    "name": g.name,
+                    "plane": g.plane_label,
+                    "columns": g.columns,
+                    "rows": g.rows,
+                    "cell_size_m": g.cell_size,
+                    "snapshots_averaged": self.averager.snapshots(g.name.trim_start_matches("mean_")),
+                    "mean_speed_m_s": stats("mean_speed"),
+                    "speed_ratio": stats("speed_ratio"),
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "snapshots": self.snapshots,
+            "frame": "model",
+            "averaging_window_s": [window.start_s, window.end_s],
+            "reference_speed_m_s": self.cfg.reference_speed_m_s,
+            "pedestrian_height_m": PEDESTRIAN_HEIGHT_M,
+            "slices": slices,
+            "probes": self.probes.series(),
+        })
+    }
+
+    /// Writes one snapshot's `/slices/<name>` grids and `/probes` message.
+    pub fn write_mcap<W: Write + Seek>(
+        out: &SnapshotOutput,
+        w: &mut RunWriter<W>,
+    ) -> Result<(), ProductsError> {
+        for g in &out.grids {
+            w.write_grid(
+                &g.name,
+                &to_foxglove_grid(g, crate::mcap::MODEL_FRAME),
+                out.sim_time_s,
+            )?;
+        }
+        if !out.probes.is_empty() {
+            w.write_probes(
+                &ProbesMessage {
+                    sim_time_s: out.sim_time_s,
+                    probes: &out.probes,
+                },
+                out.sim_time_s,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Writes the averaged grids (`/slices/mean_<name>`) at the end of the run.
+    pub fn write_mean_mcap<W: Write + Seek>(
+        out: &FinalOutput,
+        w: &mut RunWriter<W>,
+    ) -> Result<(), ProductsError> {
+        for g in &out.mean_grids {
+            w.write_grid(
+                &g.name,
+                &to_foxglove_grid(g, crate::mcap::MODEL_FRAME),
+                g.sim_time_s,
+            )?;
+        }
+        Ok(())
+    }
+}
+
+fn field_stats(g: &Grid, field: &str) -> serde_json::Value {
+    let Some(f) = g.field(field) else {
+        return serde_json::Value::Null;
+    };
+    let mut v: Vec<f32> = f
+        .values
+        .iter()
+        .zip(&g.cells)
+        .filter(|(x, c)| **c == CellClass::Fluid && x.is_finite())
+        .map(|(x, _)| *x)
+        .collect();
+    if v.is_empty() {
+        return serde_json::Value::Null;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let mean = v.iter().map(|x| *x as f64).sum::<f64>() / v.len() as f64;
+    let p95 = v[((v.len() - 1) as f64 * 0.95).round() as usize];
+    serde_json::json!({
+        "min": v[0],
+        "mean": mean,
+        "p95": p95,
+        "max": v[v.len() - 1],
+        "fluid_cells": v.len(),
+    })
+}
+
+/// `foxglove.Grid` of a slice: pose at the grid's corner in `frame_id`,
+/// every field an interleaved little-endian FLOAT32 (NaN outside the fluid).
+pub fn to_foxglove_grid(g: &Grid, frame_id: &str) -> foxglove::messages::Grid {
+    let [qx, qy, qz, qw] = g.orientation_quaternion();
+    let ns = crate::mcap::sim_time_ns(g.sim_time_s);
+    foxglove::messages::Grid {
+        timestamp: Some(Timestamp {
+            sec: (ns / 1_000_000_000).min(u32::MAX as u64) as u32,
+            nsec: (ns % 1_000_000_000) as u32,
+        }),
+        frame_id: frame_id.to_string(),
+        pose: Some(Pose {
+            position: Some(Vector3 {
+                x: g.origin[0],
+                y: g.origin[1],
+                z: g.origin[2],
+            }),
+            orientation: Some(Quaternion {
+                x: qx,
+                y: qy,
+                z: qz,
+                w: qw,
+            }),
+        }),
+        column_count: g.columns as u32,
+        cell_size: Some(Vector2 {
+            x: g.cell_size,
+            y: g.cell_size,
+        }),
+        row_stride: g.row_stride() as u32,
+        cell_stride: g.cell_stride() as u32,
+        fields: g
+            .fields
+            .iter()
+            .enumerate()
+            .map(|(k, f)| PackedElementField {
+                name: f.name.clone(),
+                offset: (4 * k) as u32,
+                r#type: NumericType::Float32 as i32,
+            })
+            .collect(),
+        data: g.interleaved_le_bytes().into(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aerosph_fields::Kind;
+    use prost::Message as _;
+
+    /// A 1 m lattice with a 6 m cube on the ground and a uniform 8 m/s wind,
+    /// sped up with time so the averages have something to average.
+    fn snapshot(t: f64) -> Particles {
+        let mut p = Particles::default();
+        for k in -1..16 {
+            for j in -12..=12 {
+                for i in -15..=30 {
+                    let (x, y, z) = (i as f32, j as f32, k as f32);
+                    let solid = k < 0 || (i.abs() <= 3 && j.abs() <= 3 && k < 6);
+                    let speed = 8.0 + t as f32;
+                    let kind = if solid { Kind::Fixed } else { Kind::Gas };
+                    let v = if solid { [0.0; 3] } else { [speed, 0.0, 0.0] };
+                    p.push([x, y, z], v, 1.2, 1.2, 1.3, 0.0, 288.15, kind);
+                }
+            }
+        }
+        p
+    }
+
+    #[test]
+    fn snapshot_and_final_products_are_written_and_readable() {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = ProductsConfig::new(
+            dir.path().to_path_buf(),
+            1.0,
+            0.0,
+            FrameTransform::IDENTITY,
+            vec![2.0, 12.0],
+            vec![(Axis::Y, 0.0)],
+            vec![Probe {
+                name: "upwind".into(),
+                position_m: [-10.0, 0.0, 2.0],
+            }],
+            8.0,
+            4.0,
+            4,
+        );
+        let mut products = Products::new(cfg).unwrap();
+        let mut mcap_bytes = std::io::Cursor::new(Vec::new());
+        let metadata = crate::mcap::RunMetadata {
+            job_id: "j".into(),
+            model_id: "m".into(),
+            model_sha256: "0".into(),
+            scenario: serde_json::json!({}),
+            solver_version: "test".into(),
+            backend: "cpu".into(),
+            device_name: "cpu".into(),
+            worker_id: "w".into(),
+            extra: Default::default(),
+        };
+        let mut writer = RunWriter::new(&mut mcap_bytes, &metadata).unwrap();
+        for (k, t) in [0.0, 2.0, 4.0].into_iter().enumerate() {
+            let out = products.snapshot(k as u64, t, &snapshot(t)).unwrap();
+            assert_eq!(out.grids.len(), 4, "z002m, z012m, pedestrian, y000m");
+            assert!(out.skipped_slices.is_empty());
+            let probe = &out.probes[0];
+            assert!((probe.speed_m_s.unwrap() - (8.0 + t)).abs() < 1e-4);
+            for f in &out.files {
+                assert!(f.path.is_file(), "{}", f.name);
+            }
+            assert!(
+                out.files
+                    .iter()
+                    .any(|f| f.name == format!("slices/z002m_t{}.png", time_token(t)))
+            );
+            assert!(
+                out.files
+                    .iter()
+                    .any(|f| f.name == format!("snapshots/{k:06}.vtp"))
+            );
+            Products::write_mcap(&out, &mut writer).unwrap();
+        }
+        let fin = products.finish().unwrap();
+        Products::write_mean_mcap(&fin, &mut writer).unwrap();
+        writer.finish().unwrap();
+
+        // Averages over the second half (t = 2 and 4): 11 m/s, ratio 11/8.
+        let ped = fin
+            .mean_grids
+            .iter()
+            .find(|g| g.name == "mean_pedestrian")
+            .unwrap();
+        let i = ped.index(2, ped.rows / 2);
+        assert_eq!(ped.cells[i], CellClass::Fluid);
+        assert!((ped.field("mean_speed").unwrap().values[i] - 11.0).abs() < 1e-4);
+        assert!((ped.field("speed_ratio").unwrap().values[i] - 11.0 / 8.0).abs() < 1e-5);
+        // The cube cuts the pedestrian plane.
+        assert!(ped.cells.contains(&CellClass::Solid));
+        for name in [
+            "slices/mean_z002m.png",
+            "slices/mean_pedestrian.png",
+            "slices/mean_pedestrian_speed_ratio.png",
+            "slices/mean_y000m.png",
+        ] {
+            let f = fin.files.iter().find(|f| f.name == name).unwrap();
+            let bytes = std::fs::read(&f.path).unwrap();
+            assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+            // IHDR width, big endian, right after the chunk header.
+            let width = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+            assert!(width > 100, "{name}: {width}");
+        }
+        assert_eq!(
+            fin.summary["averaging_window_s"],
+            serde_json::json!([2.0, 4.0])
+        );
+        assert_eq!(
+            fin.summary["probes"][0]["sim_time_s"],
+            serde_json::json!([0.0, 2.0, 4.0])
+        );
+
+        // The MCAP file holds decodable foxglove.Grid messages per slice.
+        let bytes = mcap_bytes.into_inner();
+        let mut grids = 0;
+        let mut probes = 0;
+        for msg in mcap::MessageStream::new(&bytes).unwrap() {
+            let msg = msg.unwrap();
+            if msg.channel.topic == "/slices/z002m" {
+                let g = foxglove::messages::Grid::decode(&msg.data[..]).unwrap();
+                assert_eq!(g.fields.len(), 6);
+                assert_eq!(g.fields[0].name, "speed");
+                let rows = g.data.len() as u32 / g.row_stride;
+                assert_eq!(rows * g.row_stride, g.data.len() as u32);
+                grids += 1;
+            }
+            if msg.channel.topic == "/probes" {
+                let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
+                assert_eq!(v["probes"][0]["name"], "upwind");
+                probes += 1;
+            }
+        }
+        assert_eq!((grids, probes), (3, 3));
+    }
+}
