@@ -1,0 +1,91 @@
+//! The `Backend` trait: the five stages of a step (seed paper §2.4, Fig. 5)
+//! over a structure-of-arrays state that the backend owns between steps.
+//!
+//! A step is `bc → sp → dc → hfc → us`. The trait is written so that a GPU
+//! backend can keep the state on the device for the whole run: the driver
+//! (`sim::Simulation`) calls `upload` once, then only the stage methods,
+//! and `download` when it needs the particles on the host (snapshots, the
+//! end, or a stage-by-stage comparison between backends). Every stage's
+//! effect is defined on the `State` fields, so two backends given the same
+//! uploaded state and config must agree (within f32 noise) after each stage.
+//!
+//! # Stage contracts
+//! - **bc** (kernelInsert_Dead + kernelAdd_Inflow): collects the indices of
+//!   dead particles (in index order) and turns the first `inserts.len()` of
+//!   them into the inflow particles described by `inserts`, in order. Must
+//!   not touch other particles. Returns how many were created (fewer than
+//!   asked only if fewer particles are dead).
+//! - **sp**: cell size ≥ 2·max(h) over live particles; counting sort by cell
+//!   (dead particles last); reorders *all* state arrays by the permutation;
+//!   builds cell ranges. Particle indices change here (ids do not).
+//! - **dc**: for live non-fixed particles: summation density (Summation
+//!   mode, gas only), then the equation of state `p = (γ−1)ρu`, sound speed,
+//!   `p_pert = p − p₀(z)`, `rho_pert = ρ − ρ₀(z)`. For fixed particles:
+//!   pressure extrapolated from the moving neighbours with the hydrostatic
+//!   and acceleration term (Adami, Hu & Adams 2012), written as a
+//!   perturbation, then ρ and u from it (isentropic about the reference),
+//!   and the wall velocities `wall_vel` / `wall_vel_visc`.
+//! - **hfc**: for gas particles: `acc` (pressure gradient of p_pert,
+//!   buoyancy g(ρ−ρ₀)/ρ, Monaghan AV, Morris laminar + Smagorinsky
+//!   viscosity), `du` (compression work, AV/viscous heating, Price
+//!   conductivity), `drho` (continuity + δ-SPH, Continuity mode), `div_v`,
+//!   `shear_rate`. Other types get zero rates.
+//! - **us**: closing half kick with the previous dt (not on the first
+//!   step after upload), diagnostics at that synchronised state, the new dt
+//!   from CFL/force/viscous limits, the viscosity switch update, opening
+//!   half kick, drift, predicted velocity for the next force evaluation,
+//!   new h, periodic wrap and the type transitions (inflow → gas past the
+//!   inflow region, gas → outflow in the outflow region, gas/outflow → dead
+//!   outside the box). Fixed particles never move.
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::SimConfig;
+use crate::diagnostics::Diagnostics;
+use crate::error::SolverError;
+use crate::state::State;
+
+/// One inflow particle for BC to create out of a dead one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct InflowInsert {
+    pub pos: [f32; 3],
+    pub vel: [f32; 3],
+    pub rho: f32,
+    pub u: f32,
+    pub mass: f32,
+    pub h: f32,
+}
+
+/// What US reports back to the driver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UsReport {
+    /// Diagnostics of the synchronised state at the start of this step.
+    pub diag: Diagnostics,
+    /// The step the state was advanced by, s.
+    pub dt: f64,
+    /// Sorted index of the gas particle that limited dt.
+    pub dt_limiter: usize,
+    /// The first particle (sorted index) with a non-finite value after the
+    /// update, if any.
+    pub non_finite: Option<usize>,
+}
+
+pub trait Backend {
+    /// Short name ("cpu", "cuda") for summaries.
+    fn name(&self) -> &str;
+
+    /// Copies the state and the configuration in; resets the integrator so
+    /// the next `us` starts a new kick-drift-kick sequence.
+    fn upload(&mut self, state: &State, config: &SimConfig) -> Result<(), SolverError>;
+
+    /// Copies the whole state out.
+    fn download(&mut self, state: &mut State) -> Result<(), SolverError>;
+
+    fn bc(&mut self, inserts: &[InflowInsert]) -> Result<usize, SolverError>;
+    fn sp(&mut self) -> Result<(), SolverError>;
+    fn dc(&mut self) -> Result<(), SolverError>;
+    fn hfc(&mut self) -> Result<(), SolverError>;
+    /// `dt_cap`: an upper bound for this step (to land on snapshot or end
+    /// times exactly).
+    fn us(&mut self, dt_cap: f64) -> Result<UsReport, SolverError>;
+}
