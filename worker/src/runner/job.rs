@@ -135,7 +135,17 @@ pub async fn run(ctx: &Context, claim: ClaimResponse, shutdown: &CancellationTok
     watcher_done.cancel();
     let _ = watcher.await;
     heartbeats.finish().await;
-    settle(ctx, &claim, &stop, executed).await
+    let job_dir = executed.job_dir.clone();
+    let outcome = settle(ctx, &claim, &stop, executed).await;
+    // Everything worth keeping is on the server now; a failed attempt's
+    // files stay for inspection until the next attempt resets the folder.
+    if !matches!(outcome, JobOutcome::Failed { .. })
+        && let Err(e) = tokio::fs::remove_dir_all(&job_dir).await
+        && e.kind() != std::io::ErrorKind::NotFound
+    {
+        warn!(job = %job_id, error = %e, "could not remove the job folder");
+    }
+    outcome
 }
 
 /// Artifact names already stored on the server during this attempt.
