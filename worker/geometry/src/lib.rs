@@ -1,25 +1,44 @@
-//! STL models to wall particles (seed paper §2.2–2.3): the STL reader and
-//! writers, model statistics, the wind frame, the simulation domain, the
-//! ray-parity fill of fixed particles, the particle layout and generated
-//! sample models.
+//! STL models to wall particles (seed paper §2.2–2.3).
+//!
+//! Code map, in pipeline order:
+//! - [`stl`]: streaming reader (binary/ASCII detected from content, units
+//!   to metres, located errors, degenerate triangles skipped) and writers.
+//! - [`stats`]: what an upload is validated with (`analyze_path`):
+//!   triangles, bbox, watertight by the edge criterion, enclosed volume.
+//! - [`frame`]: model frame (+x east, +y north, +z up) → wind frame
+//!   (wind along +x), from the meteorological wind direction.
+//! - [`domain`]: the COST 732 box around the model and its lattice.
+//! - [`fill`]: fixed particles by ray parity per lattice column
+//!   ([`raster`]), 3-axis vote, depth limit, thin/open surfaces.
+//! - [`layout`]: the domain lattice split into gas / fixed / nothing, plus
+//!   ground layers: what the solver initialises its particles from.
+//! - [`pipeline`]: model + scenario parameters → wind-frame mesh, domain,
+//!   layout parameters; the domain report.
+//! - [`samples`]: generated models (the stadium, cube, analytic solids).
+//!
+//! Invariants: all lengths are metres; a mesh never holds degenerate
+//! triangles when it comes from the reader; lattice sites sit at cell
+//! centres (`min + (i+½)·dx`), so no site lies on the ground plane; the
+//! wind frame is a rotation about the vertical axis through the model
+//! origin, so z (and the ground height) is the same in both frames.
 
+pub mod domain;
+pub mod error;
+pub mod fill;
+pub mod frame;
+pub mod lattice;
+pub mod layout;
 pub mod mesh;
+pub mod pipeline;
+pub mod samples;
+pub mod stats;
 pub mod stl;
 pub mod units;
 
+mod distance;
+mod raster;
+
+pub use error::GeometryError;
 pub use mesh::{Aabb, Mesh, Triangle, Vec3};
 pub use stl::{StlError, StlFormat};
 pub use units::Units;
-pub mod domain;
-pub mod error;
-pub mod frame;
-pub mod lattice;
-pub mod stats;
-
-pub use error::GeometryError;
-mod distance;
-pub mod fill;
-pub mod layout;
-pub mod pipeline;
-mod raster;
-pub mod samples;

@@ -66,13 +66,8 @@ pub(super) fn scan<R: Read>(
         }
         bytes += n as u64;
         line_no += 1;
-        let Ok(line) = std::str::from_utf8(&line_buf) else {
-            return Err(StlError::Syntax {
-                line: line_no,
-                expected: state.expected(),
-                found: "bytes that are not UTF-8 text".to_string(),
-            });
-        };
+        // Names may be in any encoding; keywords and numbers are ASCII.
+        let line = String::from_utf8_lossy(&line_buf);
         let mut tokens = line.split_ascii_whitespace();
         while let Some(tok) = tokens.next() {
             let word = tok.to_ascii_lowercase();

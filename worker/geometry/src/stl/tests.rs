@@ -295,6 +295,17 @@ fn degenerate_triangles_are_counted_and_skipped() {
 }
 
 #[test]
+fn names_in_any_encoding_are_accepted() {
+    let mut bytes = b"solid Stadi\xf3n (latin-1)\r\n".to_vec();
+    let body = String::from_utf8(ascii_bytes(&cube(1.0))).unwrap();
+    let body = body.split_once('\n').unwrap().1.replace('\n', "\r\n");
+    bytes.extend_from_slice(body.as_bytes());
+    let (s, tris) = scan_bytes(&bytes, None).unwrap();
+    assert_eq!(s.format, StlFormat::Ascii);
+    assert_eq!(tris.len(), 12);
+}
+
+#[test]
 fn several_solids_and_mixed_case_are_accepted() {
     let one = String::from_utf8(ascii_bytes(&cube(1.0))).unwrap();
     let two = format!(
