@@ -31,7 +31,7 @@ impl Synthetic {
         // Quads on a 4000-wide grid, two triangles each: shared edges weld.
         let q = i / 2;
         let (x, y) = ((q % 4000) as f32, (q / 4000) as f32);
-        let v = if i % 2 == 0 {
+        let v = if i.is_multiple_of(2) {
             [[x, y, 0.0], [x + 1.0, y, 0.0], [x + 1.0, y + 1.0, 0.0]]
         } else {
             [[x, y, 0.0], [x + 1.0, y + 1.0, 0.0], [x, y + 1.0, 0.0]]
