@@ -49,6 +49,9 @@ pub struct Atmosphere {
     pub lapse_rate_k_per_m: f64,
     /// Magnitude of gravity, m/s² (acting along −z).
     pub gravity_m_s2: f64,
+    /// z of the ground, where T₀ and p₀ hold (heights are z − ground_z_m).
+    #[serde(default)]
+    pub ground_z_m: f64,
 }
 
 impl Default for Atmosphere {
@@ -58,6 +61,7 @@ impl Default for Atmosphere {
             ground_pressure_pa: 101_325.0,
             lapse_rate_k_per_m: 0.0,
             gravity_m_s2: GRAVITY,
+            ground_z_m: 0.0,
         }
     }
 }
@@ -68,6 +72,7 @@ impl Atmosphere {
         require_positive("ground_pressure_pa", self.ground_pressure_pa)?;
         require_finite("lapse_rate_k_per_m", self.lapse_rate_k_per_m)?;
         require_non_negative("gravity_m_s2", self.gravity_m_s2)?;
+        require_finite("ground_z_m", self.ground_z_m)?;
         // A lapse rate above g/c_p is convectively unstable: a "quiescent"
         // reference would not stay quiescent.
         let cp = GAMMA * R_SPECIFIC / (GAMMA - 1.0);
@@ -85,15 +90,17 @@ impl Atmosphere {
     }
 
     pub fn temperature(&self, z: f64) -> f64 {
-        self.ground_temperature_k - self.lapse_rate_k_per_m * z
+        self.ground_temperature_k - self.lapse_rate_k_per_m * (z - self.ground_z_m)
     }
 
     pub fn pressure(&self, z: f64) -> f64 {
         let g = self.gravity_m_s2;
+        let z = z - self.ground_z_m;
         if self.lapse_rate_k_per_m.abs() < 1e-12 || g == 0.0 {
             self.ground_pressure_pa * (-g * z / (R_SPECIFIC * self.ground_temperature_k)).exp()
         } else {
-            let ratio = self.temperature(z) / self.ground_temperature_k;
+            let ratio = (self.ground_temperature_k - self.lapse_rate_k_per_m * z)
+                / self.ground_temperature_k;
             self.ground_pressure_pa * ratio.powf(g / (R_SPECIFIC * self.lapse_rate_k_per_m))
         }
     }

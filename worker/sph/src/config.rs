@@ -78,6 +78,11 @@ pub struct Physics {
     /// Hydrostatic reference p₀(z), ρ₀(z): pressure gradients act on p − p₀
     /// and gravity on ρ − ρ₀ (buoyancy). None: p₀ = ρ₀ = 0 (plain SPH).
     pub reference: Option<Atmosphere>,
+    /// Without a reference atmosphere: a constant p₀ the momentum equation
+    /// subtracts (the zeroth-order SPH gradient error scales with the
+    /// pressure it acts on; on a sheared lattice a full background pressure
+    /// locks layers together). 0 for shocks.
+    pub background_pressure_pa: f32,
     pub density: DensityMode,
     /// δ of the δ-SPH density diffusion (continuity mode; 0 = off).
     pub delta_sph: f32,
@@ -109,6 +114,7 @@ impl Physics {
                 ));
             }
         }
+        require_non_negative("background_pressure_pa", self.background_pressure_pa as f64)?;
         require_non_negative("delta_sph", self.delta_sph as f64)?;
         let v = &self.viscosity;
         require_non_negative("viscosity.alpha_min", v.alpha_min as f64)?;
@@ -263,7 +269,7 @@ impl SimConfig {
     pub fn reference_at(&self, z: f32) -> (f32, f32) {
         match &self.physics.reference {
             Some(a) => (a.pressure(z as f64) as f32, a.density(z as f64) as f32),
-            None => (0.0, 0.0),
+            None => (self.physics.background_pressure_pa, 0.0),
         }
     }
 }

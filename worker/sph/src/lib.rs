@@ -25,6 +25,7 @@ pub mod observer;
 pub mod riemann;
 pub mod sim;
 pub mod state;
+pub mod wind;
 
 pub use backend::Backend;
 pub use cpu::CpuBackend;

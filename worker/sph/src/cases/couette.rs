@@ -29,6 +29,10 @@ const RHO: f64 = 1.0;
 const SOUND: f64 = 10.0;
 const H_FACTOR: f32 = 1.3;
 
+fn background() -> f64 {
+    RHO * SOUND * SOUND / crate::air::GAMMA
+}
+
 /// The series solution.
 pub fn exact(y: f64, t: f64) -> f64 {
     let mut u = U0 * y / GAP;
@@ -47,7 +51,7 @@ pub fn exact(y: f64, t: f64) -> f64 {
 
 pub fn build(resolution: u32) -> Result<Simulation, SolverError> {
     let dx = (GAP / resolution as f64) as f32;
-    let p = RHO * SOUND * SOUND / crate::air::GAMMA;
+    let p = background();
     let u = (p / ((crate::air::GAMMA - 1.0) * RHO)) as f32;
     let width = 8.0 * dx;
     let layers = lattice::wall_layers(H_FACTOR) + 1;
@@ -82,6 +86,7 @@ pub fn build(resolution: u32) -> Result<Simulation, SolverError> {
         physics: Physics {
             gravity_m_s2: 0.0,
             reference: None,
+            background_pressure_pa: background() as f32,
             density: DensityMode::Continuity,
             delta_sph: 0.1,
             viscosity: ArtificialViscosity::off(),

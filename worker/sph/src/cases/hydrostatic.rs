@@ -33,6 +33,7 @@ pub fn atmosphere() -> Atmosphere {
         ground_pressure_pa: 101_325.0,
         lapse_rate_k_per_m: 0.0065,
         gravity_m_s2: crate::air::GRAVITY,
+        ground_z_m: 0.0,
     }
 }
 
@@ -72,6 +73,7 @@ pub fn build(levels: u32, atm: Atmosphere) -> Result<Simulation, SolverError> {
         physics: Physics {
             gravity_m_s2: atm.gravity_m_s2 as f32,
             reference: Some(atm),
+            background_pressure_pa: 0.0,
             density: DensityMode::Continuity,
             delta_sph: 0.1,
             viscosity: ArtificialViscosity::low_mach(),

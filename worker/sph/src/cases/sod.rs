@@ -27,6 +27,8 @@ use crate::state::{GAS, ParticleInit, ParticleType, State};
 
 pub const GAMMA: f64 = 1.4;
 const H_FACTOR: f32 = 1.3;
+/// Shocks need the full pressure in the momentum equation.
+const BACKGROUND: f32 = 0.0;
 
 pub fn left() -> Primitive {
     Primitive {
@@ -94,6 +96,7 @@ pub fn build_with(resolution: u32, h_factor: f32) -> Result<Simulation, SolverEr
         physics: Physics {
             gravity_m_s2: 0.0,
             reference: None,
+            background_pressure_pa: BACKGROUND,
             density: DensityMode::Summation,
             delta_sph: 0.0,
             viscosity: ArtificialViscosity::shocks(),

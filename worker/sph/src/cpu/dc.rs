@@ -196,6 +196,6 @@ struct WallState {
 pub(super) fn reference(cfg: &SimConfig, z: f32) -> (f64, f64) {
     match &cfg.physics.reference {
         Some(a) => (a.pressure(z as f64), a.density(z as f64)),
-        None => (0.0, 0.0),
+        None => (cfg.physics.background_pressure_pa as f64, 0.0),
     }
 }
