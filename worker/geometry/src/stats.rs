@@ -41,7 +41,7 @@ pub struct ModelStats {
 pub fn analyze_path(path: &Path, units: Units) -> Result<ModelStats, StlError> {
     let file = std::fs::File::open(path).map_err(|source| StlError::Io {
         at: Location::Byte(0),
-        source,
+        error: source,
     })?;
     let len = file.metadata().ok().map(|m| m.len());
     analyze_reader(std::io::BufReader::with_capacity(1 << 16, file), len, units)

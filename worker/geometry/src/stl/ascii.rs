@@ -194,7 +194,7 @@ fn read_line<R: BufRead>(
             Err(source) => {
                 return Err(StlError::Io {
                     at: Location::Byte(offset + total as u64),
-                    source,
+                    error: source,
                 });
             }
         };

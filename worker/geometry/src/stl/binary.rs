@@ -118,7 +118,7 @@ fn fill<R: Read>(r: &mut R, buf: &mut [u8], offset: u64) -> Result<usize, StlErr
             Err(source) => {
                 return Err(StlError::Io {
                     at: Location::Byte(offset + filled as u64),
-                    source,
+                    error: source,
                 });
             }
         }

@@ -30,7 +30,7 @@ impl fmt::Display for StlFormat {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             StlFormat::Binary => "binary",
-            StlFormat::Ascii => "ascii",
+            StlFormat::Ascii => "ASCII",
         })
     }
 }
@@ -55,12 +55,10 @@ impl fmt::Display for Location {
 /// Why an STL file was rejected. Every message names the place.
 #[derive(Debug, thiserror::Error)]
 pub enum StlError {
-    #[error("I/O error at {at}: {source}")]
-    Io {
-        at: Location,
-        #[source]
-        source: io::Error,
-    },
+    /// The cause is part of the message (not a `source`), so a plain
+    /// `to_string()` says everything on one line.
+    #[error("I/O error at {at}: {error}")]
+    Io { at: Location, error: io::Error },
     #[error("not an STL file: {reason}")]
     NotStl { reason: String },
     #[error(
@@ -189,7 +187,7 @@ pub fn read<R: Read>(reader: R, units: Units) -> Result<Mesh, StlError> {
 pub fn read_path(path: &std::path::Path, units: Units) -> Result<Mesh, StlError> {
     let file = std::fs::File::open(path).map_err(|source| StlError::Io {
         at: Location::Byte(0),
-        source,
+        error: source,
     })?;
     let len = file.metadata().ok().map(|m| m.len());
     let mut triangles = Vec::new();
@@ -213,7 +211,7 @@ fn read_prefix<R: Read>(reader: &mut R, n: usize) -> Result<Vec<u8>, StlError> {
             Err(source) => {
                 return Err(StlError::Io {
                     at: Location::Byte(filled as u64),
-                    source,
+                    error: source,
                 });
             }
         }
