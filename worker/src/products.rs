@@ -490,10 +490,10 @@ pub fn to_foxglove_grid(g: &Grid, frame_id: &str) -> foxglove::messages::Grid {
     let [qx, qy, qz, qw] = g.orientation_quaternion();
     let ns = crate::mcap::sim_time_ns(g.sim_time_s);
     foxglove::messages::Grid {
-        timestamp: Some(Timestamp {
-            sec: (ns / 1_000_000_000).min(u32::MAX as u64) as u32,
-            nsec: (ns % 1_000_000_000) as u32,
-        }),
+        timestamp: Some(Timestamp::new(
+            (ns / 1_000_000_000).min(u64::from(u32::MAX)) as u32,
+            (ns % 1_000_000_000) as u32,
+        )),
         frame_id: frame_id.to_string(),
         pose: Some(Pose {
             position: Some(Vector3 {
@@ -540,8 +540,8 @@ mod tests {
     fn snapshot(t: f64) -> Particles {
         let mut p = Particles::default();
         for k in -1..16 {
-            for j in -12..=12 {
-                for i in -15..=30 {
+            for j in -12i32..=12 {
+                for i in -15i32..=30 {
                     let (x, y, z) = (i as f32, j as f32, k as f32);
                     let solid = k < 0 || (i.abs() <= 3 && j.abs() <= 3 && k < 6);
                     let speed = 8.0 + t as f32;
