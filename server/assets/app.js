@@ -285,6 +285,10 @@
     }));
   }
 
+  // Browsers allow about six HTTP/1.1 connections per host: keep most of
+  // them free for the API, and poll the jobs beyond this many instead.
+  const MAX_LIST_STREAMS = 4;
+
   async function loadJobs(append) {
     const state = $('filter-state').value;
     const q = new URLSearchParams({ limit: '50' });
@@ -300,20 +304,41 @@
     showBanner('');
     const jobs = Array.isArray(page) ? page : (page.jobs || []);
     list.cursor = page.next_cursor || null;
-    const body = $('jobs-body');
-    if (!append) {
-      closeListSubs();
-      list.rows.clear();
-      body.replaceChildren();
-    }
+    const next = append ? new Map(list.rows) : new Map();
     for (const job of jobs) {
-      const row = renderRow(job);
-      list.rows.set(job.id, row);
-      body.append(row.tr);
-      watchRow(row);
+      let row = list.rows.get(job.id);
+      if (row) {
+        row.job = job;
+        updateRow(row);
+      } else {
+        row = renderRow(job);
+      }
+      next.set(job.id, row);
+    }
+    for (const [id, sub] of list.subs) {
+      if (!next.has(id)) { sub.close(); list.subs.delete(id); }
+    }
+    list.rows = next;
+    $('jobs-body').replaceChildren(...[...next.values()].map((r) => r.tr));
+    let unwatched = 0;
+    for (const row of next.values()) {
+      if (TERMINAL.has(row.job.state)) continue;
+      if (list.subs.has(row.job.id)) continue;
+      if (list.subs.size < MAX_LIST_STREAMS) watchRow(row); else unwatched++;
     }
     $('jobs-empty').hidden = list.rows.size > 0;
     $('jobs-more').hidden = !list.cursor;
+    scheduleListRefresh(unwatched > 0 ? 3000 : 20000);
+  }
+
+  function scheduleListRefresh(ms) {
+    if (list.timer) clearTimeout(list.timer);
+    // New jobs submitted elsewhere show up without a reload.
+    list.timer = setTimeout(() => {
+      list.timer = null;
+      if ($('view-jobs').hidden) return;
+      if (document.hidden) scheduleListRefresh(ms); else loadJobs(false);
+    }, ms);
   }
 
   // ---------- job page ----------
@@ -780,7 +805,7 @@
     const hash = location.hash || '#/';
     let m;
     closeListSubs();
-    if (list.timer) { clearInterval(list.timer); list.timer = null; }
+    if (list.timer) { clearTimeout(list.timer); list.timer = null; }
     for (const v of document.querySelectorAll('.view')) v.hidden = true;
     for (const a of document.querySelectorAll('.top nav a')) a.removeAttribute('aria-current');
     if ((m = hash.match(/^#\/jobs\/([0-9a-fA-F-]{8,})$/))) {
@@ -799,9 +824,8 @@
       $('view-jobs').hidden = false;
       $('nav-jobs').setAttribute('aria-current', 'page');
       document.title = 'Jobs — aerosph';
+      list.rows.clear();
       loadJobs(false);
-      // New jobs submitted elsewhere show up without a reload.
-      list.timer = setInterval(() => { if (!document.hidden) loadJobs(false); }, 20000);
     }
   }
 
