@@ -4,7 +4,9 @@
 //! `aerosph-worker case` contract.
 
 pub mod couette;
+pub mod cube;
 pub mod hydrostatic;
+pub mod orifice;
 pub mod sod;
 
 use std::io::Write;
@@ -17,7 +19,14 @@ use crate::error::SolverError;
 use crate::sim::RunSummary;
 
 /// Names accepted by [`run`].
-pub const NAMES: &[&str] = &["sod", "couette", "hydrostatic"];
+pub const NAMES: &[&str] = &[
+    "sod",
+    "couette",
+    "hydrostatic",
+    "orifice",
+    "uniform-wind",
+    "cube",
+];
 
 /// Options shared by all cases.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -128,6 +137,8 @@ pub fn run(
         "sod" => sod::run(opts, backend),
         "couette" => couette::run(opts, backend),
         "hydrostatic" => hydrostatic::run(opts, backend),
+        "orifice" => orifice::run(opts, backend),
+        "cube" => cube::run(opts, backend),
         other => Err(SolverError::invalid(
             "case",
             format!("unknown case `{other}`; known: {}", NAMES.join(", ")),

@@ -2,13 +2,19 @@
 //! p = 0.1; γ = 1.4; interface x = 0; t_end = 0.2; gravity off;
 //! dimensionless units.
 //!
-//! Equal-mass particles: the right lattice has twice the left spacing. The
-//! cross-section (y, z) is periodic, 16 left spacings wide. Beyond
+//! One lattice spacing on both sides, masses ∝ density (mass ratio 8): h
+//! is then the same everywhere, so the cell grid is tight for all
+//! particles (an equal-mass layout with twice the spacing on the right
+//! makes the cells twice as wide for the left and costs 8× the candidate
+//! pairs). h = 1.6 spacings: with 1.3 the x-stretched lattice of the
+//! rarefaction has too few layers in the kernel and summation density
+//! overestimates the star state by 20 %. The cross-section (y, z) is
+//! periodic, wide enough for two supports of the most rarefied gas. Beyond
 //! x = ±0.5 a frozen buffer (outflow particles at rest, frozen state) gives
 //! the ends a full kernel; at t = 0.2 no wave has reached them, so the
 //! comparison region [−0.4, 0.4] is free of end effects.
 //!
-//! Resolution: left particles per unit length (default 240).
+//! Resolution: particles per unit length (default 200).
 //! Metrics: L1 = (1/0.8)∫|q̄ − q_exact| dx over [−0.4, 0.4], with q̄ the
 //! cross-section mean in slabs one left spacing thick.
 
@@ -26,7 +32,7 @@ use crate::sim::Simulation;
 use crate::state::{GAS, ParticleInit, ParticleType, State};
 
 pub const GAMMA: f64 = 1.4;
-const H_FACTOR: f32 = 1.3;
+const H_FACTOR: f32 = 1.6;
 /// Shocks need the full pressure in the momentum equation.
 const BACKGROUND: f32 = 0.0;
 
@@ -51,14 +57,14 @@ pub fn build(resolution: u32) -> Result<Simulation, SolverError> {
 
 pub fn build_with(resolution: u32, h_factor: f32) -> Result<Simulation, SolverError> {
     let d = 1.0 / resolution as f32;
-    // Periodic width: at least two kernel supports of the coarse side.
-    let width = 2.0 * d * ((16.0f32).max(8.0 * h_factor * 1.05) / 2.0).ceil();
+    // Periodic width: two supports of the most rarefied gas (ρ ≥ 0.4, so h
+    // grows at most by 0.4^(-1/3) = 1.36), rounded up to whole spacings.
+    let width = d * (2.0 * 2.0 * h_factor * 1.36 * 1.05).ceil();
     let buf_l = 4.0 * d;
-    let buf_r = 8.0 * d;
+    let buf_r = 4.0 * d;
     let x_min = -0.5 - buf_l;
     let x_max = 0.5 + buf_r;
     let mut s = State::new();
-    let same = std::env::var("SOD_SAME").is_ok();
     let mut add = |x: f32, spacing: f32, st: Primitive| {
         let mass = st.rho as f32 * spacing * spacing * spacing;
         let n = (width / spacing).round() as usize;
@@ -87,10 +93,9 @@ pub fn build_with(resolution: u32, h_factor: f32) -> Result<Simulation, SolverEr
     for i in 0..nl {
         add(x_min + (i as f32 + 0.5) * d, d, left());
     }
-    let dr = if same { d } else { 2.0 * d };
-    let nr = (x_max / dr).round() as usize;
+    let nr = (x_max / d).round() as usize;
     for i in 0..nr {
-        add((i as f32 + 0.5) * dr, dr, right());
+        add((i as f32 + 0.5) * d, d, right());
     }
     let config = SimConfig {
         physics: Physics {
@@ -167,7 +172,7 @@ pub fn measure(s: &State, resolution: u32, t: f64) -> SodErrors {
 }
 
 pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    let res = opts.resolution_or(240, 40, 2000)?;
+    let res = opts.resolution_or(200, 40, 2000)?;
     let t_end = opts.t_end_or(0.2)?;
     if t_end > 0.25 {
         return Err(SolverError::invalid(
