@@ -15,6 +15,7 @@ pub mod backend;
 pub mod cases;
 pub mod config;
 pub mod cpu;
+pub mod decomp;
 pub mod diagnostics;
 pub mod error;
 pub mod grid;
