@@ -11,6 +11,21 @@ use aerosph_geometry::fill::{FillParams, fill_mesh};
 use aerosph_geometry::pipeline::{SetupParams, domain_report, prepare};
 use aerosph_geometry::{layout, samples, stats, stl, units::Units};
 
+/// CPU seconds (user + system, all threads) of this process so far, from
+/// /proc/self/stat (clock ticks of 1/100 s). Wall time alone misleads when
+/// other jobs share the two cores.
+fn cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            // Fields after the parenthesised command name; utime and stime are 14 and 15.
+            let rest = s.rsplit_once(')')?.1;
+            let f: Vec<&str> = rest.split_whitespace().collect();
+            Some((f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?) / 100.0)
+        })
+        .unwrap_or(f64::NAN)
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let dx: f64 = args.first().map(|s| s.parse()).transpose()?.unwrap_or(1.0);
@@ -35,6 +50,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &mesh,
     )?;
 
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!("load average at start: {}", load.trim());
     let mut times: Vec<(&str, Vec<f64>)> = vec![
         ("read", vec![]),
         ("stats", vec![]),
@@ -51,9 +68,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let s = stats::analyze_path(&path, Units::M)?;
         times[1].1.push(t.elapsed().as_secs_f64());
 
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), cpu_seconds());
         let f = fill_mesh(&m, &FillParams::new(dx))?;
         let fill_s = t.elapsed().as_secs_f64();
+        let fill_cpu = cpu_seconds() - c;
         times[2].1.push(fill_s);
 
         let params = SetupParams::new(225.0, Resolution::SpacingM(dx));
@@ -70,12 +88,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         times[4].1.push(t.elapsed().as_secs_f64());
 
         println!(
-            "repeat {r}: watertight {} volume {:.0} m3; fill {:.3} s: {} lattice sites of {}, {} surface particles; \
+            "repeat {r}: watertight {} volume {:.0} m3; fill {:.3} s wall, {:.2} s CPU: {} lattice sites of {}, {} surface particles; \
              domain {:?} lattice {:?}: gas {} fixed {} (solid {}, surface {}, ground {}) void {}, ~{:.2} GB; \
              layout at {} m: {} gas, {} fixed",
             s.watertight,
             s.volume_m3.unwrap_or(f64::NAN),
             fill_s,
+            fill_cpu,
             f.fixed_site_count(),
             f.lattice.len(),
             f.surface.len(),
