@@ -121,12 +121,25 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
             let vt = [sum_v[0] / sum_w, sum_v[1] / sum_w, sum_v[2] / sum_w];
             let vw = s.vel[w];
             let (wall_vel, wall_vel_visc) = if s.flags[w] & flags::SLIP_WALL != 0 {
-                // Normal: gradient of the gas colour, pointing into the gas.
+                // Normal: gradient of the gas colour, pointing into the gas,
+                // snapped to the axes. Free-slip walls are the tunnel's
+                // axis-aligned faces (and edges); the colour gradient of a gas
+                // lattice sliding past them carries a small tangential part
+                // that, times the tangential flow, would become a spurious
+                // normal wall velocity and pump the continuity density.
+                let mut nrm = [0.0f32; 3];
                 let gn =
                     (grad_c[0] * grad_c[0] + grad_c[1] * grad_c[1] + grad_c[2] * grad_c[2]).sqrt();
-                let mut v = vt;
                 if gn > 0.0 {
-                    let nrm = [grad_c[0] / gn, grad_c[1] / gn, grad_c[2] / gn];
+                    for a in 0..3 {
+                        let c = grad_c[a] / gn;
+                        nrm[a] = if c.abs() < SLIP_NORMAL_SNAP { 0.0 } else { c };
+                    }
+                }
+                let ln = (nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]).sqrt();
+                let mut v = vt;
+                if ln > 0.0 {
+                    let nrm = [nrm[0] / ln, nrm[1] / ln, nrm[2] / ln];
                     let vn = v[0] * nrm[0] + v[1] * nrm[1] + v[2] * nrm[2];
                     let wn = vw[0] * nrm[0] + vw[1] * nrm[1] + vw[2] * nrm[2];
                     for a in 0..3 {
@@ -180,6 +193,10 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
         }
     }
 }
+
+/// Components of a free-slip wall's unit normal below this are dropped
+/// (lattice noise ~1e-3–1e-2; a 45° edge has 0.71).
+const SLIP_NORMAL_SNAP: f32 = 0.2;
 
 struct WallState {
     p: f32,
