@@ -68,6 +68,10 @@ pub struct ProductsConfig {
     pub average_window: AverageWindow,
     /// Every k-th live particle goes into the VTP files.
     pub vtp_stride: usize,
+    /// Extent of the slice grids (model frame); `None` = the live particles'
+    /// box. The runner sets the tunnel's box, so that every snapshot's grid
+    /// has the same shape (the averages need it) as particles come and go.
+    pub bounds: Option<([f64; 3], [f64; 3])>,
 }
 
 impl ProductsConfig {
@@ -97,6 +101,7 @@ impl ProductsConfig {
             reference_speed_m_s,
             average_window: AverageWindow::second_half(duration_s),
             vtp_stride: vtp_stride.max(1),
+            bounds: None,
         }
     }
 }
@@ -235,7 +240,7 @@ impl Products {
         SliceParams {
             cell_size_m: self.cfg.cell_size_m,
             ground_z_m: self.cfg.ground_z_m,
-            bounds: None,
+            bounds: self.cfg.bounds,
             frame: self.cfg.frame,
         }
     }
