@@ -6,6 +6,7 @@ use aerosph_geometry::fill::{FillParams, SiteClass, fill_mesh};
 use aerosph_geometry::mesh::Mesh;
 use aerosph_geometry::samples::{hollow_box, plate, sphere, torus};
 use aerosph_geometry::stats::analyze_mesh;
+use proptest::prelude::*;
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
@@ -209,4 +210,45 @@ fn torus_count_matches_volume() {
     let shell_volume = 2.0 * PI * PI * r_major * (r_minor.powi(2) - (r_minor - 1.0).powi(2));
     let m = shell.fixed_site_count() as f64;
     assert!((m * dx.powi(3) / shell_volume - 1.0).abs() < 0.05, "{m}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    /// A box in any orientation and position: the lattice count matches its
+    /// volume, and nothing lies more than dx/2 outside it.
+    #[test]
+    fn rotated_boxes_fill_to_their_volume(
+        yaw in 0.0f64..360.0,
+        pitch in 0.0f64..90.0,
+        shift in proptest::array::uniform3(-3.0f64..3.0),
+    ) {
+        let (lx, ly, lz) = (9.0, 6.0, 4.0);
+        let b = aerosph_geometry::samples::cuboid([-lx / 2.0, -ly / 2.0, -lz / 2.0], [lx / 2.0, ly / 2.0, lz / 2.0]);
+        let (cy, sy) = (yaw.to_radians().cos(), yaw.to_radians().sin());
+        let (cp, sp) = (pitch.to_radians().cos(), pitch.to_radians().sin());
+        let rot = |v: [f64; 3]| {
+            // About x by `pitch`, then about z by `yaw`, then shifted.
+            let (x, y, z) = (v[0], cp * v[1] - sp * v[2], sp * v[1] + cp * v[2]);
+            [cy * x - sy * y + shift[0], sy * x + cy * y + shift[1], z + shift[2]]
+        };
+        let inv = |p: [f64; 3]| {
+            let (x0, y0, z0) = (p[0] - shift[0], p[1] - shift[1], p[2] - shift[2]);
+            let (x, y) = (cy * x0 + sy * y0, -sy * x0 + cy * y0);
+            [x, cp * y + sp * z0, -sp * y + cp * z0]
+        };
+        let mesh = b.map_vertices(rot);
+        let dx = 0.25;
+        let fill = fill_mesh(&mesh, &FillParams { spacing: dx, depth: Some(10.0) }).unwrap();
+        let n = fill.fixed_site_count() as f64;
+        let volume = lx * ly * lz / dx.powi(3);
+        prop_assert!((n / volume - 1.0).abs() < 0.03, "{} vs {}", n, volume);
+        for q in fill.positions() {
+            let l = inv(q);
+            let out = [l[0].abs() - lx / 2.0, l[1].abs() - ly / 2.0, l[2].abs() - lz / 2.0]
+                .into_iter()
+                .fold(f64::MIN, f64::max);
+            prop_assert!(out <= dx / 2.0 + 1e-9, "{:?} is {} outside", q, out);
+        }
+    }
 }

@@ -357,6 +357,22 @@ proptest! {
     }
 
     #[test]
+    fn truncations_of_the_fixture_files_fail_cleanly(cut_frac in 0.0f64..1.0, ascii in any::<bool>(), known in any::<bool>()) {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures");
+        let bytes = std::fs::read(dir.join(if ascii { "cube-ascii.stl" } else { "cube-binary.stl" })).unwrap();
+        let whole = if ascii {
+            bytes.windows(8).rposition(|w| w == b"endsolid").unwrap() + 7
+        } else {
+            bytes.len() - 1
+        };
+        let part = &bytes[..((whole as f64) * cut_frac) as usize];
+        let len = known.then_some(part.len() as u64);
+        let err = scan_bytes(part, len).unwrap_err();
+        // Every message is one line.
+        prop_assert!(!err.to_string().contains('\n'));
+    }
+
+    #[test]
     fn corrupted_bytes_of_real_files_never_panic(pos in 0usize..684, byte in any::<u8>(), ascii in any::<bool>()) {
         let m = cube(2.0);
         let mut bytes = if ascii { ascii_bytes(&m) } else { binary_bytes(&m) };
