@@ -4,7 +4,7 @@
 //! open), particles on the surface itself.
 //!
 //! Inside test. Columns of sites along each of the three axes are rays
-//! ([`crate::raster`]). A column crossed an even number of times is
+//! (module `raster`). A column crossed an even number of times is
 //! closed along that ray and votes inside/outside by the parity of the
 //! crossings below the site; a column crossed an odd number of times
 //! passes through a hole and abstains. A site is inside when more axes

@@ -9,7 +9,7 @@
 //!   (wind along +x), from the meteorological wind direction.
 //! - [`domain`]: the COST 732 box around the model and its lattice.
 //! - [`fill`]: fixed particles by ray parity per lattice column
-//!   ([`raster`]), 3-axis vote, depth limit, thin/open surfaces.
+//!   (module `raster`), 3-axis vote, depth limit, thin/open surfaces.
 //! - [`layout`]: the domain lattice split into gas / fixed / nothing, plus
 //!   ground layers: what the solver initialises its particles from.
 //! - [`pipeline`]: model + scenario parameters → wind-frame mesh, domain,
