@@ -8,6 +8,7 @@ pub mod cube;
 pub mod hydrostatic;
 pub mod orifice;
 pub mod sod;
+pub mod uniform_wind;
 
 use std::io::Write;
 use std::path::Path;
@@ -139,6 +140,7 @@ pub fn run(
         "hydrostatic" => hydrostatic::run(opts, backend),
         "orifice" => orifice::run(opts, backend),
         "cube" => cube::run(opts, backend),
+        "uniform-wind" => uniform_wind::run(opts, backend),
         other => Err(SolverError::invalid(
             "case",
             format!("unknown case `{other}`; known: {}", NAMES.join(", ")),
