@@ -24,12 +24,14 @@ use crate::sim::{RunSummary, Simulation, StageTimings};
 use crate::state::{DEAD, GAS, State};
 
 /// Where the slab boundaries start.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum InitialPartition {
     /// Equal particle counts (histogram prefix).
     Balanced,
     /// Equal widths over the domain's x extent (re-balancing fixes it).
     Uniform,
+    /// These N − 1 interior bounds (e.g. those a previous run ended with).
+    Given(Vec<f32>),
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -70,6 +72,14 @@ impl DecompParams {
             return Err(SolverError::invalid(
                 "histogram_bins",
                 format!("{} is outside 1–2^24", self.histogram_bins),
+            ));
+        }
+        if let InitialPartition::Given(b) = &self.initial
+            && !(b.iter().all(|x| x.is_finite()) && b.windows(2).all(|w| w[0] <= w[1]))
+        {
+            return Err(SolverError::invalid(
+                "initial",
+                "given bounds must be finite and non-decreasing",
             ));
         }
         if self.halo_supports == Some(0) {
@@ -320,9 +330,24 @@ pub fn run<B: Backend>(
     // Everything starts in slab 0, then moves to its owner.
     slabs.owned[0] = sim.state.clone();
     slabs.migrate();
-    if params.initial == InitialPartition::Balanced {
-        slabs.part = Partition::balanced(&slabs.histogram(params.histogram_bins)?, nslabs)?;
-        slabs.migrate();
+    match &params.initial {
+        InitialPartition::Uniform => {}
+        InitialPartition::Balanced => {
+            slabs.part = Partition::balanced(&slabs.histogram(params.histogram_bins)?, nslabs)?;
+            slabs.migrate();
+        }
+        InitialPartition::Given(bounds) => {
+            if bounds.len() + 1 != nslabs {
+                return Err(SolverError::invalid(
+                    "initial",
+                    format!("{} bounds given for {nslabs} slabs", bounds.len()),
+                ));
+            }
+            slabs.part = Partition {
+                bounds: bounds.clone(),
+            };
+            slabs.migrate();
+        }
     }
     let depth = params
         .halo_supports
