@@ -158,8 +158,7 @@ impl Slabs {
         let mut moving: Vec<State> = vec![State::default(); n];
         let mut moved = 0u64;
         let mut dead = State::default();
-        for k in 0..n {
-            let s = &self.owned[k];
+        for (k, s) in self.owned.iter().enumerate() {
             for i in 0..s.len() {
                 if s.kind[i] == DEAD {
                     rows::append_one(&mut dead, s, i);
@@ -174,11 +173,11 @@ impl Slabs {
                 }
             }
         }
-        for k in 0..n {
-            if keep[k].len() != self.owned[k].len() {
-                self.owned[k] = rows::select(&self.owned[k], &keep[k]);
+        for ((owned, keep), moving) in self.owned.iter_mut().zip(&keep).zip(&moving) {
+            if keep.len() != owned.len() {
+                *owned = rows::select(owned, keep);
             }
-            rows::append(&mut self.owned[k], &moving[k]);
+            rows::append(owned, moving);
         }
         if !dead.is_empty() {
             rows::append(&mut self.pool, &dead);
@@ -369,6 +368,7 @@ pub fn run<B: Backend>(
     let mut ghosts_total = 0u64;
     let mut migrated = 0u64;
     let mut rebalances = 0u64;
+    let mut since_check = 0u64;
     let mut max_imbalance = 0.0f64;
     let mut neighbour_only = true;
     let mut width = 0.0f32;
@@ -568,7 +568,9 @@ pub fn run<B: Backend>(
         let tx = Instant::now();
         migrated += slabs.migrate();
         steps_run += 1;
-        if params.rebalance_every > 0 && steps_run % params.rebalance_every == 0 && nslabs > 1 {
+        since_check += 1;
+        if params.rebalance_every > 0 && since_check >= params.rebalance_every && nslabs > 1 {
+            since_check = 0;
             let imb = Partition::imbalance(&slabs.live_counts());
             max_imbalance = max_imbalance.max(imb);
             if imb > params.rebalance_threshold {
