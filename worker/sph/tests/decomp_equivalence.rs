@@ -389,3 +389,41 @@ fn wind_tunnel_with_inflow_on_three_slabs_matches_one() {
     );
     eprintln!("tunnel: {recycled} particles recycled into inflow");
 }
+
+#[test]
+fn bad_decomposition_inputs_are_errors_that_name_the_parameter() {
+    let build = || couette::build(8).unwrap_or_else(|e| panic!("{e}"));
+    let run = |sim: &mut Simulation, k: usize, p: &DecompParams| {
+        let mut backends: Vec<CpuBackend> = (0..k).map(|_| CpuBackend::new()).collect();
+        decomp::run(sim, &mut backends, p, 1e9, &mut steps(1))
+    };
+    let ok = DecompParams::default();
+    let err = |r: Result<DecompSummary, aerosph_sph::SolverError>| match r {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(err(run(&mut build(), 0, &ok)).contains("backends"));
+    let two_bounds = DecompParams {
+        initial: InitialPartition::Given(vec![0.1, 0.2]),
+        ..ok.clone()
+    };
+    assert!(err(run(&mut build(), 2, &two_bounds)).contains("2 bounds given for 2 slabs"));
+    let unordered = DecompParams {
+        initial: InitialPartition::Given(vec![0.2, 0.1]),
+        ..ok.clone()
+    };
+    assert!(err(run(&mut build(), 3, &unordered)).contains("non-decreasing"));
+    let no_bins = DecompParams {
+        histogram_bins: 0,
+        ..ok.clone()
+    };
+    assert!(err(run(&mut build(), 2, &no_bins)).contains("histogram_bins"));
+    let mut repeated = build();
+    repeated.state.id[1] = repeated.state.id[0];
+    assert!(err(run(&mut repeated, 2, &ok)).contains("without repeats"));
+    // The state is untouched by a refused run.
+    let mut sim = build();
+    let before = sim.state.clone();
+    let _ = run(&mut sim, 2, &no_bins);
+    assert_eq!(sim.state, before);
+}
