@@ -49,6 +49,8 @@ struct P {
 
 struct Phys {
     double ref_t0, ref_p0, ref_lapse, ref_g;  // hydrostatic reference
+    double ref_ground_z;        // z where T₀ and p₀ hold
+    double background_p;        // p₀ without a reference atmosphere
     double r_specific;
     double dt_max;
     int with_ref;
@@ -75,10 +77,11 @@ __device__ __forceinline__ float h_of(const P& p, const Phys& ph, int i) {
     return p.h ? p.h[i] : ph.h_const;
 }
 
-// Hydrostatic reference p₀(z), ρ₀(z) in f64 (aerosph_sph::air::Atmosphere).
+// Hydrostatic reference p₀(z), ρ₀(z) in f64 (aerosph_sph::air::Atmosphere;
+// without one, p₀ is the constant background pressure and ρ₀ = 0).
 __device__ __forceinline__ void reference_at(const Phys& ph, float zf, double* p0, double* rho0) {
-    if (!ph.with_ref) { *p0 = 0.0; *rho0 = 0.0; return; }
-    double z = (double)zf;
+    if (!ph.with_ref) { *p0 = ph.background_p; *rho0 = 0.0; return; }
+    double z = (double)zf - ph.ref_ground_z;
     double g = ph.ref_g;
     double p;
     double t = ph.ref_t0 - ph.ref_lapse * z;

@@ -45,6 +45,10 @@ extern "C" __global__ void dc_eos(int n, P p, Grid g, Phys ph,
     p.nu[i] = ph.nu_lam + ph.cs_delta2 * p.shear[i];
 }
 
+// Components of a free-slip wall's unit normal below this are dropped
+// (cpu/dc.rs SLIP_NORMAL_SNAP).
+#define SLIP_NORMAL_SNAP 0.2f
+
 extern "C" __global__ void dc_walls(int n, P p, Grid g, Phys ph,
                                     const u32* __restrict__ cell_start) {
     int w = blockIdx.x * blockDim.x + threadIdx.x;
@@ -91,10 +95,20 @@ extern "C" __global__ void dc_walls(int n, P p, Grid g, Phys ph,
         double c = sqrt(1.4 * pr / rho);
         float vt0 = sv0 / sum_w, vt1 = sv1 / sum_w, vt2 = sv2 / sum_w;
         if (p.flags[w] & FLAG_SLIP_WALL) {
+            // Normal: gradient of the gas colour, pointing into the gas,
+            // snapped to the axes (components below SLIP_NORMAL_SNAP dropped).
             float gn = sqrtf(gc0 * gc0 + gc1 * gc1 + gc2 * gc2);
-            float v0 = vt0, v1 = vt1, v2 = vt2;
+            float n0 = 0.0f, n1 = 0.0f, n2 = 0.0f;
             if (gn > 0.0f) {
-                float n0 = gc0 / gn, n1 = gc1 / gn, n2 = gc2 / gn;
+                float c0 = gc0 / gn, c1 = gc1 / gn, c2 = gc2 / gn;
+                n0 = fabsf(c0) < SLIP_NORMAL_SNAP ? 0.0f : c0;
+                n1 = fabsf(c1) < SLIP_NORMAL_SNAP ? 0.0f : c1;
+                n2 = fabsf(c2) < SLIP_NORMAL_SNAP ? 0.0f : c2;
+            }
+            float ln = sqrtf(n0 * n0 + n1 * n1 + n2 * n2);
+            float v0 = vt0, v1 = vt1, v2 = vt2;
+            if (ln > 0.0f) {
+                n0 = n0 / ln; n1 = n1 / ln; n2 = n2 / ln;
                 float vn = v0 * n0 + v1 * n1 + v2 * n2;
                 float wn = vw0 * n0 + vw1 * n1 + vw2 * n2;
                 v0 += (wn - vn) * n0;
@@ -122,7 +136,7 @@ extern "C" __global__ void dc_walls(int n, P p, Grid g, Phys ph,
             p.rho_pert[w] = 0.0f;
             pr = (float)p0;
         } else {
-            pr = p.p_pert[w];  // without a reference p_pert is p
+            pr = p.p_pert[w] + (float)p0;  // p_pert = p − background
         }
         p.sound[w] = sqrtf(1.4f * fmaxf(pr, 0.0f) / p.rho[w]);
         wv0 = vw0; wv1 = vw1; wv2 = vw2;

@@ -48,6 +48,8 @@ struct Profiler {
     /// Start of bc, sp, dc, hfc, us, and the end of us.
     marks: Vec<CudaEvent>,
     totals: StageMs,
+    /// Steps still to pass before timing starts (warm-up).
+    skip: u64,
 }
 
 /// Everything that exists between `upload` and the next `upload`.
@@ -105,9 +107,9 @@ impl CudaBackend {
         })
     }
 
-    /// Starts timing every stage with CUDA events (adds no host sync: the
-    /// events are read when US synchronises anyway).
-    pub fn enable_profiling(&mut self) -> Result<(), CudaError> {
+    /// Times every stage with CUDA events after `skip` steps (adds no host
+    /// sync: the events are read when US synchronises anyway).
+    pub fn enable_profiling(&mut self, skip: u64) -> Result<(), CudaError> {
         let mut marks = Vec::new();
         for _ in 0..6 {
             marks.push(
@@ -120,6 +122,7 @@ impl CudaBackend {
         self.profiler = Some(Profiler {
             marks,
             totals: StageMs::default(),
+            skip,
         });
         Ok(())
     }
@@ -208,7 +211,7 @@ impl Backend for CudaBackend {
             .ok_or_else(|| CudaError::Invalid("download before upload".into()))?;
         let reference = |z: f32| match &run.config.physics.reference {
             Some(a) => a.pressure(z as f64),
-            None => 0.0,
+            None => run.config.physics.background_pressure_pa as f64,
         };
         run.st.download(&self.gpu, state, reference)?;
         Ok(())
@@ -470,7 +473,15 @@ impl Backend for CudaBackend {
             .as_ref()
             .ok_or_else(|| CudaError::Invalid("us before upload".into()))?;
         let w = self.read_result(run)?;
-        if let Some(p) = &mut self.profiler {
+        let timed = match &mut self.profiler {
+            Some(p) if p.skip > 0 => {
+                p.skip -= 1;
+                false
+            }
+            Some(_) => true,
+            None => false,
+        };
+        if timed && let Some(p) = &mut self.profiler {
             let e = |a: usize, b: usize| -> Result<f64, CudaError> {
                 Ok(p.marks[a]
                     .elapsed_ms(&p.marks[b])

@@ -49,6 +49,8 @@ pub struct PhysArg {
     pub ref_p0: f64,
     pub ref_lapse: f64,
     pub ref_g: f64,
+    pub ref_ground_z: f64,
+    pub background_p: f64,
     pub r_specific: f64,
     pub dt_max: f64,
     pub with_ref: i32,
@@ -90,14 +92,15 @@ impl PhysArg {
         let continuity = ph.density == DensityMode::Continuity;
         let cs_delta2 = (ph.smagorinsky * ph.filter_width_m).powi(2);
         let nu_lam = ph.kinematic_viscosity_m2_s;
-        let (ref_t0, ref_p0, ref_lapse, ref_g) = match &ph.reference {
+        let (ref_t0, ref_p0, ref_lapse, ref_g, ref_ground_z) = match &ph.reference {
             Some(a) => (
                 a.ground_temperature_k,
                 a.ground_pressure_pa,
                 a.lapse_rate_k_per_m,
                 a.gravity_m_s2,
+                a.ground_z_m,
             ),
-            None => (1.0, 0.0, 0.0, 0.0),
+            None => (1.0, 0.0, 0.0, 0.0, 0.0),
         };
         let (tunnel, inflow_end_x, outflow_start_x) = match cfg.tunnel {
             Some(t) => (1, t.inflow_end_x, t.outflow_start_x),
@@ -108,6 +111,8 @@ impl PhysArg {
             ref_p0,
             ref_lapse,
             ref_g,
+            ref_ground_z,
+            background_p: ph.background_pressure_pa as f64,
             r_specific: R_SPECIFIC,
             dt_max: cfg.time.dt_max_s,
             with_ref: ph.reference.is_some() as i32,
@@ -256,7 +261,7 @@ mod tests {
     fn layouts_match_the_c_structs() {
         // Sizes of common.cuh's structs (doubles first, no padding gaps).
         assert_eq!(std::mem::size_of::<GridArg>(), 64);
-        assert_eq!(std::mem::size_of::<PhysArg>(), 176);
+        assert_eq!(std::mem::size_of::<PhysArg>(), 192);
         assert_eq!(std::mem::size_of::<StatePtrs>(), 32 * 8);
         assert_eq!(std::mem::size_of::<InsertArg>(), 40);
         assert_eq!(DIAG_WORDS * 8, 176);

@@ -1,8 +1,449 @@
-//! `aerosph-worker bench` — not built yet; the issue that owns it replaces this file.
+//! `aerosph-worker bench [--backend cuda|cpu] [--case stadium|uniform-wind]
+//! [--particles N[,N...]] [--steps K]`: throughput of a backend on a
+//! building-scale run.
+//!
+//! For each size: particle-steps per second over K timed steps (after
+//! warm-up), device time per stage (CUDA events; CPU: wall time), GPU bytes
+//! per particle (allocations of the backend, and the driver's view of free
+//! memory before and after), and each stage's floor — the larger of its
+//! counted bytes over the measured copy bandwidth and its counted
+//! operations over the FP32 rate — with the achieved fraction of it.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use aerosph_cuda::CudaBackend;
+use aerosph_sph::backend::Backend;
+use aerosph_sph::diagnostics::StepDiagnostics;
+use aerosph_sph::grid::CellGrid;
+use aerosph_sph::kernel::SUPPORT;
+use aerosph_sph::observer::{Control, Observer, Snapshot};
+use aerosph_sph::sim::Simulation;
+use aerosph_sph::state::{DEAD, FIXED, GAS};
+use aerosph_sph::{CpuBackend, SolverError};
+use anyhow::{Context, bail};
+use serde_json::{Value, json};
+
+mod cases;
 
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Backend to time: cuda or cpu.
+    #[arg(long, default_value = "cuda")]
+    pub backend: String,
+    /// stadium (the sample stadium in a wind tunnel) or uniform-wind (the
+    /// empty tunnel).
+    #[arg(long, default_value = "stadium")]
+    pub case: String,
+    /// Target particle counts, comma-separated (e.g. 1000000,4000000).
+    #[arg(long, value_delimiter = ',', default_value = "4000000")]
+    pub particles: Vec<u64>,
+    /// Timed steps per size.
+    #[arg(long, default_value_t = 50)]
+    pub steps: u64,
+    /// Untimed steps first (module load, caches, allocator).
+    #[arg(long, default_value_t = 5)]
+    pub warmup: u64,
+    /// Also time the CPU backend at this many particles (0: no).
+    #[arg(long, default_value_t = 0)]
+    pub cpu_particles: u64,
+    /// Steps of the CPU run.
+    #[arg(long, default_value_t = 5)]
+    pub cpu_steps: u64,
+    /// Write the results as JSON here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("'bench' is not built yet")
+/// `cpu`, `cuda`, or `auto` (CUDA when a usable device is present, with the
+/// reason logged either way).
+pub fn make_backend(name: &str) -> anyhow::Result<Box<dyn Backend>> {
+    match name {
+        "cpu" => Ok(Box::new(CpuBackend::new())),
+        "cuda" => Ok(Box::new(
+            CudaBackend::new(None).context("starting the CUDA backend")?,
+        )),
+        "auto" => match aerosph_cuda::probe() {
+            Ok(info) => {
+                tracing::info!(device = %info, "backend auto: CUDA device found, using cuda");
+                Ok(Box::new(
+                    CudaBackend::new(None).context("starting the CUDA backend")?,
+                ))
+            }
+            Err(why) => {
+                tracing::info!(reason = %why, "backend auto: no usable CUDA device, using cpu");
+                Ok(Box::new(CpuBackend::new()))
+            }
+        },
+        other => bail!("unknown backend `{other}` (cpu, cuda or auto)"),
+    }
+}
+
+/// Stops after `stop_at` steps and notes the wall clock when warm-up ends.
+struct Clock {
+    warmup: u64,
+    stop_at: u64,
+    seen: u64,
+    warm_wall: f64,
+    end_wall: f64,
+    dt_sum: f64,
+}
+
+impl Observer for Clock {
+    fn on_step(&mut self, s: &StepDiagnostics) -> Control {
+        self.seen += 1;
+        if self.seen == self.warmup {
+            self.warm_wall = s.wall_s;
+        }
+        if self.seen > self.warmup {
+            self.dt_sum += s.dt;
+        }
+        if self.seen >= self.stop_at {
+            self.end_wall = s.wall_s;
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+    fn on_snapshot(&mut self, _: &Snapshot) {}
+}
+
+/// Neighbour statistics of a state (for the operation count): mean
+/// candidates (particles in the 27 cells) and mean neighbours (inside the
+/// support) per gas particle, sampled.
+fn neighbour_stats(sim: &Simulation) -> Result<(f64, f64), SolverError> {
+    let s = &sim.state;
+    let h_max =
+        s.h.iter()
+            .zip(&s.kind)
+            .filter(|(_, k)| **k != DEAD)
+            .fold(0.0f32, |m, (h, _)| m.max(*h));
+    let mut grid = CellGrid::default();
+    grid.configure(&sim.config.domain, SUPPORT * h_max)?;
+    let perm = grid.sort(&s.pos, &s.kind);
+    let pos: Vec<[f32; 3]> = perm.iter().map(|&k| s.pos[k as usize]).collect();
+    let kind: Vec<u8> = perm.iter().map(|&k| s.kind[k as usize]).collect();
+    let h: Vec<f32> = perm.iter().map(|&k| s.h[k as usize]).collect();
+    let live = grid.live_count();
+    let stride = (live / 20_000).max(1);
+    let (mut cand, mut neigh, mut samples) = (0u64, 0u64, 0u64);
+    for i in (0..live).step_by(stride) {
+        if kind[i] != GAS {
+            continue;
+        }
+        samples += 1;
+        grid.for_neighbours(i, |j| {
+            cand += 1;
+            let d = grid.delta(&pos[i], &pos[j]);
+            let hij = 0.5 * (h[i] + h[j]);
+            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < 4.0 * hij * hij {
+                neigh += 1;
+            }
+        });
+    }
+    let n = samples.max(1) as f64;
+    Ok((cand as f64 / n, neigh as f64 / n))
+}
+
+/// Counted work of one step, per particle.
+#[derive(Debug, Clone, Copy)]
+struct StageCount {
+    bytes: f64,
+    ops: f64,
+}
+
+/// Bytes each stage must move through device memory per particle (each
+/// array it reads or writes once, 4 bytes per f32) and the FP32 operations
+/// it does, from the kernels in worker/cuda/kernels. Neighbour loads are
+/// counted as cache hits (consecutive threads share their cells), so HFC's
+/// bytes are its own particle's fields only.
+fn counts(candidates: f64, neighbours: f64, fixed_fraction: f64) -> [StageCount; 5] {
+    // BC: nothing on most steps (an inflow row every few steps).
+    let bc = StageCount {
+        bytes: 0.0,
+        ops: 0.0,
+    };
+    // SP: count (x y z kind → cell rank flag: 13 + 12), cell scan (~0),
+    // dead-flag scan (8), order (cell rank flag → order: 12 + 4), stable
+    // cells (order 8), gathers of 21 f32 fields + kind/flags (each: order 4
+    // + source 4 + destination 4; kind/flags 2 + 4 + 4 + 2).
+    let sp = StageCount {
+        bytes: 25.0 + 8.0 + 16.0 + 8.0 + 21.0 * 12.0 + 12.0,
+        ops: 30.0,
+    };
+    // DC (continuity): dc_eos reads kind z rho u div vort shear (25), writes
+    // p_pert rho_pert sound fb nu (20); f64 EOS and reference ~60 ops.
+    // dc_walls: fixed particles loop over candidates.
+    let dc = StageCount {
+        bytes: 45.0 + 1.0,
+        ops: 60.0 + fixed_fraction * (candidates * 12.0 + neighbours * 60.0),
+    };
+    // HFC: own fields x y z v(3) rho u p_pert sound alpha fb nu rho_pert kind
+    // (57) + writes acc(3) drho du div shear vort (32); per candidate ~12 ops
+    // (distance test), per neighbour ~150 (the term-by-term count of hfc.cu).
+    let hfc = StageCount {
+        bytes: 89.0,
+        ops: candidates * 12.0 + neighbours * 150.0,
+    };
+    // US: close+reduce reads kind v vh acc u u_half du rho rho_half drho
+    // mass z sound alpha shear (61), writes v u rho (20); open reads kind x
+    // y z v acc u du rho drho sound div alpha mass (53), writes x y z vh v
+    // u u_half rho rho_half alpha kind (49).
+    let us = StageCount {
+        bytes: 81.0 + 102.0,
+        ops: 120.0,
+    };
+    [bc, sp, dc, hfc, us]
+}
+
+/// Device-to-device copy bandwidth (bytes read + written per second).
+fn copy_bandwidth(cuda: &CudaBackend) -> anyhow::Result<f64> {
+    let gpu = cuda.gpu();
+    let s = &gpu.stream;
+    let n = 1usize << 28; // 1 GiB of f32
+    let src = s
+        .alloc_zeros::<f32>(n)
+        .context("allocating the copy source")?;
+    let mut dst = s
+        .alloc_zeros::<f32>(n)
+        .context("allocating the copy target")?;
+    s.memcpy_dtod(&src, &mut dst).context("warm-up copy")?;
+    gpu.sync()?;
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let t0 = Instant::now();
+        s.memcpy_dtod(&src, &mut dst).context("timed copy")?;
+        gpu.sync()?;
+        best = best.min(t0.elapsed().as_secs_f64());
+    }
+    Ok(2.0 * (n * 4) as f64 / best)
+}
+
+/// FP32 rate used for the operation floors: the H100 SXM datasheet's
+/// 67 TFLOP/s (an FMA counted as two operations), a lead, not a reading.
+const FP32_OPS_PER_S: f64 = 67e12;
+
+struct Measured {
+    particles: usize,
+    rate: f64,
+    ms_per_step: f64,
+    stage_ms: [f64; 5],
+    bytes_per_particle: f64,
+    driver_bytes_per_particle: f64,
+    counts: [StageCount; 5],
+    candidates: f64,
+    neighbours: f64,
+    steps: u64,
+    sim_s_per_step: f64,
+}
+
+fn time_one(
+    backend_name: &str,
+    case: &str,
+    target: u64,
+    steps: u64,
+    warmup: u64,
+) -> anyhow::Result<Measured> {
+    let t_build = Instant::now();
+    let mut sim = cases::build(case, target)?;
+    let n = sim.state.len();
+    tracing::info!(
+        case,
+        particles = n,
+        build_s = t_build.elapsed().as_secs_f64(),
+        "bench case built"
+    );
+    let (cand, neigh) = neighbour_stats(&sim)?;
+    let fixed = sim.state.kind.iter().filter(|&&k| k == FIXED).count() as f64 / n.max(1) as f64;
+    let mut clock = Clock {
+        warmup,
+        stop_at: warmup + steps,
+        seen: 0,
+        warm_wall: 0.0,
+        end_wall: 0.0,
+        dt_sum: 0.0,
+    };
+    let t_end = 1.0e6;
+    let (stage_ms, bytes_pp, driver_pp, wall) = match backend_name {
+        "cuda" => {
+            let mut be = CudaBackend::new(None).context("starting the CUDA backend")?;
+            be.enable_profiling(warmup)?;
+            let (free0, _) = be.gpu().ctx.mem_get_info().context("free memory")?;
+            // Upload once outside the clock to read the memory it takes.
+            be.upload(&sim.state, &sim.config)?;
+            let (free1, _) = be.gpu().ctx.mem_get_info().context("free memory")?;
+            let dev_bytes = be.device_bytes();
+            sim.run(&mut be, t_end, &mut clock)?;
+            let st = be.take_stage_ms();
+            let k = st.steps.max(1) as f64;
+            (
+                [st.bc / k, st.sp / k, st.dc / k, st.hfc / k, st.us / k],
+                dev_bytes as f64 / n as f64,
+                free0.saturating_sub(free1) as f64 / n as f64,
+                clock.end_wall - clock.warm_wall,
+            )
+        }
+        "cpu" => {
+            let mut be = CpuBackend::new();
+            let summary = sim.run(&mut be, t_end, &mut clock)?;
+            let k = summary.steps.max(1) as f64;
+            let s = &summary.stages;
+            (
+                [s.bc, s.sp, s.dc, s.hfc, s.us].map(|x| 1e3 * x / k),
+                0.0,
+                0.0,
+                clock.end_wall - clock.warm_wall,
+            )
+        }
+        other => bail!("unknown backend `{other}` (cpu or cuda)"),
+    };
+    let timed = clock.seen.saturating_sub(warmup);
+    if timed == 0 || wall <= 0.0 {
+        bail!("the run stopped before any timed step");
+    }
+    Ok(Measured {
+        particles: n,
+        rate: n as f64 * timed as f64 / wall,
+        ms_per_step: 1e3 * wall / timed as f64,
+        stage_ms,
+        bytes_per_particle: bytes_pp,
+        driver_bytes_per_particle: driver_pp,
+        counts: counts(cand, neigh, fixed),
+        candidates: cand,
+        neighbours: neigh,
+        steps: timed,
+        sim_s_per_step: clock.dt_sum / timed as f64,
+    })
+}
+
+const STAGES: [&str; 5] = ["bc", "sp", "dc", "hfc", "us"];
+
+fn floors_ms(m: &Measured, bw: f64) -> [f64; 5] {
+    std::array::from_fn(|k| {
+        let c = m.counts[k];
+        let n = m.particles as f64;
+        1e3 * (c.bytes * n / bw).max(c.ops * n / FP32_OPS_PER_S)
+    })
+}
+
+fn to_json(backend: &str, m: &Measured, bw: f64) -> Value {
+    let floors = floors_ms(m, bw);
+    json!({
+        "backend": backend,
+        "particles": m.particles,
+        "timed_steps": m.steps,
+        "particle_steps_per_s": m.rate,
+        "ms_per_step": m.ms_per_step,
+        "sim_s_per_step": m.sim_s_per_step,
+        "stage_ms": STAGES.iter().zip(m.stage_ms).map(|(s, v)| (s.to_string(), json!(v))).collect::<serde_json::Map<_, _>>(),
+        "stage_floor_ms": STAGES.iter().zip(floors).map(|(s, v)| (s.to_string(), json!(v))).collect::<serde_json::Map<_, _>>(),
+        "stage_counted": STAGES.iter().zip(m.counts).map(|(s, c)| (s.to_string(), json!({"bytes_per_particle": c.bytes, "ops_per_particle": c.ops}))).collect::<serde_json::Map<_, _>>(),
+        "gpu_bytes_per_particle": m.bytes_per_particle,
+        "gpu_bytes_per_particle_driver": m.driver_bytes_per_particle,
+        "candidates_per_particle": m.candidates,
+        "neighbours_per_particle": m.neighbours,
+    })
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut rows = Vec::new();
+    let mut bw = 0.0;
+    let mut device = Value::Null;
+    if args.backend == "cuda" {
+        let probe = CudaBackend::new(None).context("starting the CUDA backend")?;
+        bw = copy_bandwidth(&probe)?;
+        let info = &probe.gpu().info;
+        println!(
+            "device: {info}; copy bandwidth {:.3} TB/s (read + write)",
+            bw / 1e12
+        );
+        device = json!({
+            "name": info.name, "memory_bytes": info.memory_bytes,
+            "compute_capability": [info.compute_capability.0, info.compute_capability.1],
+            "multiprocessors": info.multiprocessors,
+            "copy_bandwidth_bytes_per_s": bw,
+            "fp32_ops_per_s_assumed": FP32_OPS_PER_S,
+            "kernels": probe.gpu().resources().iter().map(|r| json!({
+                "name": r.name, "registers": r.registers, "local_bytes": r.local_bytes, "shared_bytes": r.shared_bytes,
+            })).collect::<Vec<_>>(),
+        });
+        for r in probe.gpu().resources() {
+            if r.local_bytes > 0 {
+                println!(
+                    "note: kernel {} uses {} bytes of local memory (spills)",
+                    r.name, r.local_bytes
+                );
+            }
+        }
+    }
+    let mut results = Vec::new();
+    for &target in &args.particles {
+        let m = time_one(&args.backend, &args.case, target, args.steps, args.warmup)
+            .with_context(|| format!("{} at {target} particles", args.backend))?;
+        results.push(to_json(&args.backend, &m, bw));
+        rows.push((args.backend.clone(), m));
+    }
+    if args.cpu_particles > 0 {
+        let m = time_one("cpu", &args.case, args.cpu_particles, args.cpu_steps, 1)
+            .context("cpu reference run")?;
+        results.push(to_json("cpu", &m, bw));
+        rows.push(("cpu".to_string(), m));
+    }
+    if let Some(path) = &args.out {
+        let doc = json!({ "case": args.case, "device": device, "results": results });
+        std::fs::write(path, serde_json::to_string_pretty(&doc)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    println!();
+    println!(
+        "{:<5} {:>10} {:>12} {:>9} {:>7} {:>7} {:>7} {:>7} {:>7} {:>8} {:>6} {:>6}",
+        "back",
+        "particles",
+        "p-steps/s",
+        "ms/step",
+        "bc",
+        "sp",
+        "dc",
+        "hfc",
+        "us",
+        "B/part",
+        "cand",
+        "neigh"
+    );
+    for (b, m) in &rows {
+        println!(
+            "{:<5} {:>10} {:>12.3e} {:>9.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>8.1} {:>6.0} {:>6.0}",
+            b,
+            m.particles,
+            m.rate,
+            m.ms_per_step,
+            m.stage_ms[0],
+            m.stage_ms[1],
+            m.stage_ms[2],
+            m.stage_ms[3],
+            m.stage_ms[4],
+            m.bytes_per_particle,
+            m.candidates,
+            m.neighbours
+        );
+    }
+    if bw > 0.0 {
+        println!();
+        println!("achieved fraction of each stage's floor (floor ms / measured ms), cuda rows:");
+        for (b, m) in rows.iter().filter(|(b, _)| b == "cuda") {
+            let f = floors_ms(m, bw);
+            let frac: Vec<String> = (1..5)
+                .map(|k| {
+                    format!(
+                        "{} {:.2} ({:.3} ms)",
+                        STAGES[k],
+                        f[k] / m.stage_ms[k].max(1e-9),
+                        f[k]
+                    )
+                })
+                .collect();
+            println!("{b} {:>10}: {}", m.particles, frac.join(", "));
+        }
+    }
+    Ok(())
 }
