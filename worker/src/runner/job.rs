@@ -220,6 +220,12 @@ async fn execute(
             Ok(Err(e)) => return fail(JobError::permanent(format!("setting up the case: {e}"))),
             Err(e) => return fail(JobError::permanent(format!("setting up the case: {e}"))),
         };
+    let _ = log_tx.send(format!(
+        "layout: {} gas and {} fixed particles at {} m spacing",
+        prepared.gas_count(),
+        prepared.fixed_count(),
+        prepared.spacing_m()
+    ));
     let metadata = RunMetadata {
         job_id: job.id.to_string(),
         model_id: claim.model.id.to_string(),

@@ -78,17 +78,22 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         segments,
     } = input;
     let spec = &prepared.spec;
-    let mut sim: Simulation = wind::build(&prepared).map_err(solver_error)?;
+    let (mut sim, tunnel, estimate): (Simulation, _, _) =
+        wind::build(&prepared).map_err(solver_error)?;
     sim.snapshot_interval = Some(spec.snapshot_interval_s);
     let particles = sim.state.len();
     progress.send_modify(|p| {
         p.particles = particles as u64;
         p.message = Some(format!("starting the {backend} backend"));
     });
+    let _ = log.send(format!(
+        "tunnel: {particles} particles, about {} steps of {:.2e} s expected",
+        estimate.steps, estimate.dt_s
+    ));
     let mut be = make_backend(backend, &cache_dir)?;
 
     let frame = frame_transform(&prepared);
-    let products = Products::new(ProductsConfig::new(
+    let mut products_cfg = ProductsConfig::new(
         job_dir.clone(),
         prepared.spacing_m(),
         prepared.ground_z_m,
@@ -114,8 +119,11 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         spec.wind_speed_m_s,
         spec.duration_s,
         spec.point_cloud_stride as usize,
-    ))
-    .map_err(|e| JobError::permanent(format!("field products: {e}")))?;
+    );
+    let d = &prepared.layout.domain;
+    products_cfg.bounds = Some(frame.bounds_to_model(d.min, d.max));
+    let products = Products::new(products_cfg)
+        .map_err(|e| JobError::permanent(format!("field products: {e}")))?;
 
     let mut bridge = Bridge::new(BridgeSetup {
         stop: stop.clone(),
@@ -186,6 +194,8 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         "stages_wall_s": summary.stages,
         "inflow_starved_rows": summary.inflow_starved,
         "snapshots": bridge.segments_written,
+        "tunnel": tunnel,
+        "estimate": estimate,
         "stopped": stopped,
         "first": summary.first,
         "last": summary.last,
