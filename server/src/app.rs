@@ -1,0 +1,219 @@
+//! Shared state and the router: routes grouped by who may call them, with
+//! the tower-http layers (tracing, CORS, compression of JSON, timeouts on
+//! ordinary requests, panics and bare statuses turned into JSON errors).
+
+use std::ops::Deref;
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use axum::http::{HeaderMap, HeaderValue, Method, StatusCode, header};
+use axum::middleware::{from_fn_with_state, map_response};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post, put};
+use sqlx::SqlitePool;
+use tokio_util::sync::CancellationToken;
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::compression::CompressionLayer;
+use tower_http::cors::{AllowOrigin, Any, CorsLayer};
+use tower_http::timeout::TimeoutLayer;
+use tower_http::trace::TraceLayer;
+
+use crate::config::Config;
+use crate::error::{ApiError, for_status};
+use crate::hub::Hub;
+use crate::metrics::Metrics;
+use crate::queue::Queue;
+use crate::routes::{artifacts, jobs, models, ops, worker};
+use crate::storage::Storage;
+use crate::{auth, metrics};
+
+pub struct Shared {
+    pub config: Config,
+    pub db: SqlitePool,
+    pub storage: Storage,
+    pub hub: Hub,
+    pub metrics: Metrics,
+    /// The enforced worker token (configured, or generated at start).
+    pub worker_token: String,
+    /// Cancelled when the server stops: long-polls and SSE streams end.
+    pub shutdown: CancellationToken,
+    /// Serialises model file commits with deletes of unreferenced files.
+    pub model_files: tokio::sync::Mutex<()>,
+}
+
+#[derive(Clone)]
+pub struct AppState(pub Arc<Shared>);
+
+impl Deref for AppState {
+    type Target = Shared;
+    fn deref(&self) -> &Shared {
+        &self.0
+    }
+}
+
+impl AppState {
+    pub fn queue(&self) -> Queue<'_> {
+        Queue {
+            db: &self.db,
+            hub: &self.hub,
+            lease: self.config.lease,
+        }
+    }
+
+    /// Heartbeats six times per lease (10 s for the default 60 s).
+    pub fn heartbeat_interval(&self) -> Duration {
+        (self.config.lease / 6).max(Duration::from_millis(200))
+    }
+}
+
+pub fn router(st: AppState) -> Router {
+    let timeout = TimeoutLayer::with_status_code(StatusCode::REQUEST_TIMEOUT, st.config.request_timeout);
+
+    let client_quick = Router::new()
+        .route("/v1/models", get(models::list))
+        .route("/v1/models/{id}", get(models::get).delete(models::delete))
+        .route("/v1/jobs", post(jobs::submit).get(jobs::list))
+        .route("/v1/jobs/{id}", get(jobs::get))
+        .route("/v1/jobs/{id}/cancel", post(jobs::cancel))
+        .route("/v1/jobs/{id}/artifacts", get(artifacts::list))
+        .layer(timeout.clone());
+    let client_streaming = Router::new()
+        .route(
+            "/v1/models",
+            post(models::upload).layer(DefaultBodyLimit::disable()),
+        )
+        .route("/v1/models/{id}/stl", get(models::download))
+        .route("/v1/jobs/{id}/events", get(jobs::events))
+        .route("/v1/jobs/{id}/artifacts/{*name}", get(artifacts::download));
+    let client = client_quick
+        .merge(client_streaming)
+        .route_layer(from_fn_with_state(st.clone(), auth::client));
+
+    let worker_quick = Router::new()
+        .route("/v1/worker/jobs/{id}/heartbeat", post(worker::heartbeat))
+        .route("/v1/worker/jobs/{id}/complete", post(worker::complete))
+        .route("/v1/worker/jobs/{id}/fail", post(worker::fail))
+        .route("/v1/worker/jobs/{id}/release", post(worker::release))
+        .layer(timeout.clone());
+    let worker_streaming = Router::new()
+        .route("/v1/worker/claim", post(worker::claim))
+        .route(
+            "/v1/worker/jobs/{id}/artifacts/{*name}",
+            put(artifacts::upload).layer(DefaultBodyLimit::disable()),
+        )
+        .route("/v1/worker/models/{id}/stl", get(models::worker_download));
+    let worker = worker_quick
+        .merge(worker_streaming)
+        .route_layer(from_fn_with_state(st.clone(), auth::worker));
+
+    let ops = Router::new()
+        .route("/healthz", get(ops::healthz))
+        .route("/metrics", get(ops::metrics))
+        .route("/v1/openapi.json", get(ops::openapi))
+        .layer(timeout);
+
+    let api = Router::new()
+        .merge(client)
+        .merge(worker)
+        .merge(ops)
+        .route_layer(from_fn_with_state(st.clone(), metrics::track))
+        .with_state(st.clone());
+
+    api.merge(crate::dashboard::router())
+        .fallback(|| async { ApiError::new(StatusCode::NOT_FOUND, aerosph_api::codes::NOT_FOUND, "no such route").into_response() })
+        .layer(map_response(json_errors))
+        .layer(CompressionLayer::new().gzip(true).compress_when(compressible))
+        .layer(cors(&st.config))
+        .layer(TraceLayer::new_for_http())
+        .layer(CatchPanicLayer::custom(panic_response))
+}
+
+fn cors(cfg: &Config) -> CorsLayer {
+    let base = CorsLayer::new()
+        .allow_methods([Method::GET, Method::POST, Method::PUT, Method::DELETE])
+        .allow_headers([
+            header::AUTHORIZATION,
+            header::CONTENT_TYPE,
+            header::RANGE,
+            header::HeaderName::from_static("last-event-id"),
+        ])
+        .expose_headers([
+            header::CONTENT_RANGE,
+            header::CONTENT_LENGTH,
+            header::ETAG,
+            header::LOCATION,
+        ])
+        .max_age(Duration::from_secs(600));
+    if cfg.cors_origins.is_empty() {
+        base.allow_origin(Any)
+    } else {
+        let origins: Vec<HeaderValue> = cfg
+            .cors_origins
+            .iter()
+            .filter_map(|o| HeaderValue::from_str(o).ok())
+            .collect();
+        base.allow_origin(AllowOrigin::list(origins))
+    }
+}
+
+/// Gzip JSON, text and the dashboard's assets; never event streams (they
+/// must flush per event) nor binary downloads (Range must address the bytes).
+fn compressible(
+    _status: StatusCode,
+    _version: axum::http::Version,
+    headers: &HeaderMap,
+    _ext: &axum::http::Extensions,
+) -> bool {
+    let ct = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
+    let big_enough = headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok())
+        .is_none_or(|n| n >= 256);
+    big_enough
+        && !headers.contains_key(header::CONTENT_RANGE)
+        && (ct.starts_with("application/json")
+            || ct.starts_with("text/html")
+            || ct.starts_with("text/css")
+            || ct.starts_with("text/plain")
+            || ct.starts_with("application/javascript")
+            || ct.starts_with("text/javascript")
+            || ct.starts_with("image/svg+xml"))
+}
+
+/// Statuses produced by layers or the router itself (405, 408, 413 …) get
+/// the JSON error body too.
+async fn json_errors(resp: Response) -> Response {
+    let status = resp.status();
+    if !(status.is_client_error() || status.is_server_error()) {
+        return resp;
+    }
+    let is_json = resp
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|ct| ct.starts_with("application/json"));
+    if is_json {
+        return resp;
+    }
+    let allow = resp.headers().get(header::ALLOW).cloned();
+    let mut out = for_status(status).into_response();
+    if let Some(a) = allow {
+        out.headers_mut().insert(header::ALLOW, a);
+    }
+    out
+}
+
+fn panic_response(err: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    let what = err
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| err.downcast_ref::<&str>().copied())
+        .unwrap_or("unknown panic");
+    ApiError::internal("handling the request (a handler panicked)", what).into_response()
+}

@@ -1,0 +1,276 @@
+//! Server configuration: command line, `AEROSPH_*` environment, an optional
+//! TOML file (`--config`), then built-in defaults, in that order of precedence.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{Context as _, bail};
+use serde::Deserialize;
+
+/// Everything the server needs, fully resolved.
+#[derive(Debug, Clone)]
+pub struct Config {
+    pub listen: SocketAddr,
+    pub data_dir: PathBuf,
+    /// Embedded workers to run in-process (0 = none).
+    pub workers: usize,
+    /// Bearer token for `/v1/models` and `/v1/jobs`; `None` = open (loopback only).
+    pub client_token: Option<String>,
+    /// Bearer token for `/v1/worker/*`; `None` = generate one at start for the
+    /// embedded workers (loopback only).
+    pub worker_token: Option<String>,
+    /// Length of a job lease; heartbeats renew it.
+    pub lease: Duration,
+    /// Claims per job before an expired lease or retryable failure fails it.
+    pub max_attempts: u32,
+    /// Largest STL upload, bytes.
+    pub max_upload_bytes: u64,
+    /// Largest artifact upload, bytes.
+    pub max_artifact_bytes: u64,
+    /// Largest JSON request body, bytes.
+    pub max_json_bytes: usize,
+    /// Deadline of ordinary (non-streaming) requests.
+    pub request_timeout: Duration,
+    /// Origins allowed by CORS; empty = any origin.
+    pub cors_origins: Vec<String>,
+}
+
+pub const DEFAULT_LISTEN: &str = "127.0.0.1:8080";
+pub const DEFAULT_LEASE_S: f64 = 60.0;
+pub const DEFAULT_MAX_ATTEMPTS: u32 = 3;
+pub const DEFAULT_MAX_UPLOAD_BYTES: u64 = 2 * 1024 * 1024 * 1024;
+pub const DEFAULT_MAX_ARTIFACT_BYTES: u64 = 16 * 1024 * 1024 * 1024;
+pub const DEFAULT_MAX_JSON_BYTES: usize = 1024 * 1024;
+pub const DEFAULT_REQUEST_TIMEOUT_S: f64 = 30.0;
+
+impl Config {
+    /// Defaults for a single-machine run in `data_dir` (used by tests).
+    pub fn local(data_dir: impl Into<PathBuf>) -> Config {
+        Config {
+            listen: DEFAULT_LISTEN.parse().expect("constant address parses"),
+            data_dir: data_dir.into(),
+            workers: 1,
+            client_token: None,
+            worker_token: None,
+            lease: Duration::from_secs_f64(DEFAULT_LEASE_S),
+            max_attempts: DEFAULT_MAX_ATTEMPTS,
+            max_upload_bytes: DEFAULT_MAX_UPLOAD_BYTES,
+            max_artifact_bytes: DEFAULT_MAX_ARTIFACT_BYTES,
+            max_json_bytes: DEFAULT_MAX_JSON_BYTES,
+            request_timeout: Duration::from_secs_f64(DEFAULT_REQUEST_TIMEOUT_S),
+            cors_origins: Vec::new(),
+        }
+    }
+
+    /// Refuses configurations that would expose an unauthenticated service.
+    pub fn check(&self) -> anyhow::Result<()> {
+        if !self.listen.ip().is_loopback()
+            && (self.client_token.is_none() || self.worker_token.is_none())
+        {
+            bail!(
+                "listening on {} (not a loopback address) needs both --client-token and \
+                 --worker-token (or AEROSPH_CLIENT_TOKEN / AEROSPH_WORKER_TOKEN)",
+                self.listen
+            );
+        }
+        for (what, t) in [
+            ("client token", &self.client_token),
+            ("worker token", &self.worker_token),
+        ] {
+            if let Some(t) = t
+                && (t.len() < 16 || t.chars().any(|c| c.is_whitespace() || c.is_control()))
+            {
+                bail!("the {what} must be at least 16 characters with no spaces");
+            }
+        }
+        if self.client_token.is_some() && self.client_token == self.worker_token {
+            bail!("the client token and the worker token must differ");
+        }
+        if self.lease < Duration::from_millis(500) {
+            bail!("the lease must be at least 0.5 s");
+        }
+        if self.max_attempts == 0 {
+            bail!("max attempts must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// Command line of `aerosph-server`; every flag also reads `AEROSPH_<NAME>`.
+#[derive(Debug, Clone, Default, clap::Parser)]
+#[command(name = "aerosph-server", version, about = "The aerosph job service")]
+pub struct Args {
+    /// Address to listen on [default: 127.0.0.1:8080].
+    #[arg(long, env = "AEROSPH_LISTEN")]
+    pub listen: Option<SocketAddr>,
+    /// Database, models and artifacts live here [default: ./data].
+    #[arg(long, env = "AEROSPH_DATA_DIR")]
+    pub data_dir: Option<PathBuf>,
+    /// Embedded workers (0 = none) [default: 1].
+    #[arg(long, env = "AEROSPH_WORKERS")]
+    pub workers: Option<usize>,
+    /// Bearer token clients must send to /v1/models and /v1/jobs.
+    #[arg(long, env = "AEROSPH_CLIENT_TOKEN", hide_env_values = true)]
+    pub client_token: Option<String>,
+    /// Bearer token workers must send to /v1/worker/*.
+    #[arg(long, env = "AEROSPH_WORKER_TOKEN", hide_env_values = true)]
+    pub worker_token: Option<String>,
+    /// TOML file with any of these settings (flags and environment win).
+    #[arg(long, env = "AEROSPH_CONFIG")]
+    pub config: Option<PathBuf>,
+    /// Job lease length in seconds [default: 60].
+    #[arg(long, env = "AEROSPH_LEASE_S")]
+    pub lease_s: Option<f64>,
+    /// Claims per job before it fails [default: 3].
+    #[arg(long, env = "AEROSPH_MAX_ATTEMPTS")]
+    pub max_attempts: Option<u32>,
+    /// Largest STL upload in bytes [default: 2 GiB].
+    #[arg(long, env = "AEROSPH_MAX_UPLOAD_BYTES")]
+    pub max_upload_bytes: Option<u64>,
+    /// Largest artifact upload in bytes [default: 16 GiB].
+    #[arg(long, env = "AEROSPH_MAX_ARTIFACT_BYTES")]
+    pub max_artifact_bytes: Option<u64>,
+    /// Largest JSON body in bytes [default: 1 MiB].
+    #[arg(long, env = "AEROSPH_MAX_JSON_BYTES")]
+    pub max_json_bytes: Option<usize>,
+    /// Deadline of ordinary requests in seconds [default: 30].
+    #[arg(long, env = "AEROSPH_REQUEST_TIMEOUT_S")]
+    pub request_timeout_s: Option<f64>,
+    /// Allowed CORS origin (repeatable; none = any).
+    #[arg(long = "cors-origin", env = "AEROSPH_CORS_ORIGINS", value_delimiter = ',')]
+    pub cors_origins: Vec<String>,
+}
+
+/// The `--config` file: the same settings as the flags, snake_case keys.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FileConfig {
+    pub listen: Option<SocketAddr>,
+    pub data_dir: Option<PathBuf>,
+    pub workers: Option<usize>,
+    pub client_token: Option<String>,
+    pub worker_token: Option<String>,
+    pub lease_s: Option<f64>,
+    pub max_attempts: Option<u32>,
+    pub max_upload_bytes: Option<u64>,
+    pub max_artifact_bytes: Option<u64>,
+    pub max_json_bytes: Option<usize>,
+    pub request_timeout_s: Option<f64>,
+    #[serde(default)]
+    pub cors_origins: Vec<String>,
+}
+
+impl FileConfig {
+    pub fn load(path: &Path) -> anyhow::Result<FileConfig> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading the config file {}", path.display()))?;
+        toml::from_str(&text).with_context(|| format!("parsing the config file {}", path.display()))
+    }
+}
+
+fn seconds(what: &str, v: f64) -> anyhow::Result<Duration> {
+    if !(v.is_finite() && v > 0.0 && v < 1e7) {
+        bail!("{what} must be a positive number of seconds, got {v}");
+    }
+    Ok(Duration::from_secs_f64(v))
+}
+
+impl Args {
+    /// Resolve flags/environment over the config file over the defaults.
+    pub fn resolve(self) -> anyhow::Result<Config> {
+        let file = match &self.config {
+            Some(p) => FileConfig::load(p)?,
+            None => FileConfig::default(),
+        };
+        let d = Config::local("./data");
+        let non_empty = |t: Option<String>| t.filter(|t| !t.is_empty());
+        let cfg = Config {
+            listen: self.listen.or(file.listen).unwrap_or(d.listen),
+            data_dir: self.data_dir.or(file.data_dir).unwrap_or(d.data_dir),
+            workers: self.workers.or(file.workers).unwrap_or(d.workers),
+            client_token: non_empty(self.client_token).or(non_empty(file.client_token)),
+            worker_token: non_empty(self.worker_token).or(non_empty(file.worker_token)),
+            lease: seconds(
+                "lease_s",
+                self.lease_s.or(file.lease_s).unwrap_or(DEFAULT_LEASE_S),
+            )?,
+            max_attempts: self
+                .max_attempts
+                .or(file.max_attempts)
+                .unwrap_or(d.max_attempts),
+            max_upload_bytes: self
+                .max_upload_bytes
+                .or(file.max_upload_bytes)
+                .unwrap_or(d.max_upload_bytes),
+            max_artifact_bytes: self
+                .max_artifact_bytes
+                .or(file.max_artifact_bytes)
+                .unwrap_or(d.max_artifact_bytes),
+            max_json_bytes: self
+                .max_json_bytes
+                .or(file.max_json_bytes)
+                .unwrap_or(d.max_json_bytes),
+            request_timeout: seconds(
+                "request_timeout_s",
+                self.request_timeout_s
+                    .or(file.request_timeout_s)
+                    .unwrap_or(DEFAULT_REQUEST_TIMEOUT_S),
+            )?,
+            cors_origins: if self.cors_origins.is_empty() {
+                file.cors_origins
+            } else {
+                self.cors_origins
+            },
+        };
+        cfg.check()?;
+        Ok(cfg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flags_win_over_the_file_and_the_file_over_defaults() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("aerosph.toml");
+        std::fs::write(
+            &path,
+            "workers = 4\nlease_s = 5.0\nmax_attempts = 7\ndata_dir = \"/srv/aerosph\"\n",
+        )
+        .unwrap();
+        let args = Args {
+            config: Some(path),
+            workers: Some(2),
+            ..Args::default()
+        };
+        let cfg = args.resolve().unwrap();
+        assert_eq!(cfg.workers, 2);
+        assert_eq!(cfg.lease, Duration::from_secs(5));
+        assert_eq!(cfg.max_attempts, 7);
+        assert_eq!(cfg.data_dir, PathBuf::from("/srv/aerosph"));
+        assert_eq!(cfg.listen.to_string(), DEFAULT_LISTEN);
+    }
+
+    #[test]
+    fn public_address_needs_both_tokens() {
+        let mut args = Args {
+            listen: Some("0.0.0.0:8080".parse().unwrap()),
+            client_token: Some("c".repeat(20)),
+            ..Args::default()
+        };
+        assert!(args.clone().resolve().is_err());
+        args.worker_token = Some("w".repeat(20));
+        assert!(args.resolve().is_ok());
+    }
+
+    #[test]
+    fn unknown_config_keys_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.toml");
+        std::fs::write(&path, "wrokers = 4\n").unwrap();
+        assert!(FileConfig::load(&path).is_err());
+    }
+}

@@ -1,0 +1,115 @@
+//! Rows of the `jobs` table and their conversion to the API's [`Job`].
+
+use aerosph_api::{Job, JobState, Progress, Scenario};
+use sqlx::SqlitePool;
+use uuid::Uuid;
+
+use crate::db::to_time;
+use crate::error::ApiError;
+
+/// Columns every job query selects (and `RETURNING`s), matching [`JobRow`].
+pub const JOB_COLUMNS: &str = "id, model_id, state, scenario, created_at, started_at, finished_at, \
+     attempts, max_attempts, worker_id, lease_token, lease_expires_at, cancel_requested, \
+     progress, error, summary";
+
+#[derive(Debug, Clone, sqlx::FromRow)]
+pub struct JobRow {
+    pub id: String,
+    pub model_id: String,
+    pub state: String,
+    pub scenario: String,
+    pub created_at: i64,
+    pub started_at: Option<i64>,
+    pub finished_at: Option<i64>,
+    pub attempts: i64,
+    pub max_attempts: i64,
+    pub worker_id: Option<String>,
+    pub lease_token: Option<String>,
+    pub lease_expires_at: Option<i64>,
+    pub cancel_requested: bool,
+    pub progress: Option<String>,
+    pub error: Option<String>,
+    pub summary: Option<String>,
+}
+
+fn corrupt(what: &str, e: impl std::fmt::Display) -> ApiError {
+    ApiError::internal(&format!("reading a stored job's {what}"), e)
+}
+
+impl JobRow {
+    pub fn state(&self) -> Result<JobState, ApiError> {
+        self.state.parse().map_err(|e| corrupt("state", e))
+    }
+
+    pub fn to_api(&self) -> Result<Job, ApiError> {
+        let scenario: Scenario =
+            serde_json::from_str(&self.scenario).map_err(|e| corrupt("scenario", e))?;
+        let progress: Option<Progress> = match &self.progress {
+            Some(p) => Some(serde_json::from_str(p).map_err(|e| corrupt("progress", e))?),
+            None => None,
+        };
+        let summary = match &self.summary {
+            Some(s) => Some(serde_json::from_str(s).map_err(|e| corrupt("summary", e))?),
+            None => None,
+        };
+        Ok(Job {
+            id: self.id.parse().map_err(|e| corrupt("id", e))?,
+            state: self.state()?,
+            scenario,
+            model_id: self.model_id.parse().map_err(|e| corrupt("model id", e))?,
+            created_at: to_time(self.created_at),
+            started_at: self.started_at.map(to_time),
+            finished_at: self.finished_at.map(to_time),
+            attempts: self.attempts.max(0) as u32,
+            max_attempts: self.max_attempts.max(0) as u32,
+            worker_id: self.worker_id.clone(),
+            progress,
+            error: self.error.clone(),
+            cancel_requested: self.cancel_requested,
+            summary,
+        })
+    }
+}
+
+pub async fn get(db: &SqlitePool, id: Uuid) -> Result<Option<JobRow>, ApiError> {
+    Ok(
+        sqlx::query_as(&format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1"))
+            .bind(id.to_string())
+            .fetch_optional(db)
+            .await?,
+    )
+}
+
+pub async fn get_api(db: &SqlitePool, id: Uuid) -> Result<Job, ApiError> {
+    match get(db, id).await? {
+        Some(row) => row.to_api(),
+        None => Err(ApiError::not_found("job", id)),
+    }
+}
+
+/// Filters of `GET /v1/jobs`.
+#[derive(Debug, Default)]
+pub struct ListFilter {
+    pub state: Option<JobState>,
+    pub model_id: Option<Uuid>,
+    /// Only jobs older than this one (the cursor).
+    pub before: Option<Uuid>,
+    pub limit: u32,
+}
+
+/// Newest first; returns one row more than `limit` when another page exists.
+pub async fn list(db: &SqlitePool, f: &ListFilter) -> Result<Vec<JobRow>, ApiError> {
+    let mut q = sqlx::QueryBuilder::new(format!("SELECT {JOB_COLUMNS} FROM jobs WHERE 1 = 1"));
+    if let Some(s) = f.state {
+        q.push(" AND state = ").push_bind(s.as_str());
+    }
+    if let Some(m) = f.model_id {
+        q.push(" AND model_id = ").push_bind(m.to_string());
+    }
+    if let Some(c) = f.before {
+        q.push(" AND id < ").push_bind(c.to_string());
+    }
+    q.push(" ORDER BY id DESC LIMIT ")
+        .push_bind(i64::from(f.limit) + 1);
+    Ok(q.build_query_as().fetch_all(db).await?)
+}

@@ -1,0 +1,168 @@
+//! The aerosph service as a library, so tests start it in-process:
+//! [`start`] binds, migrates, spawns the lease reaper and the embedded
+//! workers, and returns a handle with the bound address.
+//!
+//! Code map: `config` (flags/env/file), `db` (SQLite + migrations),
+//! `storage` (atomic files), `queue` (job state machine, one conditional
+//! UPDATE per transition), `events` + `hub` (SSE), `routes/*` (handlers by
+//! area), `auth`, `metrics`, `openapi`, `download` (Range), `embedded`
+//! (in-process workers), `app` (router and layers), `dashboard` (static page).
+
+pub mod app;
+pub mod auth;
+pub mod config;
+pub mod dashboard;
+pub mod db;
+pub mod download;
+pub mod embedded;
+pub mod error;
+pub mod events;
+pub mod extract;
+pub mod hub;
+pub mod job_store;
+pub mod metrics;
+pub mod model_store;
+pub mod openapi;
+pub mod queue;
+pub mod routes;
+pub mod storage;
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::Context as _;
+use tokio::task::JoinHandle;
+use tokio_util::sync::CancellationToken;
+
+pub use config::{Args, Config};
+
+use crate::app::{AppState, Shared};
+
+/// A running server.
+pub struct Server {
+    addr: SocketAddr,
+    worker_token: String,
+    state: AppState,
+    workers_stop: CancellationToken,
+    workers: Vec<JoinHandle<()>>,
+    serve: JoinHandle<std::io::Result<()>>,
+    reaper: JoinHandle<()>,
+}
+
+impl Server {
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// `http://host:port`, reachable from this machine.
+    pub fn url(&self) -> String {
+        embedded::local_url(self.addr)
+    }
+
+    /// The worker token in force (generated when none was configured).
+    pub fn worker_token(&self) -> &str {
+        &self.worker_token
+    }
+
+    /// Stops cleanly: embedded workers first (they hand their jobs back over
+    /// HTTP), then long-polls and event streams, then the listener.
+    pub async fn shutdown(self) -> anyhow::Result<()> {
+        self.workers_stop.cancel();
+        for w in self.workers {
+            if tokio::time::timeout(Duration::from_secs(120), w).await.is_err() {
+                tracing::warn!("an embedded worker did not stop within 120 s");
+            }
+        }
+        self.state.shutdown.cancel();
+        self.reaper.abort();
+        self.serve
+            .await
+            .context("the HTTP server task")?
+            .context("serving HTTP")?;
+        self.state.db.close().await;
+        Ok(())
+    }
+}
+
+/// Opens the data directory, binds `cfg.listen` and serves.
+pub async fn start(cfg: Config) -> anyhow::Result<Server> {
+    cfg.check()?;
+    tokio::fs::create_dir_all(&cfg.data_dir)
+        .await
+        .with_context(|| format!("creating the data directory {}", cfg.data_dir.display()))?;
+    let db = db::open(&cfg.data_dir).await?;
+    let storage = storage::Storage::open(&cfg.data_dir)
+        .await
+        .with_context(|| format!("preparing storage in {}", cfg.data_dir.display()))?;
+    let worker_token = match &cfg.worker_token {
+        Some(t) => t.clone(),
+        None => {
+            tracing::info!(
+                "no worker token configured: generated one for the embedded workers \
+                 (set --worker-token to let remote workers in)"
+            );
+            queue::random_token()
+        }
+    };
+    let listener = tokio::net::TcpListener::bind(cfg.listen)
+        .await
+        .with_context(|| format!("listening on {}", cfg.listen))?;
+    let addr = listener.local_addr()?;
+    let state = AppState(Arc::new(Shared {
+        db,
+        storage,
+        hub: hub::Hub::default(),
+        metrics: metrics::Metrics::default(),
+        worker_token: worker_token.clone(),
+        shutdown: CancellationToken::new(),
+        model_files: tokio::sync::Mutex::new(()),
+        config: cfg,
+    }));
+    let reaper = tokio::spawn(reap_forever(state.clone()));
+    let app = app::router(state.clone());
+    let stop = state.shutdown.clone();
+    let serve = tokio::spawn(async move {
+        axum::serve(listener, app)
+            .with_graceful_shutdown(stop.cancelled_owned())
+            .await
+    });
+    let workers_stop = CancellationToken::new();
+    let url = embedded::local_url(addr);
+    let workers = embedded::spawn(
+        state.config.workers,
+        &url,
+        &worker_token,
+        &state.config.data_dir,
+        &workers_stop,
+    );
+    tracing::info!(%url, workers = state.config.workers, data_dir = %state.config.data_dir.display(),
+        client_auth = state.config.client_token.is_some(), "aerosph-server listening");
+    Ok(Server {
+        addr,
+        worker_token,
+        state,
+        workers_stop,
+        workers,
+        serve,
+        reaper,
+    })
+}
+
+/// Returns expired leases to the queue, a few times per lease.
+async fn reap_forever(st: AppState) {
+    let every = (st.config.lease / 4).clamp(Duration::from_millis(200), Duration::from_secs(5));
+    let mut tick = tokio::time::interval(every);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        tokio::select! {
+            _ = tick.tick() => {}
+            _ = st.shutdown.cancelled() => return,
+        }
+        match st.queue().reap().await {
+            Ok(0) => {}
+            Ok(n) => tracing::info!(jobs = n, "expired leases handled"),
+            Err(e) => tracing::warn!(error = ?e.body.error.message, "lease reaper pass failed"),
+        }
+    }
+}

@@ -1,0 +1,119 @@
+//! Request counters and latency histograms for `/metrics` (Prometheus text
+//! format); the job gauges are read from the database at scrape time.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use axum::extract::{MatchedPath, Request, State};
+use axum::middleware::Next;
+use axum::response::Response;
+
+use crate::app::AppState;
+
+/// Upper bounds of the latency buckets, seconds.
+const BUCKETS: [f64; 12] = [
+    0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 5.0, 30.0,
+];
+
+#[derive(Debug, Default)]
+struct Series {
+    count: u64,
+    sum_s: f64,
+    buckets: [u64; BUCKETS.len()],
+}
+
+#[derive(Debug, Default)]
+pub struct Metrics {
+    // (method, route, status) → requests; (method, route) → latency.
+    requests: Mutex<BTreeMap<(String, String, u16), u64>>,
+    latency: Mutex<BTreeMap<(String, String), Series>>,
+}
+
+impl Metrics {
+    fn record(&self, method: &str, route: &str, status: u16, seconds: f64) {
+        if let Ok(mut m) = self.requests.lock() {
+            *m.entry((method.to_string(), route.to_string(), status))
+                .or_default() += 1;
+        }
+        if let Ok(mut m) = self.latency.lock() {
+            let s = m.entry((method.to_string(), route.to_string())).or_default();
+            s.count += 1;
+            s.sum_s += seconds;
+            for (i, b) in BUCKETS.iter().enumerate() {
+                if seconds <= *b {
+                    s.buckets[i] += 1;
+                }
+            }
+        }
+    }
+
+    /// Appends the request families in Prometheus text format.
+    pub fn render(&self, out: &mut String) {
+        out.push_str("# HELP aerosph_http_requests_total HTTP requests by route and status.\n");
+        out.push_str("# TYPE aerosph_http_requests_total counter\n");
+        if let Ok(m) = self.requests.lock() {
+            for ((method, route, status), n) in m.iter() {
+                let _ = writeln!(
+                    out,
+                    "aerosph_http_requests_total{{method=\"{method}\",route=\"{}\",status=\"{status}\"}} {n}",
+                    escape(route)
+                );
+            }
+        }
+        out.push_str("# HELP aerosph_http_request_duration_seconds Time to the response head.\n");
+        out.push_str("# TYPE aerosph_http_request_duration_seconds histogram\n");
+        if let Ok(m) = self.latency.lock() {
+            for ((method, route), s) in m.iter() {
+                let labels = format!("method=\"{method}\",route=\"{}\"", escape(route));
+                for (i, b) in BUCKETS.iter().enumerate() {
+                    let _ = writeln!(
+                        out,
+                        "aerosph_http_request_duration_seconds_bucket{{{labels},le=\"{b}\"}} {}",
+                        s.buckets[i]
+                    );
+                }
+                let _ = writeln!(
+                    out,
+                    "aerosph_http_request_duration_seconds_bucket{{{labels},le=\"+Inf\"}} {}",
+                    s.count
+                );
+                let _ = writeln!(
+                    out,
+                    "aerosph_http_request_duration_seconds_sum{{{labels}}} {}",
+                    s.sum_s
+                );
+                let _ = writeln!(
+                    out,
+                    "aerosph_http_request_duration_seconds_count{{{labels}}} {}",
+                    s.count
+                );
+            }
+        }
+    }
+}
+
+pub fn escape(s: &str) -> String {
+    s.replace('\\', "\\\\").replace('"', "\\\"").replace('\n', "\\n")
+}
+
+/// Middleware: time every request, labelled by its route template (not the
+/// raw path, so ids do not explode the label set).
+pub async fn track(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    let start = Instant::now();
+    let method = req.method().as_str().to_string();
+    let route = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|m| m.as_str().to_string())
+        .unwrap_or_else(|| "unmatched".to_string());
+    let resp = next.run(req).await;
+    state.metrics.record(
+        &method,
+        &route,
+        resp.status().as_u16(),
+        start.elapsed().as_secs_f64(),
+    );
+    resp
+}

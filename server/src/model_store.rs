@@ -1,0 +1,114 @@
+//! Rows of the `models` table.
+
+use aerosph_api::{BBox, Model, StlFormat, Units};
+use sqlx::SqlitePool;
+use uuid::Uuid;
+
+use crate::db::to_time;
+use crate::error::ApiError;
+
+pub const MODEL_COLUMNS: &str = "id, name, units, format, triangles, degenerate_triangles, \
+     bbox_min_x, bbox_min_y, bbox_min_z, bbox_max_x, bbox_max_y, bbox_max_z, sha256, bytes, \
+     watertight, open_edges, volume_m3, created_at";
+
+#[derive(Debug, Clone, sqlx::FromRow)]
+pub struct ModelRow {
+    pub id: String,
+    pub name: String,
+    pub units: String,
+    pub format: String,
+    pub triangles: i64,
+    pub degenerate_triangles: i64,
+    pub bbox_min_x: f64,
+    pub bbox_min_y: f64,
+    pub bbox_min_z: f64,
+    pub bbox_max_x: f64,
+    pub bbox_max_y: f64,
+    pub bbox_max_z: f64,
+    pub sha256: String,
+    pub bytes: i64,
+    pub watertight: bool,
+    pub open_edges: i64,
+    pub volume_m3: Option<f64>,
+    pub created_at: i64,
+}
+
+fn corrupt(what: &str, e: impl std::fmt::Display) -> ApiError {
+    ApiError::internal(&format!("reading a stored model's {what}"), e)
+}
+
+impl ModelRow {
+    pub fn to_api(&self) -> Result<Model, ApiError> {
+        Ok(Model {
+            id: self.id.parse().map_err(|e| corrupt("id", e))?,
+            name: self.name.clone(),
+            units: self.units.parse::<Units>().map_err(|e| corrupt("units", e))?,
+            format: self
+                .format
+                .parse::<StlFormat>()
+                .map_err(|e| corrupt("format", e))?,
+            triangles: self.triangles.max(0) as u64,
+            degenerate_triangles: self.degenerate_triangles.max(0) as u64,
+            bbox: BBox {
+                min: [self.bbox_min_x, self.bbox_min_y, self.bbox_min_z],
+                max: [self.bbox_max_x, self.bbox_max_y, self.bbox_max_z],
+            },
+            sha256: self.sha256.clone(),
+            bytes: self.bytes.max(0) as u64,
+            watertight: self.watertight,
+            open_edges: self.open_edges.max(0) as u64,
+            volume_m3: self.volume_m3,
+            created_at: to_time(self.created_at),
+        })
+    }
+}
+
+/// A model that has not been deleted.
+pub async fn get(db: &SqlitePool, id: Uuid) -> Result<Option<ModelRow>, ApiError> {
+    Ok(sqlx::query_as(&format!(
+        "SELECT {MODEL_COLUMNS} FROM models WHERE id = $1 AND deleted_at IS NULL"
+    ))
+    .bind(id.to_string())
+    .fetch_optional(db)
+    .await?)
+}
+
+/// Any model, deleted or not (jobs keep naming theirs).
+pub async fn get_any(db: &SqlitePool, id: &str) -> Result<Option<ModelRow>, ApiError> {
+    Ok(
+        sqlx::query_as(&format!("SELECT {MODEL_COLUMNS} FROM models WHERE id = $1"))
+            .bind(id)
+            .fetch_optional(db)
+            .await?,
+    )
+}
+
+pub async fn insert(db: &SqlitePool, m: &Model) -> Result<(), ApiError> {
+    sqlx::query(
+        "INSERT INTO models (id, name, units, format, triangles, degenerate_triangles, \
+         bbox_min_x, bbox_min_y, bbox_min_z, bbox_max_x, bbox_max_y, bbox_max_z, sha256, bytes, \
+         watertight, open_edges, volume_m3, created_at) \
+         VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, $16, $17, $18)",
+    )
+    .bind(m.id.to_string())
+    .bind(&m.name)
+    .bind(m.units.as_str())
+    .bind(m.format.as_str())
+    .bind(m.triangles as i64)
+    .bind(m.degenerate_triangles as i64)
+    .bind(m.bbox.min[0])
+    .bind(m.bbox.min[1])
+    .bind(m.bbox.min[2])
+    .bind(m.bbox.max[0])
+    .bind(m.bbox.max[1])
+    .bind(m.bbox.max[2])
+    .bind(&m.sha256)
+    .bind(m.bytes as i64)
+    .bind(m.watertight)
+    .bind(m.open_edges as i64)
+    .bind(m.volume_m3)
+    .bind(crate::db::ms(m.created_at))
+    .execute(db)
+    .await?;
+    Ok(())
+}

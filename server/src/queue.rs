@@ -1,0 +1,419 @@
+//! The job queue: every transition is one conditional `UPDATE … RETURNING`
+//! (so two workers can never both win a claim, and a stale lease token
+//! changes nothing), committed together with the event that reports it.
+//!
+//! Attempts count claims. A lease that expires, or a retryable failure, puts
+//! the job back to `queued` while `attempts < max_attempts`, else fails it
+//! with the reason. A clean release (worker shutdown) gives the attempt back.
+//! On Postgres the claim's inner SELECT would add `FOR UPDATE SKIP LOCKED`;
+//! SQLite serialises writers, which makes the statement atomic as it is.
+
+use std::time::Duration;
+
+use aerosph_api::{Backend, EventKind, JobState, LogEvent, Progress, StateEvent};
+use sqlx::{SqliteConnection, SqlitePool};
+use uuid::Uuid;
+
+use crate::db::{now_ms, to_time};
+use crate::error::ApiError;
+use crate::events;
+use crate::hub::Hub;
+use crate::job_store::{JOB_COLUMNS, JobRow};
+
+/// A won claim.
+#[derive(Debug)]
+pub struct Claimed {
+    pub row: JobRow,
+    pub lease_token: String,
+    pub lease_expires_ms: i64,
+}
+
+pub struct Queue<'a> {
+    pub db: &'a SqlitePool,
+    pub hub: &'a Hub,
+    pub lease: Duration,
+}
+
+fn lease_ms(d: Duration) -> i64 {
+    d.as_millis().min(i64::MAX as u128) as i64
+}
+
+/// 256 bits from the OS generator, as hex.
+pub fn random_token() -> String {
+    format!(
+        "{}{}",
+        Uuid::new_v4().simple(),
+        Uuid::new_v4().simple()
+    )
+}
+
+pub async fn state_event(conn: &mut SqliteConnection, row: &JobRow, now: i64) -> Result<(), ApiError> {
+    let ev = StateEvent {
+        state: row.state()?,
+        attempts: row.attempts.max(0) as u32,
+        worker_id: row.worker_id.clone(),
+        error: row.error.clone(),
+        at: to_time(now),
+    };
+    let id: Uuid = row.id.parse().map_err(|e| ApiError::internal("reading a job id", e))?;
+    events::push(conn, id, EventKind::State, &ev, now).await?;
+    Ok(())
+}
+
+pub async fn log_event(
+    conn: &mut SqliteConnection,
+    job: Uuid,
+    source: &str,
+    message: String,
+    now: i64,
+) -> Result<(), ApiError> {
+    let ev = LogEvent {
+        message,
+        source: source.to_string(),
+        at: to_time(now),
+    };
+    events::push(conn, job, EventKind::Log, &ev, now).await?;
+    Ok(())
+}
+
+impl Queue<'_> {
+    /// Claims the oldest queued job this worker can run, if any.
+    pub async fn try_claim(
+        &self,
+        worker_id: &str,
+        backends: &[Backend],
+    ) -> Result<Option<Claimed>, ApiError> {
+        let now = now_ms();
+        let token = random_token();
+        let expires = now + lease_ms(self.lease);
+        let cuda = backends.contains(&Backend::Cuda);
+        let cpu = backends.contains(&Backend::Cpu);
+        let mut tx = self.db.begin().await?;
+        let row: Option<JobRow> = sqlx::query_as(&format!(
+            "UPDATE jobs SET state = 'running', lease_token = $1, lease_expires_at = $2, \
+             worker_id = $3, attempts = attempts + 1, started_at = COALESCE(started_at, $4), \
+             updated_at = $4, error = NULL \
+             WHERE state = 'queued' AND id = (SELECT id FROM jobs WHERE state = 'queued' \
+               AND (backend = 'auto' OR ($5 AND backend = 'cuda') OR ($6 AND backend = 'cpu')) \
+               ORDER BY id LIMIT 1) \
+             RETURNING {JOB_COLUMNS}"
+        ))
+        .bind(&token)
+        .bind(expires)
+        .bind(worker_id)
+        .bind(now)
+        .bind(cuda)
+        .bind(cpu)
+        .fetch_optional(&mut *tx)
+        .await?;
+        let Some(row) = row else {
+            tx.rollback().await?;
+            return Ok(None);
+        };
+        state_event(&mut tx, &row, now).await?;
+        tx.commit().await?;
+        self.hub.events_changed();
+        Ok(Some(Claimed {
+            row,
+            lease_token: token,
+            lease_expires_ms: expires,
+        }))
+    }
+
+    /// Renews the lease and records progress. `Ok((expires, true))` means the
+    /// job was cancelled: it is now `cancelled` and the worker must stop.
+    pub async fn heartbeat(
+        &self,
+        id: Uuid,
+        token: &str,
+        progress: Option<Progress>,
+        log: Vec<String>,
+    ) -> Result<(i64, bool), ApiError> {
+        let now = now_ms();
+        let expires = now + lease_ms(self.lease);
+        let progress = progress.map(Progress::sanitized);
+        let progress_json = match &progress {
+            Some(p) => Some(
+                serde_json::to_string(p).map_err(|e| ApiError::internal("encoding progress", e))?,
+            ),
+            None => None,
+        };
+        let mut tx = self.db.begin().await?;
+        let row: Option<JobRow> = sqlx::query_as(&format!(
+            "UPDATE jobs SET lease_expires_at = $1, updated_at = $2, progress = COALESCE($3, progress) \
+             WHERE id = $4 AND state = 'running' AND lease_token = $5 RETURNING {JOB_COLUMNS}"
+        ))
+        .bind(expires)
+        .bind(now)
+        .bind(progress_json)
+        .bind(id.to_string())
+        .bind(token)
+        .fetch_optional(&mut *tx)
+        .await?;
+        let Some(row) = row else {
+            tx.rollback().await?;
+            return Err(ApiError::lease_lost(id));
+        };
+        let source = row.worker_id.clone().unwrap_or_else(|| "worker".into());
+        for line in log.into_iter().take(100) {
+            let line: String = line.chars().take(2000).collect();
+            log_event(&mut tx, id, &source, line, now).await?;
+        }
+        if let Some(p) = &progress {
+            events::push(&mut tx, id, EventKind::Progress, p, now).await?;
+        }
+        if row.cancel_requested {
+            let done: JobRow = sqlx::query_as(&format!(
+                "UPDATE jobs SET state = 'cancelled', finished_at = $1, updated_at = $1, \
+                 lease_token = NULL, lease_expires_at = NULL, error = 'cancelled by request' \
+                 WHERE id = $2 RETURNING {JOB_COLUMNS}"
+            ))
+            .bind(now)
+            .bind(id.to_string())
+            .fetch_one(&mut *tx)
+            .await?;
+            state_event(&mut tx, &done, now).await?;
+        }
+        tx.commit().await?;
+        self.hub.events_changed();
+        Ok((if row.cancel_requested { now } else { expires }, row.cancel_requested))
+    }
+
+    /// Checks that `token` holds the lease on `id` inside the caller's
+    /// transaction (taking SQLite's write lock, so the answer holds until commit).
+    pub async fn hold_lease(conn: &mut SqliteConnection, id: Uuid, token: &str) -> Result<(), ApiError> {
+        let r = sqlx::query(
+            "UPDATE jobs SET updated_at = $1 WHERE id = $2 AND state = 'running' AND lease_token = $3",
+        )
+        .bind(now_ms())
+        .bind(id.to_string())
+        .bind(token)
+        .execute(conn)
+        .await?;
+        if r.rows_affected() == 1 {
+            Ok(())
+        } else {
+            Err(ApiError::lease_lost(id))
+        }
+    }
+
+    pub async fn complete(
+        &self,
+        id: Uuid,
+        token: &str,
+        summary: &serde_json::Value,
+    ) -> Result<JobRow, ApiError> {
+        let now = now_ms();
+        let summary = serde_json::to_string(summary)
+            .map_err(|e| ApiError::internal("encoding a summary", e))?;
+        self.transition(
+            id,
+            &format!(
+                "UPDATE jobs SET state = 'succeeded', finished_at = $1, updated_at = $1, summary = $2, \
+                 lease_token = NULL, lease_expires_at = NULL, error = NULL \
+                 WHERE id = $3 AND state = 'running' AND lease_token = $4 RETURNING {JOB_COLUMNS}"
+            ),
+            now,
+            summary,
+            token,
+            None,
+        )
+        .await
+    }
+
+    pub async fn fail(
+        &self,
+        id: Uuid,
+        token: &str,
+        error: &str,
+        retryable: bool,
+    ) -> Result<JobRow, ApiError> {
+        let now = now_ms();
+        let error: String = error.chars().take(4000).collect();
+        let retry = if retryable { 1 } else { 0 };
+        let row = self
+            .transition(
+                id,
+                &format!(
+                    "UPDATE jobs SET \
+                     state = CASE WHEN {retry} = 1 AND attempts < max_attempts AND NOT cancel_requested \
+                             THEN 'queued' WHEN cancel_requested THEN 'cancelled' ELSE 'failed' END, \
+                     finished_at = CASE WHEN {retry} = 1 AND attempts < max_attempts AND NOT cancel_requested \
+                             THEN NULL ELSE $1 END, \
+                     updated_at = $1, error = $2, lease_token = NULL, lease_expires_at = NULL \
+                     WHERE id = $3 AND state = 'running' AND lease_token = $4 RETURNING {JOB_COLUMNS}"
+                ),
+                now,
+                error,
+                token,
+                None,
+            )
+            .await?;
+        if row.state == "queued" {
+            self.hub.queue_changed();
+        }
+        Ok(row)
+    }
+
+    /// The worker hands the job back (clean shutdown); the attempt is returned.
+    pub async fn release(&self, id: Uuid, token: &str, reason: Option<&str>) -> Result<JobRow, ApiError> {
+        let now = now_ms();
+        let reason = reason
+            .map(|r| r.chars().take(1000).collect::<String>())
+            .unwrap_or_else(|| "the worker shut down".into());
+        let row = self
+            .transition(
+                id,
+                &format!(
+                    "UPDATE jobs SET \
+                     state = CASE WHEN cancel_requested THEN 'cancelled' ELSE 'queued' END, \
+                     finished_at = CASE WHEN cancel_requested THEN $1 ELSE NULL END, \
+                     attempts = CASE WHEN attempts > 0 THEN attempts - 1 ELSE 0 END, \
+                     updated_at = $1, error = NULLIF($2, ''), lease_token = NULL, lease_expires_at = NULL \
+                     WHERE id = $3 AND state = 'running' AND lease_token = $4 \
+                     RETURNING {JOB_COLUMNS}"
+                ),
+                now,
+                String::new(),
+                token,
+                Some(format!("job released by its worker: {reason}")),
+            )
+            .await?;
+        self.hub.queue_changed();
+        Ok(row)
+    }
+
+    /// Runs one lease-holder transition `sql` (binds: $1 now, $2 text, $3 id,
+    /// $4 lease token) with its state event, and an optional log line first.
+    async fn transition(
+        &self,
+        id: Uuid,
+        sql: &str,
+        now: i64,
+        text: String,
+        token: &str,
+        log: Option<String>,
+    ) -> Result<JobRow, ApiError> {
+        let mut tx = self.db.begin().await?;
+        let row: Option<JobRow> = sqlx::query_as(sql)
+            .bind(now)
+            .bind(text)
+            .bind(id.to_string())
+            .bind(token)
+            .fetch_optional(&mut *tx)
+            .await?;
+        let Some(row) = row else {
+            tx.rollback().await?;
+            return Err(ApiError::lease_lost(id));
+        };
+        if let Some(msg) = log {
+            log_event(&mut tx, id, "server", msg, now).await?;
+        }
+        state_event(&mut tx, &row, now).await?;
+        tx.commit().await?;
+        self.hub.events_changed();
+        Ok(row)
+    }
+
+    /// Cancels a queued job at once, or marks a running one for its worker's
+    /// next heartbeat. Already cancelled is fine; another terminal state is 409.
+    pub async fn cancel(&self, id: Uuid) -> Result<JobRow, ApiError> {
+        let now = now_ms();
+        let mut tx = self.db.begin().await?;
+        let row: Option<JobRow> = sqlx::query_as(&format!(
+            "UPDATE jobs SET \
+             cancel_requested = CASE WHEN state = 'running' THEN TRUE ELSE cancel_requested END, \
+             finished_at = CASE WHEN state = 'queued' THEN $1 ELSE finished_at END, \
+             error = CASE WHEN state = 'queued' THEN 'cancelled by request' ELSE error END, \
+             state = CASE WHEN state = 'queued' THEN 'cancelled' ELSE state END, \
+             updated_at = $1 \
+             WHERE id = $2 AND state IN ('queued', 'running') RETURNING {JOB_COLUMNS}"
+        ))
+        .bind(now)
+        .bind(id.to_string())
+        .fetch_optional(&mut *tx)
+        .await?;
+        let Some(row) = row else {
+            tx.rollback().await?;
+            let existing = crate::job_store::get(self.db, id).await?;
+            return match existing {
+                None => Err(ApiError::not_found("job", id)),
+                Some(r) if r.state == "cancelled" => Ok(r),
+                Some(r) => Err(ApiError::conflict(format!(
+                    "job {id} already {}; only queued or running jobs can be cancelled",
+                    r.state
+                ))),
+            };
+        };
+        if row.state == "cancelled" {
+            state_event(&mut tx, &row, now).await?;
+        } else {
+            log_event(
+                &mut tx,
+                id,
+                "server",
+                "cancel requested; the worker stops at its next heartbeat".into(),
+                now,
+            )
+            .await?;
+        }
+        tx.commit().await?;
+        self.hub.events_changed();
+        Ok(row)
+    }
+
+    /// Returns expired leases to the queue (or fails / cancels them); the
+    /// number of jobs touched.
+    pub async fn reap(&self) -> Result<usize, ApiError> {
+        let now = now_ms();
+        let mut tx = self.db.begin().await?;
+        let rows: Vec<JobRow> = sqlx::query_as(&format!(
+            "UPDATE jobs SET \
+             state = CASE WHEN cancel_requested THEN 'cancelled' \
+                     WHEN attempts >= max_attempts THEN 'failed' ELSE 'queued' END, \
+             error = CASE WHEN cancel_requested THEN 'cancelled by request (the worker stopped answering)' \
+                     WHEN attempts >= max_attempts THEN 'lease expired on attempt ' || attempts || ' of ' \
+                       || max_attempts || ': worker ' || COALESCE(worker_id, '?') || ' stopped sending heartbeats' \
+                     ELSE NULL END, \
+             finished_at = CASE WHEN cancel_requested OR attempts >= max_attempts THEN $1 ELSE NULL END, \
+             lease_token = NULL, lease_expires_at = NULL, updated_at = $1 \
+             WHERE state = 'running' AND lease_expires_at < $1 RETURNING {JOB_COLUMNS}"
+        ))
+        .bind(now)
+        .fetch_all(&mut *tx)
+        .await?;
+        let mut requeued = false;
+        for row in &rows {
+            let id: Uuid = row.id.parse().map_err(|e| ApiError::internal("reading a job id", e))?;
+            let state = row.state()?;
+            requeued |= state == JobState::Queued;
+            log_event(
+                &mut tx,
+                id,
+                "server",
+                format!(
+                    "lease of worker {} expired on attempt {} of {}; job {}",
+                    row.worker_id.as_deref().unwrap_or("?"),
+                    row.attempts,
+                    row.max_attempts,
+                    match state {
+                        JobState::Queued => "requeued",
+                        JobState::Cancelled => "cancelled",
+                        _ => "failed",
+                    }
+                ),
+                now,
+            )
+            .await?;
+            state_event(&mut tx, row, now).await?;
+        }
+        tx.commit().await?;
+        if !rows.is_empty() {
+            self.hub.events_changed();
+        }
+        if requeued {
+            self.hub.queue_changed();
+        }
+        Ok(rows.len())
+    }
+}

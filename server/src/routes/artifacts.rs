@@ -1,0 +1,213 @@
+//! Job artifacts: the worker's streamed, atomic upload and the client's list
+//! and ranged download. Names are checked by `validate_artifact_name`, so
+//! none can leave `data/jobs/<id>/`.
+
+use aerosph_api::{
+    ArtifactInfo, ErrorBody, EventKind, LEASE_TOKEN_HEADER, codes, content_type_for,
+    validate_artifact_name,
+};
+use axum::Json;
+use axum::body::Body;
+use axum::extract::{Path, State};
+use axum::http::header::CONTENT_LENGTH;
+use axum::http::{HeaderMap, StatusCode};
+use axum::response::{IntoResponse, Response};
+use uuid::Uuid;
+
+use crate::app::AppState;
+use crate::db::{now_ms, to_time};
+use crate::download::{self, FileMeta};
+use crate::error::{ApiError, ApiResult};
+use crate::events;
+use crate::job_store;
+use crate::queue::Queue;
+use crate::routes::parse_id;
+use crate::storage::UploadError;
+
+#[derive(Debug, Clone, sqlx::FromRow)]
+struct ArtifactRow {
+    name: String,
+    bytes: i64,
+    sha256: String,
+    content_type: String,
+    created_at: i64,
+}
+
+impl ArtifactRow {
+    fn to_api(&self) -> ArtifactInfo {
+        ArtifactInfo {
+            name: self.name.clone(),
+            bytes: self.bytes.max(0) as u64,
+            sha256: self.sha256.clone(),
+            content_type: self.content_type.clone(),
+            created_at: to_time(self.created_at),
+        }
+    }
+}
+
+fn checked_name(name: &str) -> ApiResult<()> {
+    validate_artifact_name(name).map_err(|e| {
+        ApiError::new(StatusCode::BAD_REQUEST, codes::INVALID_ARTIFACT_NAME, e.to_string())
+            .details(serde_json::json!({"name": name}))
+    })
+}
+
+/// List a job's artifacts.
+#[utoipa::path(get, path = "/v1/jobs/{id}/artifacts", tag = "jobs", params(("id" = Uuid, Path)),
+    responses((status = 200, body = Vec<ArtifactInfo>), (status = 404, body = ErrorBody)))]
+pub async fn list(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<Json<Vec<ArtifactInfo>>> {
+    let id = parse_id("job", &id)?;
+    job_store::get(&st.db, id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("job", id))?;
+    let rows: Vec<ArtifactRow> = sqlx::query_as(
+        "SELECT name, bytes, sha256, content_type, created_at FROM artifacts WHERE job_id = $1 ORDER BY name",
+    )
+    .bind(id.to_string())
+    .fetch_all(&st.db)
+    .await?;
+    Ok(Json(rows.iter().map(ArtifactRow::to_api).collect()))
+}
+
+/// Download one artifact (Range supported). Snapshot segments are available while the job runs.
+#[utoipa::path(get, path = "/v1/jobs/{id}/artifacts/{name}", tag = "jobs",
+    params(("id" = Uuid, Path), ("name" = String, Path, description = "may contain '/'")),
+    responses((status = 200, body = Vec<u8>), (status = 206, description = "a byte range"),
+        (status = 400, body = ErrorBody), (status = 404, body = ErrorBody),
+        (status = 416, body = ErrorBody)))]
+pub async fn download(
+    State(st): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+    headers: HeaderMap,
+) -> ApiResult<Response> {
+    let id = parse_id("job", &id)?;
+    checked_name(&name)?;
+    let row: Option<ArtifactRow> = sqlx::query_as(
+        "SELECT name, bytes, sha256, content_type, created_at FROM artifacts WHERE job_id = $1 AND name = $2",
+    )
+    .bind(id.to_string())
+    .bind(&name)
+    .fetch_optional(&st.db)
+    .await?;
+    let Some(row) = row else {
+        return Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            codes::NOT_FOUND,
+            format!("job {id} has no artifact {name:?}"),
+        ));
+    };
+    let filename = name.rsplit('/').next().unwrap_or(&name).to_string();
+    download::serve(
+        &st.storage.artifact_path(id, &name),
+        FileMeta {
+            content_type: &row.content_type,
+            sha256: &row.sha256,
+            filename: &filename,
+        },
+        &headers,
+    )
+    .await
+}
+
+/// Upload (or replace) an artifact of a job this worker holds.
+#[utoipa::path(put, path = "/v1/worker/jobs/{id}/artifacts/{name}", tag = "worker",
+    params(("id" = Uuid, Path), ("name" = String, Path, description = "may contain '/'"),
+        ("X-Lease-Token" = String, Header)),
+    request_body(content = Vec<u8>, content_type = "application/octet-stream"),
+    responses((status = 201, body = ArtifactInfo), (status = 200, body = ArtifactInfo, description = "replaced"),
+        (status = 400, body = ErrorBody), (status = 409, body = ErrorBody), (status = 413, body = ErrorBody)))]
+pub async fn upload(
+    State(st): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Response> {
+    let id: Uuid = parse_id("job", &id)?;
+    checked_name(&name)?;
+    let token = headers
+        .get(LEASE_TOKEN_HEADER)
+        .and_then(|v| v.to_str().ok())
+        .ok_or_else(|| ApiError::bad_request(format!("the {LEASE_TOKEN_HEADER} header is required")))?
+        .to_string();
+    // Cheap early refusal before receiving a large body for a lost lease.
+    match job_store::get(&st.db, id).await? {
+        None => return Err(ApiError::not_found("job", id)),
+        Some(r) if r.state == "running" && r.lease_token.as_deref() == Some(token.as_str()) => {}
+        Some(_) => return Err(ApiError::lease_lost(id)),
+    }
+    let limit = st.config.max_artifact_bytes;
+    if let Some(len) = headers
+        .get(CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok())
+        && len > limit
+    {
+        return Err(ApiError::too_large(limit));
+    }
+    let tmp = st
+        .storage
+        .receive(body.into_data_stream(), limit)
+        .await
+        .map_err(|e| match e {
+            UploadError::TooLarge { limit } => ApiError::too_large(limit),
+            UploadError::Body(m) => ApiError::bad_request(format!("reading the upload failed: {m}")),
+            e @ UploadError::Io { .. } => ApiError::internal("storing an artifact", e),
+        })?;
+    let now = now_ms();
+    let info = ArtifactInfo {
+        name: name.clone(),
+        bytes: tmp.bytes,
+        sha256: tmp.sha256.clone(),
+        content_type: content_type_for(&name).to_string(),
+        created_at: to_time(now),
+    };
+    let dest = st.storage.artifact_path(id, &name);
+    let result: ApiResult<bool> = async {
+        let mut tx = st.db.begin().await?;
+        // Holding SQLite's write lock from here to commit: the lease cannot
+        // be reaped between the check and the rename.
+        Queue::hold_lease(&mut tx, id, &token).await?;
+        st.storage
+            .commit(&tmp, &dest)
+            .await
+            .map_err(|e| ApiError::internal("storing an artifact", e))?;
+        let (existed,): (i64,) =
+            sqlx::query_as("SELECT COUNT(*) FROM artifacts WHERE job_id = $1 AND name = $2")
+                .bind(id.to_string())
+                .bind(&name)
+                .fetch_one(&mut *tx)
+                .await?;
+        sqlx::query(
+            "INSERT INTO artifacts (job_id, name, bytes, sha256, content_type, created_at) \
+             VALUES ($1, $2, $3, $4, $5, $6) ON CONFLICT (job_id, name) DO UPDATE SET \
+             bytes = excluded.bytes, sha256 = excluded.sha256, \
+             content_type = excluded.content_type, created_at = excluded.created_at",
+        )
+        .bind(id.to_string())
+        .bind(&name)
+        .bind(info.bytes as i64)
+        .bind(&info.sha256)
+        .bind(&info.content_type)
+        .bind(now)
+        .execute(&mut *tx)
+        .await?;
+        events::push(&mut tx, id, EventKind::Artifact, &info, now).await?;
+        tx.commit().await?;
+        Ok(existed > 0)
+    }
+    .await;
+    match result {
+        Ok(replaced) => {
+            st.hub.events_changed();
+            let status = if replaced { StatusCode::OK } else { StatusCode::CREATED };
+            Ok((status, Json(info)).into_response())
+        }
+        Err(e) => {
+            st.storage.discard(tmp).await;
+            Err(e)
+        }
+    }
+}

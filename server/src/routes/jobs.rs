@@ -1,0 +1,258 @@
+//! `/v1/jobs`: submit (validated scenario), list, get, cancel, and the SSE
+//! event stream.
+
+use std::collections::VecDeque;
+use std::convert::Infallible;
+use std::time::Duration;
+
+use aerosph_api::{ErrorBody, Job, JobList, JobState, Scenario};
+use axum::Json;
+use axum::extract::{Path, State};
+use axum::http::header::LOCATION;
+use axum::http::{HeaderMap, HeaderValue, StatusCode};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use futures::Stream;
+use serde::Deserialize;
+use uuid::Uuid;
+
+use crate::app::AppState;
+use crate::db::now_ms;
+use crate::error::{ApiError, ApiResult};
+use crate::events::{self, EventRow};
+use crate::extract::{ApiQuery, JsonValue};
+use crate::job_store::{self, JOB_COLUMNS, JobRow, ListFilter};
+use crate::queue::state_event;
+use crate::routes::parse_id;
+
+/// Submit a scenario; the job starts `queued`.
+#[utoipa::path(post, path = "/v1/jobs", tag = "jobs", request_body = Scenario,
+    responses((status = 201, body = Job), (status = 400, body = ErrorBody),
+        (status = 415, body = ErrorBody), (status = 422, body = ErrorBody)))]
+pub async fn submit(State(st): State<AppState>, JsonValue(body): JsonValue) -> ApiResult<Response> {
+    let scenario = Scenario::parse(body).map_err(|e| ApiError::validation(&e))?;
+    let id = Uuid::now_v7();
+    let now = now_ms();
+    let scenario_json = serde_json::to_string(&scenario)
+        .map_err(|e| ApiError::internal("encoding a scenario", e))?;
+    let mut tx = st.db.begin().await?;
+    // The model check and the insert are one statement, so a concurrent
+    // delete cannot slip between them.
+    let row: Option<JobRow> = sqlx::query_as(&format!(
+        "INSERT INTO jobs (id, model_id, state, scenario, backend, created_at, updated_at, \
+         attempts, max_attempts, cancel_requested) \
+         SELECT $1, $2, 'queued', $3, $4, $5, $5, 0, $6, FALSE \
+         WHERE EXISTS (SELECT 1 FROM models WHERE id = $2 AND deleted_at IS NULL) \
+         RETURNING {JOB_COLUMNS}"
+    ))
+    .bind(id.to_string())
+    .bind(scenario.model_id.to_string())
+    .bind(scenario_json)
+    .bind(scenario.backend.as_str())
+    .bind(now)
+    .bind(i64::from(st.config.max_attempts))
+    .fetch_optional(&mut *tx)
+    .await?;
+    let Some(row) = row else {
+        tx.rollback().await?;
+        return Err(ApiError::field(
+            "model_id",
+            format!("no model with id {} (upload it with POST /v1/models)", scenario.model_id),
+        ));
+    };
+    state_event(&mut tx, &row, now).await?;
+    tx.commit().await?;
+    st.hub.events_changed();
+    st.hub.queue_changed();
+    let job = row.to_api()?;
+    tracing::info!(id = %job.id, model = %job.model_id, "job queued");
+    let mut resp = (StatusCode::CREATED, Json(&job)).into_response();
+    if let Ok(v) = HeaderValue::from_str(&format!("/v1/jobs/{id}")) {
+        resp.headers_mut().insert(LOCATION, v);
+    }
+    Ok(resp)
+}
+
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+pub struct ListQuery {
+    /// Only jobs in this state.
+    pub state: Option<String>,
+    /// Only jobs of this model.
+    pub model_id: Option<String>,
+    /// Page size, 1 … 200 (default 50).
+    pub limit: Option<u32>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+/// List jobs, newest first, paginated.
+#[utoipa::path(get, path = "/v1/jobs", tag = "jobs", params(ListQuery),
+    responses((status = 200, body = JobList), (status = 400, body = ErrorBody)))]
+pub async fn list(
+    State(st): State<AppState>,
+    ApiQuery(q): ApiQuery<ListQuery>,
+) -> ApiResult<Json<JobList>> {
+    let param = |name: &str, msg: String| {
+        ApiError::bad_request(msg).details(serde_json::json!({"parameter": name}))
+    };
+    let filter = ListFilter {
+        state: match q.state.as_deref().filter(|s| !s.is_empty()) {
+            Some(s) => Some(s.parse::<JobState>().map_err(|e| param("state", e))?),
+            None => None,
+        },
+        model_id: match q.model_id.as_deref().filter(|s| !s.is_empty()) {
+            Some(s) => Some(
+                s.parse::<Uuid>()
+                    .map_err(|e| param("model_id", format!("model_id is not a UUID: {e}")))?,
+            ),
+            None => None,
+        },
+        before: match q.cursor.as_deref().filter(|s| !s.is_empty()) {
+            Some(s) => Some(
+                s.parse::<Uuid>()
+                    .map_err(|_| param("cursor", "cursor is not one this server handed out".into()))?,
+            ),
+            None => None,
+        },
+        limit: match q.limit {
+            None => 50,
+            Some(n @ 1..=200) => n,
+            Some(n) => return Err(param("limit", format!("limit must be 1 … 200, got {n}"))),
+        },
+    };
+    let mut rows = job_store::list(&st.db, &filter).await?;
+    let next_cursor = if rows.len() > filter.limit as usize {
+        rows.truncate(filter.limit as usize);
+        rows.last().map(|r| r.id.clone())
+    } else {
+        None
+    };
+    let jobs = rows.iter().map(JobRow::to_api).collect::<Result<_, _>>()?;
+    Ok(Json(JobList { jobs, next_cursor }))
+}
+
+/// One job.
+#[utoipa::path(get, path = "/v1/jobs/{id}", tag = "jobs", params(("id" = Uuid, Path)),
+    responses((status = 200, body = Job), (status = 404, body = ErrorBody)))]
+pub async fn get(State(st): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<Job>> {
+    let id = parse_id("job", &id)?;
+    Ok(Json(job_store::get_api(&st.db, id).await?))
+}
+
+/// Cancel a job: a queued one at once, a running one at its worker's next heartbeat.
+#[utoipa::path(post, path = "/v1/jobs/{id}/cancel", tag = "jobs", params(("id" = Uuid, Path)),
+    responses((status = 202, body = Job), (status = 404, body = ErrorBody),
+        (status = 409, body = ErrorBody)))]
+pub async fn cancel(State(st): State<AppState>, Path(id): Path<String>) -> ApiResult<Response> {
+    let id = parse_id("job", &id)?;
+    let row = st.queue().cancel(id).await?;
+    Ok((StatusCode::ACCEPTED, Json(row.to_api()?)).into_response())
+}
+
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+pub struct EventsQuery {
+    /// Resume after this event id (same as the `Last-Event-ID` header, which wins).
+    pub last_event_id: Option<i64>,
+}
+
+/// Server-Sent Events of a job: `state`, `progress`, `artifact`, `log`, each
+/// with an `id:`; resume with `Last-Event-ID`; ends after the terminal state.
+#[utoipa::path(get, path = "/v1/jobs/{id}/events", tag = "jobs",
+    params(("id" = Uuid, Path), EventsQuery),
+    responses((status = 200, content_type = "text/event-stream", body = String),
+        (status = 404, body = ErrorBody)))]
+pub async fn events(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(q): ApiQuery<EventsQuery>,
+    headers: HeaderMap,
+) -> ApiResult<Sse<impl Stream<Item = Result<Event, Infallible>>>> {
+    let id = parse_id("job", &id)?;
+    job_store::get(&st.db, id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("job", id))?;
+    let last = match headers.get("last-event-id").and_then(|v| v.to_str().ok()) {
+        Some(v) if !v.trim().is_empty() => v.trim().parse::<i64>().map_err(|_| {
+            ApiError::bad_request("Last-Event-ID must be an event id this server sent")
+        })?,
+        _ => q.last_event_id.unwrap_or(0),
+    };
+    let stream = EventStream {
+        rx: st.hub.watch_events(),
+        st,
+        job: id,
+        last,
+        pending: VecDeque::new(),
+        finished: false,
+    }
+    .into_stream();
+    Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(15))))
+}
+
+struct EventStream {
+    st: AppState,
+    job: Uuid,
+    last: i64,
+    pending: VecDeque<EventRow>,
+    finished: bool,
+    rx: tokio::sync::watch::Receiver<u64>,
+}
+
+fn is_terminal_state(ev: &EventRow) -> bool {
+    ev.kind == "state"
+        && serde_json::from_str::<serde_json::Value>(&ev.data)
+            .ok()
+            .and_then(|v| v.get("state").and_then(|s| s.as_str()).map(str::to_string))
+            .and_then(|s| s.parse::<JobState>().ok())
+            .is_some_and(JobState::is_terminal)
+}
+
+impl EventStream {
+    fn into_stream(self) -> impl Stream<Item = Result<Event, Infallible>> {
+        futures::stream::unfold(self, |mut s| async move {
+            s.next_event().await.map(|e| (Ok(e), s))
+        })
+    }
+
+    async fn next_event(&mut self) -> Option<Event> {
+        loop {
+            if let Some(ev) = self.pending.pop_front() {
+                self.last = ev.id;
+                if is_terminal_state(&ev) {
+                    self.finished = true;
+                }
+                return Some(Event::default().id(ev.id.to_string()).event(ev.kind).data(ev.data));
+            }
+            if self.finished {
+                return None;
+            }
+            // Mark the current generation seen before querying, so a change
+            // landing between the query and the wait still wakes us.
+            self.rx.borrow_and_update();
+            match events::after(&self.st.db, self.job, self.last, 256).await {
+                Ok(rows) if !rows.is_empty() => {
+                    self.pending.extend(rows);
+                    continue;
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    tracing::warn!(job = %self.job, error = %e, "event stream query failed");
+                    return None;
+                }
+            }
+            // Resumed after the terminal event: nothing more will come.
+            match job_store::get(&self.st.db, self.job).await {
+                Ok(Some(row)) if row.state().map(JobState::is_terminal).unwrap_or(true) => {
+                    return None;
+                }
+                Ok(Some(_)) => {}
+                _ => return None,
+            }
+            tokio::select! {
+                r = self.rx.changed() => if r.is_err() { return None },
+                _ = tokio::time::sleep(Duration::from_secs(5)) => {}
+                _ = self.st.shutdown.cancelled() => return None,
+            }
+        }
+    }
+}

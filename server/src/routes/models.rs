@@ -1,0 +1,344 @@
+//! `/v1/models`: streamed STL upload (raw body or multipart `file`) with
+//! SHA-256 and validation by the geometry library, list, get, download, delete.
+
+use aerosph_api::{ErrorBody, Model, ModelList, StlFormat, Units, codes};
+use axum::Json;
+use axum::extract::{FromRequest, Multipart, Path, Request, State};
+use axum::http::header::{CONTENT_LENGTH, CONTENT_TYPE, LOCATION};
+use axum::http::{HeaderMap, HeaderValue, StatusCode};
+use axum::response::{IntoResponse, Response};
+use futures::TryStreamExt;
+use serde::Deserialize;
+use uuid::Uuid;
+
+use crate::app::AppState;
+use crate::db::{now_ms, to_time};
+use crate::download::{self, FileMeta};
+use crate::error::{ApiError, ApiResult};
+use crate::extract::ApiQuery;
+use crate::model_store::{self, MODEL_COLUMNS, ModelRow};
+use crate::routes::parse_id;
+use crate::storage::{TempFile, UploadError};
+
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+pub struct UploadQuery {
+    /// Display name (default: the multipart file name, else "model").
+    pub name: Option<String>,
+    /// Units of the numbers in the file: m, cm, mm or ft (default m).
+    pub units: Option<String>,
+}
+
+fn upload_error(e: UploadError) -> ApiError {
+    match e {
+        UploadError::TooLarge { limit } => ApiError::too_large(limit),
+        UploadError::Body(m) => ApiError::bad_request(format!("reading the upload failed: {m}")),
+        UploadError::Io { .. } => ApiError::internal("storing an upload", e),
+    }
+}
+
+fn geometry_units(u: Units) -> aerosph_geometry::Units {
+    match u {
+        Units::M => aerosph_geometry::Units::M,
+        Units::Cm => aerosph_geometry::Units::Cm,
+        Units::Mm => aerosph_geometry::Units::Mm,
+        Units::Ft => aerosph_geometry::Units::Ft,
+    }
+}
+
+/// Upload an STL model.
+#[utoipa::path(post, path = "/v1/models", tag = "models", params(UploadQuery),
+    request_body(content = Vec<u8>, content_type = "application/octet-stream",
+        description = "The STL file, binary or ASCII (or multipart/form-data with a `file` field)"),
+    responses((status = 201, body = Model), (status = 400, body = ErrorBody),
+        (status = 413, body = ErrorBody), (status = 415, body = ErrorBody)))]
+pub async fn upload(
+    State(st): State<AppState>,
+    ApiQuery(q): ApiQuery<UploadQuery>,
+    req: Request,
+) -> ApiResult<Response> {
+    let units: Units = match q.units.as_deref().filter(|u| !u.is_empty()) {
+        None => Units::M,
+        Some(u) => u.parse().map_err(|e: String| {
+            ApiError::bad_request(e).details(serde_json::json!({"parameter": "units"}))
+        })?,
+    };
+    let limit = st.config.max_upload_bytes;
+    if let Some(len) = req
+        .headers()
+        .get(CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok())
+        && len > limit
+    {
+        return Err(ApiError::too_large(limit));
+    }
+    let mime = req
+        .headers()
+        .get(CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .map(|v| v.split(';').next().unwrap_or("").trim().to_ascii_lowercase());
+    let (tmp, file_name) = match mime.as_deref() {
+        Some("multipart/form-data") => receive_multipart(&st, req, limit).await?,
+        None
+        | Some("application/octet-stream")
+        | Some("model/stl")
+        | Some("model/x.stl-binary")
+        | Some("model/x.stl-ascii")
+        | Some("application/sla")
+        | Some("application/vnd.ms-pki.stl") => {
+            let stream = req.into_body().into_data_stream();
+            (st.storage.receive(stream, limit).await.map_err(upload_error)?, None)
+        }
+        Some(other) => {
+            return Err(ApiError::unsupported_media(format!(
+                "cannot take a model as {other}; send the STL as application/octet-stream, \
+                 model/stl or multipart/form-data"
+            )));
+        }
+    };
+    let name = q
+        .name
+        .filter(|n| !n.trim().is_empty())
+        .or(file_name)
+        .unwrap_or_else(|| "model".to_string());
+    if name.len() > 200 {
+        st.storage.discard(tmp).await;
+        return Err(ApiError::bad_request("name must be at most 200 bytes")
+            .details(serde_json::json!({"parameter": "name"})));
+    }
+    let model = match validate_stl(&tmp, units).await {
+        Ok(stats) => build_model(name, units, &tmp, stats),
+        Err(e) => {
+            st.storage.discard(tmp).await;
+            return Err(e);
+        }
+    };
+    {
+        // Serialised with deletes, which unlink files no live model uses.
+        let _files = st.model_files.lock().await;
+        let dest = st.storage.model_path(&model.sha256);
+        if let Err(e) = st.storage.commit(&tmp, &dest).await {
+            st.storage.discard(tmp).await;
+            return Err(upload_error(e));
+        }
+        model_store::insert(&st.db, &model).await?;
+    }
+    tracing::info!(id = %model.id, sha256 = %model.sha256, triangles = model.triangles, "model stored");
+    let mut resp = (StatusCode::CREATED, Json(&model)).into_response();
+    if let Ok(v) = HeaderValue::from_str(&format!("/v1/models/{}", model.id)) {
+        resp.headers_mut().insert(LOCATION, v);
+    }
+    Ok(resp)
+}
+
+async fn receive_multipart(
+    st: &AppState,
+    req: Request,
+    limit: u64,
+) -> ApiResult<(TempFile, Option<String>)> {
+    let mut mp = Multipart::from_request(req, st)
+        .await
+        .map_err(|e| ApiError::bad_request(format!("bad multipart body: {}", e.body_text())))?;
+    loop {
+        let field = mp
+            .next_field()
+            .await
+            .map_err(|e| ApiError::bad_request(format!("bad multipart body: {}", e.body_text())))?;
+        let Some(field) = field else {
+            return Err(ApiError::bad_request(
+                "the multipart body has no `file` field",
+            ));
+        };
+        if field.name() != Some("file") {
+            continue;
+        }
+        let file_name = field
+            .file_name()
+            .map(|f| f.rsplit(['/', '\\']).next().unwrap_or(f))
+            .map(|f| f.strip_suffix(".stl").or(f.strip_suffix(".STL")).unwrap_or(f).to_string())
+            .filter(|f| !f.is_empty());
+        let stream = field.map_err(|e| e.body_text());
+        let tmp = st.storage.receive(stream, limit).await.map_err(upload_error)?;
+        return Ok((tmp, file_name));
+    }
+}
+
+async fn validate_stl(
+    tmp: &TempFile,
+    units: Units,
+) -> ApiResult<aerosph_geometry::stats::ModelStats> {
+    let path = tmp.path.clone();
+    let gu = geometry_units(units);
+    let stats = tokio::task::spawn_blocking(move || aerosph_geometry::stats::analyze_path(&path, gu))
+        .await
+        .map_err(|e| ApiError::internal("validating an STL file", e))?;
+    let stats = stats.map_err(|e| {
+        ApiError::new(StatusCode::BAD_REQUEST, codes::INVALID_STL, e.to_string())
+            .details(serde_json::json!({"bytes": tmp.bytes}))
+    })?;
+    if stats.triangles == 0 || stats.triangles == stats.degenerate_triangles {
+        return Err(ApiError::new(
+            StatusCode::BAD_REQUEST,
+            codes::INVALID_STL,
+            "the STL file has no (non-degenerate) triangles",
+        ));
+    }
+    let finite = stats
+        .bbox
+        .min
+        .iter()
+        .chain(stats.bbox.max.iter())
+        .all(|v| v.is_finite());
+    if !finite {
+        return Err(ApiError::new(
+            StatusCode::BAD_REQUEST,
+            codes::INVALID_STL,
+            "the STL file has non-finite coordinates",
+        ));
+    }
+    Ok(stats)
+}
+
+fn build_model(
+    name: String,
+    units: Units,
+    tmp: &TempFile,
+    s: aerosph_geometry::stats::ModelStats,
+) -> Model {
+    Model {
+        id: Uuid::now_v7(),
+        name,
+        units,
+        format: match s.format {
+            aerosph_geometry::StlFormat::Binary => StlFormat::Binary,
+            aerosph_geometry::StlFormat::Ascii => StlFormat::Ascii,
+        },
+        triangles: s.triangles,
+        degenerate_triangles: s.degenerate_triangles,
+        bbox: aerosph_api::BBox {
+            min: s.bbox.min,
+            max: s.bbox.max,
+        },
+        sha256: tmp.sha256.clone(),
+        bytes: tmp.bytes,
+        watertight: s.watertight,
+        open_edges: s.open_edges,
+        volume_m3: s.volume_m3,
+        created_at: to_time(now_ms()),
+    }
+}
+
+/// List models, newest first.
+#[utoipa::path(get, path = "/v1/models", tag = "models",
+    responses((status = 200, body = ModelList)))]
+pub async fn list(State(st): State<AppState>) -> ApiResult<Json<ModelList>> {
+    let rows: Vec<ModelRow> = sqlx::query_as(&format!(
+        "SELECT {MODEL_COLUMNS} FROM models WHERE deleted_at IS NULL ORDER BY id DESC"
+    ))
+    .fetch_all(&st.db)
+    .await?;
+    let models = rows.iter().map(ModelRow::to_api).collect::<Result<_, _>>()?;
+    Ok(Json(ModelList { models }))
+}
+
+async fn live_model(st: &AppState, id: &str) -> ApiResult<ModelRow> {
+    let uuid = parse_id("model", id)?;
+    model_store::get(&st.db, uuid)
+        .await?
+        .ok_or_else(|| ApiError::not_found("model", id))
+}
+
+/// One model.
+#[utoipa::path(get, path = "/v1/models/{id}", tag = "models",
+    params(("id" = Uuid, Path)),
+    responses((status = 200, body = Model), (status = 404, body = ErrorBody)))]
+pub async fn get(State(st): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<Model>> {
+    Ok(Json(live_model(&st, &id).await?.to_api()?))
+}
+
+/// Download the model's STL file as uploaded (Range supported).
+#[utoipa::path(get, path = "/v1/models/{id}/stl", tag = "models",
+    params(("id" = Uuid, Path)),
+    responses((status = 200, content_type = "model/stl", body = Vec<u8>),
+        (status = 206, description = "a byte range"), (status = 404, body = ErrorBody)))]
+pub async fn download(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> ApiResult<Response> {
+    let m = live_model(&st, &id).await?;
+    let path = st.storage.model_path(&m.sha256);
+    let filename = format!("{}.stl", m.name);
+    download::serve(
+        &path,
+        FileMeta {
+            content_type: "model/stl",
+            sha256: &m.sha256,
+            filename: &filename,
+        },
+        &headers,
+    )
+    .await
+}
+
+/// Delete a model (409 while a queued or running job uses it).
+#[utoipa::path(delete, path = "/v1/models/{id}", tag = "models",
+    params(("id" = Uuid, Path)),
+    responses((status = 204), (status = 404, body = ErrorBody), (status = 409, body = ErrorBody)))]
+pub async fn delete(State(st): State<AppState>, Path(id): Path<String>) -> ApiResult<Response> {
+    let m = live_model(&st, &id).await?;
+    let _files = st.model_files.lock().await;
+    let r = sqlx::query(
+        "UPDATE models SET deleted_at = $1 WHERE id = $2 AND deleted_at IS NULL AND NOT EXISTS \
+         (SELECT 1 FROM jobs WHERE jobs.model_id = models.id AND jobs.state IN ('queued', 'running'))",
+    )
+    .bind(now_ms())
+    .bind(&m.id)
+    .execute(&st.db)
+    .await?;
+    if r.rows_affected() == 0 {
+        return Err(ApiError::conflict(format!(
+            "model {id} is used by a queued or running job; cancel it or wait for it to finish"
+        )));
+    }
+    let (others,): (i64,) =
+        sqlx::query_as("SELECT COUNT(*) FROM models WHERE sha256 = $1 AND deleted_at IS NULL")
+            .bind(&m.sha256)
+            .fetch_one(&st.db)
+            .await?;
+    if others == 0 {
+        let path = st.storage.model_path(&m.sha256);
+        if let Err(e) = tokio::fs::remove_file(&path).await
+            && e.kind() != std::io::ErrorKind::NotFound
+        {
+            tracing::warn!(path = %path.display(), error = %e, "could not remove a deleted model's file");
+        }
+    }
+    Ok(StatusCode::NO_CONTENT.into_response())
+}
+
+/// The worker's way to fetch a model (worker token), same bytes as `/v1/models/{id}/stl`.
+#[utoipa::path(get, path = "/v1/worker/models/{id}/stl", tag = "worker",
+    params(("id" = Uuid, Path)),
+    responses((status = 200, content_type = "model/stl", body = Vec<u8>), (status = 404, body = ErrorBody)))]
+pub async fn worker_download(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> ApiResult<Response> {
+    let uuid = parse_id("model", &id)?;
+    let m = model_store::get_any(&st.db, &uuid.to_string())
+        .await?
+        .ok_or_else(|| ApiError::not_found("model", &id))?;
+    let path = st.storage.model_path(&m.sha256);
+    download::serve(
+        &path,
+        FileMeta {
+            content_type: "model/stl",
+            sha256: &m.sha256,
+            filename: &format!("{}.stl", m.sha256),
+        },
+        &headers,
+    )
+    .await
+}

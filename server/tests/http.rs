@@ -1,0 +1,651 @@
+//! The server through real HTTP: each test starts it in-process on a free
+//! loopback port with its own data directory, and plays client and worker
+//! with reqwest.
+
+use std::time::Duration;
+
+use aerosph_server::{Config, Server};
+use reqwest::{Client, StatusCode};
+use serde_json::{Value, json};
+
+const WORKER_TOKEN: &str = "test-worker-token-0123456789";
+
+async fn start(dir: &std::path::Path, tweak: impl FnOnce(&mut Config)) -> Server {
+    let mut cfg = Config::local(dir);
+    cfg.listen = "127.0.0.1:0".parse().unwrap();
+    cfg.workers = 0;
+    cfg.worker_token = Some(WORKER_TOKEN.into());
+    tweak(&mut cfg);
+    aerosph_server::start(cfg).await.expect("server starts")
+}
+
+/// A binary STL written here, independently of the geometry crate's writer.
+fn binary_stl(tris: &[[[f32; 3]; 3]]) -> Vec<u8> {
+    let mut b = vec![0u8; 80];
+    b.extend_from_slice(&(tris.len() as u32).to_le_bytes());
+    for t in tris {
+        b.extend_from_slice(&[0u8; 12]);
+        for v in t {
+            for c in v {
+                b.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        b.extend_from_slice(&[0u8; 2]);
+    }
+    b
+}
+
+/// The 12 triangles of the cube [0, e]³, outward normals.
+fn cube(e: f32) -> Vec<[[f32; 3]; 3]> {
+    let p = |i: usize| {
+        [
+            if i & 1 != 0 { e } else { 0.0 },
+            if i & 2 != 0 { e } else { 0.0 },
+            if i & 4 != 0 { e } else { 0.0 },
+        ]
+    };
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    quads
+        .iter()
+        .flat_map(|q| [[p(q[0]), p(q[1]), p(q[2])], [p(q[0]), p(q[2]), p(q[3])]])
+        .collect()
+}
+
+async fn upload_cube(c: &Client, url: &str) -> Value {
+    let r = c
+        .post(format!("{url}/v1/models?name=cube"))
+        .header("content-type", "application/octet-stream")
+        .body(binary_stl(&cube(10.0)))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::CREATED);
+    r.json().await.unwrap()
+}
+
+fn scenario(model: &str) -> Value {
+    json!({"model_id": model, "wind": {"speed_m_s": 10.0, "direction_deg": 270.0}, "duration_s": 1.0})
+}
+
+async fn submit(c: &Client, url: &str, model: &str) -> Value {
+    let r = c
+        .post(format!("{url}/v1/jobs"))
+        .json(&scenario(model))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::CREATED);
+    r.json().await.unwrap()
+}
+
+async fn claim(c: &Client, url: &str, worker: &str) -> (StatusCode, Value) {
+    let r = c
+        .post(format!("{url}/v1/worker/claim?wait_s=0"))
+        .bearer_auth(WORKER_TOKEN)
+        .json(&json!({"worker_id": worker, "backends": ["cpu"]}))
+        .send()
+        .await
+        .unwrap();
+    let s = r.status();
+    let body = if s == StatusCode::OK {
+        r.json().await.unwrap()
+    } else {
+        Value::Null
+    };
+    (s, body)
+}
+
+async fn worker_post(c: &Client, url: &str, path: &str, body: Value) -> (StatusCode, Value) {
+    let r = c
+        .post(format!("{url}{path}"))
+        .bearer_auth(WORKER_TOKEN)
+        .json(&body)
+        .send()
+        .await
+        .unwrap();
+    let s = r.status();
+    (s, r.json().await.unwrap_or(Value::Null))
+}
+
+async fn job(c: &Client, url: &str, id: &str) -> Value {
+    c.get(format!("{url}/v1/jobs/{id}"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap()
+}
+
+/// Reads an SSE stream to its end: (id, event, data) triples.
+async fn read_sse(c: &Client, url: &str, job: &str, last: Option<i64>) -> Vec<(i64, String, Value)> {
+    let mut rb = c.get(format!("{url}/v1/jobs/{job}/events"));
+    if let Some(l) = last {
+        rb = rb.header("last-event-id", l.to_string());
+    }
+    let text = tokio::time::timeout(Duration::from_secs(20), async {
+        rb.send().await.unwrap().text().await.unwrap()
+    })
+    .await
+    .expect("the event stream ends after the terminal state");
+    text.split("\n\n")
+        .filter_map(|block| {
+            let (mut id, mut ev, mut data) = (None, None, None);
+            for line in block.lines() {
+                if let Some(v) = line.strip_prefix("id:") {
+                    id = v.trim().parse().ok();
+                } else if let Some(v) = line.strip_prefix("event:") {
+                    ev = Some(v.trim().to_string());
+                } else if let Some(v) = line.strip_prefix("data:") {
+                    data = serde_json::from_str(v.trim()).ok();
+                }
+            }
+            Some((id?, ev?, data?))
+        })
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_stl_is_refused_and_creates_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |_| {}).await;
+    let (c, url) = (Client::new(), s.url());
+    let good = upload_cube(&c, &url).await;
+    assert_eq!(good["triangles"], 12);
+    assert_eq!(good["watertight"], true);
+    assert_eq!(good["format"], "binary");
+    assert_eq!(good["bbox"]["max"], json!([10.0, 10.0, 10.0]));
+    let vol = good["volume_m3"].as_f64().unwrap();
+    assert!((vol - 1000.0).abs() < 1e-6, "volume {vol}");
+
+    let mut nan = cube(1.0);
+    nan[3][1][2] = f32::NAN;
+    let full = binary_stl(&cube(1.0));
+    let bad: Vec<(&str, Vec<u8>)> = vec![
+        ("truncated", full[..full.len() - 7].to_vec()),
+        ("nan", binary_stl(&nan)),
+        ("empty", Vec::new()),
+        ("zero triangles", binary_stl(&[])),
+        ("not stl", b"PK\x03\x04 certainly a zip file".to_vec()),
+    ];
+    for (what, body) in bad {
+        let r = c
+            .post(format!("{url}/v1/models"))
+            .header("content-type", "model/stl")
+            .body(body)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), StatusCode::BAD_REQUEST, "{what}");
+        let e: Value = r.json().await.unwrap();
+        assert_eq!(e["error"]["code"], "invalid_stl", "{what}: {e}");
+    }
+    let list: Value = c.get(format!("{url}/v1/models")).send().await.unwrap().json().await.unwrap();
+    assert_eq!(list["models"].as_array().unwrap().len(), 1);
+    let files = std::fs::read_dir(dir.path().join("models")).unwrap().count();
+    assert_eq!(files, 1);
+    assert_eq!(std::fs::read_dir(dir.path().join("tmp")).unwrap().count(), 0);
+
+    // Over the size limit: 413 and nothing kept.
+    s.shutdown().await.unwrap();
+    let s = start(dir.path(), |c| c.max_upload_bytes = 100).await;
+    let url = s.url();
+    let r = c
+        .post(format!("{url}/v1/models"))
+        .header("content-type", "model/stl")
+        .body(binary_stl(&cube(1.0)))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::PAYLOAD_TOO_LARGE);
+    s.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn submissions_are_validated() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |_| {}).await;
+    let (c, url) = (Client::new(), s.url());
+    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
+
+    let mut sc = scenario(&model);
+    sc["wind"]["direction_deg"] = json!(720);
+    let r = c.post(format!("{url}/v1/jobs")).json(&sc).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["error"]["details"]["field"], "wind.direction_deg");
+
+    let r = c
+        .post(format!("{url}/v1/jobs"))
+        .header("content-type", "application/json")
+        .body("{\"model_id\":")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::BAD_REQUEST);
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["error"]["code"], "malformed_body");
+
+    let r = c
+        .post(format!("{url}/v1/jobs"))
+        .header("content-type", "application/json")
+        .body(vec![b'['; 2 * 1024 * 1024])
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::PAYLOAD_TOO_LARGE);
+
+    let job = submit(&c, &url, &model).await;
+    assert_eq!(job["state"], "queued");
+    assert_eq!(job["attempts"], 0);
+    assert_eq!(job["scenario"]["wind"]["reference_height_m"], 10.0);
+    let list: Value = c.get(format!("{url}/v1/jobs")).send().await.unwrap().json().await.unwrap();
+    assert_eq!(list["jobs"].as_array().unwrap().len(), 1);
+
+    // A model used by a queued job cannot be deleted.
+    let r = c.delete(format!("{url}/v1/models/{model}")).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::CONFLICT);
+    s.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn worker_protocol_runs_a_job_with_events_and_artifacts() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |_| {}).await;
+    let (c, url) = (Client::new(), s.url());
+    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
+    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+
+    let (st, cl) = claim(&c, &url, "test/w0").await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(cl["job"]["id"], id.as_str());
+    assert_eq!(cl["job"]["attempts"], 1);
+    assert_eq!(cl["model"]["sha256"].as_str().unwrap().len(), 64);
+    let token = cl["lease_token"].as_str().unwrap().to_string();
+    // One job, one lease holder.
+    assert_eq!(claim(&c, &url, "test/w1").await.0, StatusCode::NO_CONTENT);
+
+    // The worker fetches the model with its own token.
+    let stl = c
+        .get(format!("{url}{}", cl["model_url"].as_str().unwrap()))
+        .bearer_auth(WORKER_TOKEN)
+        .send()
+        .await
+        .unwrap()
+        .bytes()
+        .await
+        .unwrap();
+    assert_eq!(stl.as_ref(), binary_stl(&cube(10.0)).as_slice());
+
+    for step in [10u64, 20, 30] {
+        let (st, hb) = worker_post(
+            &c,
+            &url,
+            &format!("/v1/worker/jobs/{id}/heartbeat"),
+            json!({"lease_token": token, "progress": {"step": step, "sim_time_s": step as f64 / 30.0,
+                   "duration_s": 1.0, "fraction": step as f64 / 30.0}, "log": [format!("at step {step}")]}),
+        )
+        .await;
+        assert_eq!(st, StatusCode::OK);
+        assert_eq!(hb["cancel_requested"], false);
+    }
+    let (st, e) = worker_post(
+        &c,
+        &url,
+        &format!("/v1/worker/jobs/{id}/heartbeat"),
+        json!({"lease_token": "not-the-token"}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CONFLICT);
+    assert_eq!(e["error"]["code"], "lease_lost");
+
+    let payload: Vec<u8> = (0..100_000u32).map(|i| (i % 251) as u8).collect();
+    for name in ["snapshots/000001.mcap", "result.mcap"] {
+        let r = c
+            .put(format!("{url}/v1/worker/jobs/{id}/artifacts/{name}"))
+            .bearer_auth(WORKER_TOKEN)
+            .header("x-lease-token", &token)
+            .body(payload.clone())
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), StatusCode::CREATED, "{name}");
+    }
+    for bad in ["..%2Fescape", "a%2F..%2F..%2Fx", ".hidden", "a%5Cb"] {
+        let r = c
+            .put(format!("{url}/v1/worker/jobs/{id}/artifacts/{bad}"))
+            .bearer_auth(WORKER_TOKEN)
+            .header("x-lease-token", &token)
+            .body("x")
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), StatusCode::BAD_REQUEST, "{bad}");
+    }
+    let r = c
+        .get(format!("{url}/v1/jobs/{id}/artifacts/result.mcap"))
+        .header("range", "bytes=1000-1999")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::PARTIAL_CONTENT);
+    assert_eq!(
+        r.headers()["content-range"].to_str().unwrap(),
+        "bytes 1000-1999/100000"
+    );
+    assert_eq!(r.bytes().await.unwrap().as_ref(), &payload[1000..2000]);
+
+    let (st, done) = worker_post(
+        &c,
+        &url,
+        &format!("/v1/worker/jobs/{id}/complete"),
+        json!({"lease_token": token, "summary": {"steps": 30}}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(done["state"], "succeeded");
+    assert_eq!(done["summary"]["steps"], 30);
+
+    let events = read_sse(&c, &url, &id, None).await;
+    let ids: Vec<i64> = events.iter().map(|e| e.0).collect();
+    assert!(ids.windows(2).all(|w| w[0] < w[1]), "{ids:?}");
+    let kinds: Vec<&str> = events.iter().map(|e| e.1.as_str()).collect();
+    assert_eq!(kinds.iter().filter(|k| **k == "progress").count(), 3);
+    assert_eq!(kinds.iter().filter(|k| **k == "artifact").count(), 2);
+    assert_eq!(kinds.iter().filter(|k| **k == "log").count(), 3);
+    let states: Vec<&str> = events
+        .iter()
+        .filter(|e| e.1 == "state")
+        .map(|e| e.2["state"].as_str().unwrap())
+        .collect();
+    assert_eq!(states, ["queued", "running", "succeeded"]);
+    let resumed = read_sse(&c, &url, &id, Some(ids[3])).await;
+    assert_eq!(resumed.iter().map(|e| e.0).collect::<Vec<_>>(), ids[4..]);
+    s.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn expired_leases_requeue_then_fail_at_the_attempt_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |c| {
+        c.lease = Duration::from_millis(600);
+        c.max_attempts = 2;
+    })
+    .await;
+    let (c, url) = (Client::new(), s.url());
+    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
+    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+
+    let (_, first) = claim(&c, &url, "test/dies").await;
+    let old = first["lease_token"].as_str().unwrap().to_string();
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let j = job(&c, &url, &id).await;
+    assert_eq!(j["state"], "queued", "{j}");
+    assert_eq!(j["attempts"], 1);
+    let (st, _) = worker_post(
+        &c,
+        &url,
+        &format!("/v1/worker/jobs/{id}/heartbeat"),
+        json!({"lease_token": old}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CONFLICT);
+
+    let (st, second) = claim(&c, &url, "test/dies-too").await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(second["job"]["attempts"], 2);
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let j = job(&c, &url, &id).await;
+    assert_eq!(j["state"], "failed", "{j}");
+    let why = j["error"].as_str().unwrap();
+    assert!(why.contains("lease expired") && why.contains("2 of 2"), "{why}");
+    assert_eq!(claim(&c, &url, "test/late").await.0, StatusCode::NO_CONTENT);
+    s.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn concurrent_claims_never_share_a_job() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |_| {}).await;
+    let (c, url) = (Client::new(), s.url());
+    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
+    for _ in 0..3 {
+        submit(&c, &url, &model).await;
+    }
+    let mut tasks = Vec::new();
+    for i in 0..12 {
+        let (c, url) = (c.clone(), url.clone());
+        tasks.push(tokio::spawn(async move {
+            claim(&c, &url, &format!("test/racer{i}")).await
+        }));
+    }
+    let mut won = Vec::new();
+    for t in tasks {
+        let (st, body) = t.await.unwrap();
+        if st == StatusCode::OK {
+            won.push(body["job"]["id"].as_str().unwrap().to_string());
+        } else {
+            assert_eq!(st, StatusCode::NO_CONTENT);
+        }
+    }
+    won.sort();
+    won.dedup();
+    assert_eq!(won.len(), 3);
+    s.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn long_poll_wakes_on_submit_and_cancel_reaches_the_worker() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |_| {}).await;
+    let (c, url) = (Client::new(), s.url());
+    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
+    let poll = {
+        let (c, url) = (c.clone(), url.clone());
+        tokio::spawn(async move {
+            let t0 = std::time::Instant::now();
+            let r = c
+                .post(format!("{url}/v1/worker/claim?wait_s=20"))
+                .bearer_auth(WORKER_TOKEN)
+                .json(&json!({"worker_id": "test/poller", "backends": ["cpu", "cuda"]}))
+                .send()
+                .await
+                .unwrap();
+            (r.status(), r.json::<Value>().await.unwrap(), t0.elapsed())
+        })
+    };
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let (st, cl, waited) = poll.await.unwrap();
+    assert_eq!(st, StatusCode::OK);
+    assert!(waited < Duration::from_secs(5), "woke after {waited:?}");
+    let token = cl["lease_token"].as_str().unwrap().to_string();
+
+    let r = c.post(format!("{url}/v1/jobs/{id}/cancel")).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let (st, hb) = worker_post(
+        &c,
+        &url,
+        &format!("/v1/worker/jobs/{id}/heartbeat"),
+        json!({"lease_token": token}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(hb["cancel_requested"], true);
+    assert_eq!(job(&c, &url, &id).await["state"], "cancelled");
+    let (st, _) = worker_post(
+        &c,
+        &url,
+        &format!("/v1/worker/jobs/{id}/complete"),
+        json!({"lease_token": token}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CONFLICT);
+    s.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn release_and_retryable_failure_requeue() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |_| {}).await;
+    let (c, url) = (Client::new(), s.url());
+    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
+    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let (_, cl) = claim(&c, &url, "test/a").await;
+    let (st, j) = worker_post(
+        &c,
+        &url,
+        &format!("/v1/worker/jobs/{id}/release"),
+        json!({"lease_token": cl["lease_token"], "reason": "SIGTERM"}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!((j["state"].as_str(), j["attempts"].as_u64()), (Some("queued"), Some(0)));
+    let (_, cl) = claim(&c, &url, "test/b").await;
+    let (_, j) = worker_post(
+        &c,
+        &url,
+        &format!("/v1/worker/jobs/{id}/fail"),
+        json!({"lease_token": cl["lease_token"], "error": "network blip", "retryable": true}),
+    )
+    .await;
+    assert_eq!(j["state"], "queued");
+    let (_, cl) = claim(&c, &url, "test/c").await;
+    let (_, j) = worker_post(
+        &c,
+        &url,
+        &format!("/v1/worker/jobs/{id}/fail"),
+        json!({"lease_token": cl["lease_token"], "error": "solver diverged"}),
+    )
+    .await;
+    assert_eq!(j["state"], "failed");
+    assert_eq!(j["error"], "solver diverged");
+    s.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn tokens_are_enforced() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |c| c.client_token = Some("client-token-abcdefghij".into())).await;
+    let (c, url) = (Client::new(), s.url());
+    let r = c.get(format!("{url}/v1/jobs")).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::UNAUTHORIZED);
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["error"]["code"], "unauthorized");
+    let r = c
+        .get(format!("{url}/v1/jobs"))
+        .bearer_auth("client-token-abcdefghij")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::OK);
+    let r = c
+        .post(format!("{url}/v1/worker/claim?wait_s=0"))
+        .bearer_auth("client-token-abcdefghij")
+        .json(&json!({"worker_id": "x", "backends": ["cpu"]}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::FORBIDDEN);
+    let r = c
+        .post(format!("{url}/v1/worker/claim?wait_s=0"))
+        .bearer_auth("wrong")
+        .json(&json!({"worker_id": "x", "backends": ["cpu"]}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::UNAUTHORIZED);
+    assert_eq!(c.get(format!("{url}/healthz")).send().await.unwrap().status(), StatusCode::OK);
+    s.shutdown().await.unwrap();
+
+    let mut cfg = Config::local(dir.path());
+    cfg.listen = "0.0.0.0:0".parse().unwrap();
+    assert!(aerosph_server::start(cfg).await.is_err(), "public address without tokens");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_restart_keeps_jobs_and_uploads() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |_| {}).await;
+    let (c, url) = (Client::new(), s.url());
+    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
+    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let (_, cl) = claim(&c, &url, "test/w").await;
+    let token = cl["lease_token"].as_str().unwrap().to_string();
+    let r = c
+        .put(format!("{url}/v1/worker/jobs/{id}/artifacts/snapshots/000000.mcap"))
+        .bearer_auth(WORKER_TOKEN)
+        .header("x-lease-token", &token)
+        .body("segment bytes")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::CREATED);
+    s.shutdown().await.unwrap();
+
+    let s = start(dir.path(), |_| {}).await;
+    let url = s.url();
+    let j = job(&c, &url, &id).await;
+    assert_eq!(j["state"], "running");
+    let body = c
+        .get(format!("{url}/v1/jobs/{id}/artifacts/snapshots/000000.mcap"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert_eq!(body, "segment bytes");
+    // The lease survived too: the same worker carries on.
+    let (st, _) = worker_post(
+        &c,
+        &url,
+        &format!("/v1/worker/jobs/{id}/complete"),
+        json!({"lease_token": token}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK);
+    s.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn openapi_metrics_and_json_errors_everywhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |_| {}).await;
+    let (c, url) = (Client::new(), s.url());
+    let doc: Value = c.get(format!("{url}/v1/openapi.json")).send().await.unwrap().json().await.unwrap();
+    for p in ["/v1/models", "/v1/jobs/{id}/events", "/v1/worker/claim", "/healthz"] {
+        assert!(doc["paths"].get(p).is_some(), "{p} missing");
+    }
+    for schema in ["Scenario", "Job", "ClaimResponse", "ErrorBody"] {
+        assert!(doc["components"]["schemas"].get(schema).is_some(), "{schema} missing");
+    }
+    let metrics = c.get(format!("{url}/metrics")).send().await.unwrap().text().await.unwrap();
+    assert!(metrics.contains("aerosph_jobs{state=\"queued\"} 0"), "{metrics}");
+    assert!(metrics.contains("aerosph_queue_depth 0"));
+    assert!(metrics.contains("aerosph_http_requests_total{method=\"GET\",route=\"/v1/openapi.json\",status=\"200\"} 1"));
+    for (method, path, status) in [
+        ("GET", "/v1/nope", 404),
+        ("DELETE", "/v1/jobs", 405),
+        ("GET", "/v1/jobs/not-a-uuid", 404),
+        ("GET", "/v1/jobs?limit=0", 400),
+        ("GET", "/v1/jobs?limit=abc", 400),
+    ] {
+        let r = c
+            .request(method.parse().unwrap(), format!("{url}{path}"))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status().as_u16(), status, "{method} {path}");
+        let e: Value = r.json().await.unwrap();
+        assert!(e["error"]["code"].is_string(), "{method} {path}: {e}");
+    }
+    s.shutdown().await.unwrap();
+}

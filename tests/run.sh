@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Every test of aerosph, the README's test command (and what CI runs):
+#   1. installs what the tests need when missing: the Python `mcap` reader
+#      (PyPI, into tests/.venv) and the NVRTC wheel (unpacked under .nvrtc/,
+#      so the CUDA kernels compile-check without a GPU);
+#   2. cargo test --workspace --release;
+#   3. the curl end-to-end suite (tests/e2e) against a freshly started
+#      server and separate worker processes;
+#   4. the browser test of the dashboard (tests/browser/run.sh), if present.
+# Well under 30 minutes on 2 cores. Exits non-zero if anything failed.
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+step() { printf '\n=== %s\n' "$*"; }
+
+step "test dependencies"
+venv="$root/tests/.venv"
+if ! "$venv/bin/python" -c 'import mcap' 2>/dev/null; then
+  echo "installing the Python mcap reader into tests/.venv"
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install --quiet --disable-pip-version-check 'mcap>=1.1'
+fi
+nvrtc_lib="$root/.nvrtc/nvidia/cu13/lib"
+if [ ! -e "$nvrtc_lib/libnvrtc.so.13" ]; then
+  echo "fetching the NVRTC wheel (nvidia-cuda-nvrtc==13.0.88) into .nvrtc/"
+  mkdir -p "$root/.nvrtc/wheel"
+  "$venv/bin/pip" download --quiet --disable-pip-version-check --no-deps \
+    nvidia-cuda-nvrtc==13.0.88 -d "$root/.nvrtc/wheel"
+  "$venv/bin/python" -m zipfile -e "$root/.nvrtc/wheel"/nvidia_cuda_nvrtc-*.whl "$root/.nvrtc"
+fi
+export LD_LIBRARY_PATH="$nvrtc_lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+ls "$nvrtc_lib"/libnvrtc.so* >/dev/null
+
+status=0
+step "cargo test --workspace --release"
+cargo test --workspace --release || status=1
+
+step "release binaries for the end-to-end suites"
+cargo build --release -p aerosph-server -p aerosph-worker
+target="${CARGO_TARGET_DIR:-$root/target}"
+export AEROSPH_SERVER_BIN="$target/release/aerosph-server"
+export AEROSPH_WORKER_BIN="$target/release/aerosph-worker"
+
+step "curl end-to-end suite (tests/e2e)"
+E2E_PY="$venv/bin/python" "$root/tests/e2e/run.sh" || status=1
+
+if [ -x "$root/tests/browser/run.sh" ]; then
+  step "browser test (tests/browser/run.sh)"
+  "$root/tests/browser/run.sh" || status=1
+fi
+
+if [ "$status" -eq 0 ]; then step "all tests passed"; else step "SOME TESTS FAILED"; fi
+exit "$status"
