@@ -293,6 +293,38 @@ pub fn build_from_sites(
             ),
         ));
     }
+    // Inflow particles move rigidly and outflow particles are frozen: the
+    // building (fixed particles above the ground) must lie a kernel support
+    // clear of both regions, or IP would pass through its upwind face.
+    let support = crate::kernel::SUPPORT as f64 * h as f64;
+    let above = (ground + 0.25 * dx) as f32;
+    let (bmin, bmax) = sites
+        .fixed
+        .iter()
+        .filter(|p| p[2] > above)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[0] as f64), hi.max(p[0] as f64))
+        });
+    if bmin.is_finite() && bmin - 0.5 * dx < x_in_end + support {
+        return Err(SolverError::invalid(
+            "domain.upstream_m",
+            format!(
+                "the building starts at x = {:.3} m, within one kernel support ({support:.3} m) of the end of the {} inflow layers (x = {x_in_end:.3} m): make the upstream distance longer or the spacing finer",
+                bmin - 0.5 * dx,
+                params.inflow_layers
+            ),
+        ));
+    }
+    if bmax.is_finite() && bmax + 0.5 * dx > x_out_start - support {
+        return Err(SolverError::invalid(
+            "domain.downstream_m",
+            format!(
+                "the building ends at x = {:.3} m, within one kernel support ({support:.3} m) of the {} outflow layers (x = {x_out_start:.3} m): make the downstream distance longer or the spacing finer",
+                bmax + 0.5 * dx,
+                params.outflow_layers
+            ),
+        ));
+    }
     let gas_at = |p: [f32; 3], kind: ParticleType| {
         let z = p[2] as f64;
         let rho = atm.density(z) as f32;
@@ -648,6 +680,9 @@ mod tests {
                 "profile.z0_m",
                 with(&|p| p.profile = WindProfile::Log { z0_m: 0.0 }),
             ),
+            // 5 m upstream of the cube: 18 inflow layers of 0.5 m reach it.
+            ("domain.upstream_m", with(&|p| p.inflow_layers = 18)),
+            ("domain.downstream_m", with(&|p| p.outflow_layers = 12)),
         ];
         for (name, p) in cases {
             let e = build(&layout, &p)

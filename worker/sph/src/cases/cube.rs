@@ -1,114 +1,206 @@
-//! A surface-mounted cube in the tunnel (the job tunnel of
-//! [`crate::wind`]): real air, gravity, uniform 10 m/s inflow, no-slip
-//! ground and cube, free-slip sides and top. Resolution: spacings per cube
-//! edge H (default 5, H = 5 m, so dx = 1 m); domain 2H upstream, 6H
-//! downstream, 2H each side, 2.6H high (smaller than COST 732 to keep the
-//! default run short). Default t_end = 5 H/U.
+//! A surface-mounted cube in the job tunnel: the cube from
+//! `aerosph_geometry::samples::cube`, laid out by `layout::build` and run
+//! by `wind::build` exactly as a job would be. Real air with gravity,
+//! uniform 10 m/s inflow, no-slip ground and cube, free-slip sides and top.
 //!
-//! It reports the recirculation length behind the cube: u is averaged over
-//! the snapshots of the second half of the run in slabs one spacing long
-//! on the centre plane (|y − y_c| < H/2) near the ground (z < H/3); X_R is
-//! the distance from the rear face to the first slab where the mean
-//! changes from backflow to forward flow. Martinuzzi & Tropea (1993) find
-//! X_R/H ≈ 1.61 at Re ≈ 4e4; at 5 spacings per edge and a few H/U of flow
-//! this is a plausibility check, not a validation.
+//! Size: edge H = 5 m; domain 3H upstream, 5H downstream, 2H each side,
+//! 2.5H high (smaller than COST 732 to keep the default run short; the
+//! blockage is 8 %; whole multiples of H keep the lattice aligned with
+//! the cube's faces at any spacings per edge). Resolution: spacings per edge (default 5, dx = 1 m).
+//! Default t_end = 10 H/U = 5 s; u is averaged over snapshots of the
+//! second half of the run.
+//!
+//! Recirculation length: on the centre plane (|y| < dx) in the first gas
+//! layer above the ground (z < dx), the time-averaged u(x) behind the
+//! rear face; X_R is where it first changes from backflow to forward flow
+//! (linear interpolation between bins one spacing long), measured from
+//! the rear face. Martinuzzi & Tropea (1993): X_R/H ≈ 1.61 at Re ≈ 4e4.
+//! At 5 spacings per edge the effective Reynolds number is set by the
+//! artificial and SPS viscosity, not by air's ν, so this is a plausibility
+//! check of the separated flow, not a validation.
 
 use serde_json::{Map, json};
 
 use super::{CaseOptions, CaseOutput, Profile};
 use crate::backend::Backend;
+use crate::diagnostics::StepDiagnostics;
 use crate::error::SolverError;
 use crate::inflow::WindProfile;
-use crate::observer::{Recorder, Snapshot};
+use crate::observer::{Control, Observer, Snapshot};
 use crate::state::GAS;
 use crate::wind::{self, GroundWall, WindCaseParams};
+use aerosph_geometry::domain::{DEFAULT_GROUND_LAYERS, Domain, DomainSpec, Resolution};
+use aerosph_geometry::layout::{self, Layout, LayoutParams};
+use aerosph_geometry::samples;
 
 pub const EDGE_M: f64 = 5.0;
 pub const SPEED_M_S: f64 = 10.0;
+/// Martinuzzi & Tropea (1993), Re ≈ 4e4.
+pub const REFERENCE_XR_OVER_H: f64 = 1.61;
 
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    let res = opts.resolution_or(5, 3, 40)?;
+/// The cube's layout at `per_edge` spacings per edge.
+pub fn cube_layout(per_edge: u32) -> Result<Layout, SolverError> {
     let h = EDGE_M;
-    let dx = h / res as f64;
-    let t_end = opts.t_end_or(5.0 * h / SPEED_M_S)?;
-    let size = [9.0 * h, 5.0 * h, 2.6 * h];
-    let cube_lo = [2.0 * h, 2.0 * h, 0.0];
-    let cube_hi = [3.0 * h, 3.0 * h, h];
-    let sites = wind::box_tunnel_sites(size, dx, 3, Some((cube_lo, cube_hi)));
-    let mut params = WindCaseParams::new(SPEED_M_S, h, dx);
-    params.profile = WindProfile::Uniform;
-    params.ground = GroundWall::NoSlip;
-    params.duration_s = t_end;
-    params.snapshot_interval_s = Some((t_end / 20.0).min(0.25));
-    let (mut sim, info) = wind::build_from_sites(&sites, &params)?;
-    let nbins = ((size[0] - cube_hi[0]) / dx).floor() as usize;
-    let mut sums = vec![0.0f64; nbins];
-    let mut counts = vec![0u64; nbins];
-    let yc = 0.5 * size[1];
-    let mut rec = Recorder::new(|snap: &Snapshot| {
-        if snap.time < 0.5 * t_end {
+    let mesh = samples::cube(h);
+    let geo = |e: aerosph_geometry::GeometryError| SolverError::invalid("geometry", e.to_string());
+    let bbox = mesh
+        .bbox()
+        .ok_or_else(|| SolverError::invalid("geometry", "empty cube mesh"))?;
+    let spec = DomainSpec {
+        upstream_m: Some(3.0 * h),
+        downstream_m: Some(5.0 * h),
+        lateral_m: Some(2.0 * h),
+        height_m: Some(2.5 * h),
+        ground_z_m: None,
+    };
+    let d = Domain::new(
+        &bbox,
+        0.0,
+        &spec,
+        Resolution::SpacingM(h / per_edge as f64),
+        DEFAULT_GROUND_LAYERS,
+    )
+    .map_err(geo)?;
+    layout::build(&mesh, &LayoutParams::new(d)).map_err(geo)
+}
+
+/// Time-averaged u in bins along x behind the cube, on the centre plane
+/// next to the ground.
+pub struct WakeAverager {
+    pub rear_x: f64,
+    pub dx: f64,
+    pub from_t: f64,
+    pub sums: Vec<f64>,
+    pub counts: Vec<u64>,
+    pub snapshots: u64,
+    pub max_mach: f64,
+}
+
+impl WakeAverager {
+    pub fn new(rear_x: f64, length: f64, dx: f64, from_t: f64) -> WakeAverager {
+        let n = (length / dx).floor().max(1.0) as usize;
+        WakeAverager {
+            rear_x,
+            dx,
+            from_t,
+            sums: vec![0.0; n],
+            counts: vec![0; n],
+            snapshots: 0,
+            max_mach: 0.0,
+        }
+    }
+
+    /// (distance behind the rear face at the bin centre, mean u) per bin.
+    pub fn profile(&self) -> Vec<(f64, f64)> {
+        (0..self.sums.len())
+            .filter(|&b| self.counts[b] > 0)
+            .map(|b| {
+                (
+                    (b as f64 + 0.5) * self.dx,
+                    self.sums[b] / self.counts[b] as f64,
+                )
+            })
+            .collect()
+    }
+
+    /// First backflow → forward-flow crossing, linearly interpolated.
+    pub fn reattachment(&self) -> Option<f64> {
+        let p = self.profile();
+        let first_back = p.iter().position(|&(_, u)| u < 0.0)?;
+        for k in first_back..p.len().saturating_sub(1) {
+            let (x0, u0) = p[k];
+            let (x1, u1) = p[k + 1];
+            if u0 < 0.0 && u1 >= 0.0 {
+                return Some(x0 + (x1 - x0) * (-u0) / (u1 - u0));
+            }
+        }
+        None
+    }
+}
+
+impl Observer for WakeAverager {
+    fn on_step(&mut self, d: &StepDiagnostics) -> Control {
+        self.max_mach = self.max_mach.max(d.diag.max_mach);
+        Control::Continue
+    }
+
+    fn on_snapshot(&mut self, snap: &Snapshot) {
+        if snap.time < self.from_t {
             return;
         }
+        self.snapshots += 1;
         let s = snap.state;
+        let n = self.sums.len();
         for i in 0..s.len() {
             if s.kind[i] != GAS {
                 continue;
             }
             let p = s.pos[i];
-            if ((p[1] as f64) - yc).abs() >= 0.5 * h || p[2] as f64 >= h / 3.0 {
+            if (p[1] as f64).abs() >= self.dx || p[2] as f64 >= self.dx {
                 continue;
             }
-            let b = ((p[0] as f64 - cube_hi[0]) / dx).floor();
-            if b < 0.0 || b >= nbins as f64 {
+            let b = ((p[0] as f64 - self.rear_x) / self.dx).floor();
+            if b < 0.0 || b >= n as f64 {
                 continue;
             }
-            sums[b as usize] += s.vel[i][0] as f64;
-            counts[b as usize] += 1;
-        }
-    });
-    let summary = sim.run(backend, t_end, &mut rec)?;
-    drop(rec);
-    let mut profile = Profile::new(&["x_behind_m", "mean_u_m_s"]);
-    let mut backflow_seen = false;
-    let mut reattachment = None;
-    let mut min_u = f64::INFINITY;
-    for b in 0..nbins {
-        if counts[b] == 0 {
-            continue;
-        }
-        let x = (b as f64 + 0.5) * dx;
-        let u = sums[b] / counts[b] as f64;
-        profile.rows.push(vec![x, u]);
-        min_u = min_u.min(u);
-        if u < 0.0 {
-            backflow_seen = true;
-        } else if backflow_seen && reattachment.is_none() {
-            reattachment = Some(x - 0.5 * dx);
+            self.sums[b as usize] += s.vel[i][0] as f64;
+            self.counts[b as usize] += 1;
         }
     }
+}
+
+pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+    let per_edge = opts.resolution_or(5, 3, 40)?;
+    let h = EDGE_M;
+    let t_end = opts.t_end_or(10.0 * h / SPEED_M_S)?;
+    let layout = cube_layout(per_edge)?;
+    let dx = layout.spacing;
+    let params = WindCaseParams {
+        profile: WindProfile::Uniform,
+        ground: GroundWall::NoSlip,
+        duration_s: t_end,
+        snapshot_interval_s: Some((t_end / 40.0).min(0.1)),
+        ..WindCaseParams::new(SPEED_M_S, h, dx)
+    };
+    let (mut sim, info) = wind::build_with_info(&layout, &params)?;
+    let est = wind::estimate(&info, &params);
+    let rear_x = 0.5 * h;
+    let wake_len = info.outflow_start_x - rear_x;
+    let mut obs = WakeAverager::new(rear_x, wake_len, dx, 0.5 * t_end);
+    let summary = sim.run(backend, t_end, &mut obs)?;
+    let xr = obs.reattachment();
+    let wake = obs.profile();
+    let mut profile = Profile::new(&["x_behind_over_h", "mean_u_m_s"]);
+    for &(x, u) in &wake {
+        profile.rows.push(vec![x / h, u]);
+    }
+    let min_u = wake.iter().map(|w| w.1).fold(f64::INFINITY, f64::min);
     let mut p = Map::new();
     p.insert("t_end".into(), json!(t_end));
-    p.insert("resolution".into(), json!(res));
+    p.insert("resolution".into(), json!(per_edge));
     p.insert("edge_m".into(), json!(h));
     p.insert("speed_m_s".into(), json!(SPEED_M_S));
     p.insert("spacing_m".into(), json!(dx));
-    p.insert("domain_m".into(), json!(size));
-    p.insert("flow_throughs".into(), json!(t_end * SPEED_M_S / size[0]));
+    p.insert("domain_min_m".into(), json!(layout.domain.min));
+    p.insert("domain_max_m".into(), json!(layout.domain.max));
+    p.insert("flow_throughs".into(), json!(est.flow_throughs));
+    p.insert("averaging_from_s".into(), json!(0.5 * t_end));
+    p.insert(
+        "reynolds_air".into(),
+        json!(SPEED_M_S * h / wind::AIR_KINEMATIC_VISCOSITY),
+    );
     let mut metrics = Map::new();
-    metrics.insert("backflow_behind_cube".into(), json!(backflow_seen));
-    metrics.insert("min_mean_u_behind_m_s".into(), json!(min_u));
-    metrics.insert("recirculation_length_m".into(), json!(reattachment));
+    metrics.insert("recirculation_length_m".into(), json!(xr));
     metrics.insert(
         "recirculation_length_over_h".into(),
-        json!(reattachment.map(|x| x / h)),
+        json!(xr.map(|x| x / h)),
     );
-    metrics.insert("reference_xr_over_h".into(), json!(1.61));
-    metrics.insert("max_mach".into(), json!(summary.last.max_mach));
+    metrics.insert("reference_xr_over_h".into(), json!(REFERENCE_XR_OVER_H));
+    metrics.insert("min_mean_u_behind_m_s".into(), json!(min_u));
+    metrics.insert("snapshots_averaged".into(), json!(obs.snapshots));
+    metrics.insert("max_mach".into(), json!(obs.max_mach));
     metrics.insert("inflow_starved_rows".into(), json!(summary.inflow_starved));
-    metrics.insert(
-        "particles_fixed".into(),
-        json!(info.fixed_layout + info.fixed_walls),
-    );
+    metrics.insert("fixed_cube".into(), json!(layout.counts.fixed_solid));
     Ok(CaseOutput {
         case: "cube".into(),
         run: summary,
@@ -116,4 +208,41 @@ pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, 
         metrics,
         profile,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::CpuBackend;
+
+    #[test]
+    fn cube_in_the_job_tunnel_has_a_wake() {
+        // 3 spacings per edge (default 5), the full 10 H/U: too coarse for
+        // a backflow bubble (the SPH viscosities dominate), so the checks are
+        // the ones that hold at any resolution: the low-Mach flow stays
+        // low-Mach, BC never starves, and the cube leaves a velocity
+        // deficit on the floor behind it that recovers by 2.5H (the wake
+        // bins end at the outflow region, 3H behind the rear face).
+        let opts = CaseOptions {
+            resolution: Some(3),
+            t_end: None,
+        };
+        let out = run(&opts, &mut CpuBackend::new()).unwrap();
+        let m = |k: &str| out.metrics[k].as_f64().unwrap();
+        // Free stream Ma 0.03; flow over the cube reaches ~1.6 U; the
+        // impulsive start's acoustic waves add ρcU-sized pressure only.
+        assert!(m("max_mach") < 0.1, "Ma {}", m("max_mach"));
+        assert_eq!(m("inflow_starved_rows"), 0.0);
+        let rows = &out.profile.rows;
+        let near = rows.iter().find(|r| r[0] < 0.5).unwrap()[1];
+        let far = rows.iter().rev().find(|r| r[0] > 2.5).unwrap()[1];
+        assert!(near < 0.3 * SPEED_M_S, "u right behind the cube {near}");
+        assert!(
+            far > 0.4 * SPEED_M_S && far > 2.0 * near,
+            "u 2.5H behind {far}"
+        );
+        if let Some(xr) = out.metrics["recirculation_length_over_h"].as_f64() {
+            assert!(xr > 0.2 && xr < 5.0, "X_R/H {xr}");
+        }
+    }
 }
