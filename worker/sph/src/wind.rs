@@ -66,7 +66,10 @@ pub struct WindCaseParams {
     pub smagorinsky: f64,
     pub cfl: f64,
     pub ground: GroundWall,
+    /// Most inflow layers; fewer (not below one kernel support) where the
+    /// building is closer to the inlet than that plus one support.
     pub inflow_layers: usize,
+    /// Most outflow layers, likewise.
     pub outflow_layers: usize,
     /// Layers of the free-slip side and top walls.
     pub wall_layers: usize,
@@ -280,48 +283,61 @@ pub fn build_from_sites(
             .profile
             .speed(z - ground, params.speed_m_s, params.reference_height_m)
     };
-    let x_in_end = sites.min[0] + params.inflow_layers as f64 * dx;
-    let x_out_start = sites.max[0] - params.outflow_layers as f64 * dx;
+    // Inflow particles move rigidly and outflow particles are frozen: the
+    // building (fixed particles above the ground) must lie outside both
+    // regions, or IP would pass through its upwind face. The regions keep
+    // their requested length where a kernel support of gas is left before
+    // the building, and shrink (not below one support) where it is not.
+    let support = crate::kernel::SUPPORT as f64 * h as f64;
+    let min_layers = lattice::wall_layers(params.h_factor as f32);
+    let above = (ground + 0.25 * dx) as f32;
+    let (bmin, bmax) = sites.fixed.iter().filter(|p| p[2] > above).fold(
+        (f64::INFINITY, f64::NEG_INFINITY),
+        |(lo, hi), p| {
+            (
+                lo.min(p[0] as f64 - 0.5 * dx),
+                hi.max(p[0] as f64 + 0.5 * dx),
+            )
+        },
+    );
+    let fit = |room: f64, want: usize| -> usize {
+        let with_gap = ((room - support) / dx + 1e-6).floor().max(0.0) as usize;
+        want.min(with_gap).max(min_layers)
+    };
+    let n_in = if bmin.is_finite() {
+        fit(bmin - sites.min[0], params.inflow_layers)
+    } else {
+        params.inflow_layers
+    };
+    let n_out = if bmax.is_finite() {
+        fit(sites.max[0] - bmax, params.outflow_layers)
+    } else {
+        params.outflow_layers
+    };
+    let x_in_end = sites.min[0] + n_in as f64 * dx;
+    let x_out_start = sites.max[0] - n_out as f64 * dx;
+    if bmin.is_finite() && bmin < x_in_end - 1e-6 * dx {
+        return Err(SolverError::invalid(
+            "domain.upstream_m",
+            format!(
+                "the building starts at x = {bmin:.3} m, inside the {n_in} inflow layers (up to x = {x_in_end:.3} m) that the kernel support needs: make the upstream distance longer or the spacing finer"
+            ),
+        ));
+    }
+    if bmax.is_finite() && bmax > x_out_start + 1e-6 * dx {
+        return Err(SolverError::invalid(
+            "domain.downstream_m",
+            format!(
+                "the building ends at x = {bmax:.3} m, inside the {n_out} outflow layers (from x = {x_out_start:.3} m) that the kernel support needs: make the downstream distance longer or the spacing finer"
+            ),
+        ));
+    }
     if x_out_start <= x_in_end + dx {
         return Err(SolverError::invalid(
             "layout",
             format!(
-                "the domain ({:.3} m long) is too short for {} inflow and {} outflow layers",
+                "the domain ({:.3} m long) is too short for {n_in} inflow and {n_out} outflow layers",
                 sites.max[0] - sites.min[0],
-                params.inflow_layers,
-                params.outflow_layers
-            ),
-        ));
-    }
-    // Inflow particles move rigidly and outflow particles are frozen: the
-    // building (fixed particles above the ground) must lie a kernel support
-    // clear of both regions, or IP would pass through its upwind face.
-    let support = crate::kernel::SUPPORT as f64 * h as f64;
-    let above = (ground + 0.25 * dx) as f32;
-    let (bmin, bmax) = sites
-        .fixed
-        .iter()
-        .filter(|p| p[2] > above)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p[0] as f64), hi.max(p[0] as f64))
-        });
-    if bmin.is_finite() && bmin - 0.5 * dx < x_in_end + support {
-        return Err(SolverError::invalid(
-            "domain.upstream_m",
-            format!(
-                "the building starts at x = {:.3} m, within one kernel support ({support:.3} m) of the end of the {} inflow layers (x = {x_in_end:.3} m): make the upstream distance longer or the spacing finer",
-                bmin - 0.5 * dx,
-                params.inflow_layers
-            ),
-        ));
-    }
-    if bmax.is_finite() && bmax + 0.5 * dx > x_out_start - support {
-        return Err(SolverError::invalid(
-            "domain.downstream_m",
-            format!(
-                "the building ends at x = {:.3} m, within one kernel support ({support:.3} m) of the {} outflow layers (x = {x_out_start:.3} m): make the downstream distance longer or the spacing finer",
-                bmax + 0.5 * dx,
-                params.outflow_layers
             ),
         ));
     }
@@ -568,6 +584,14 @@ mod tests {
     use aerosph_geometry::samples::cube;
 
     fn cube_layout(dx: f64, ground_z: f64) -> aerosph_geometry::layout::Layout {
+        cube_layout_upstream(dx, ground_z, 5.0)
+    }
+
+    fn cube_layout_upstream(
+        dx: f64,
+        ground_z: f64,
+        upstream: f64,
+    ) -> aerosph_geometry::layout::Layout {
         let mut mesh = cube(2.0);
         for t in &mut mesh.triangles {
             for v in &mut t.vertices {
@@ -575,7 +599,7 @@ mod tests {
             }
         }
         let spec = DomainSpec {
-            upstream_m: Some(5.0),
+            upstream_m: Some(upstream),
             downstream_m: Some(6.0),
             lateral_m: Some(3.0),
             height_m: Some(5.0),
@@ -680,10 +704,23 @@ mod tests {
                 "profile.z0_m",
                 with(&|p| p.profile = WindProfile::Log { z0_m: 0.0 }),
             ),
-            // 5 m upstream of the cube: 18 inflow layers of 0.5 m reach it.
-            ("domain.upstream_m", with(&|p| p.inflow_layers = 18)),
-            ("domain.downstream_m", with(&|p| p.outflow_layers = 12)),
         ];
+        // 1 m upstream at 0.5 m spacing: the 3 layers the support needs
+        // (h = 0.65 m) would run into the cube.
+        let short = cube_layout_upstream(0.5, 0.0, 1.0);
+        let e = build(&short, &base)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains("domain.upstream_m"), "{e}");
+        // 2.5 m: the 6 requested layers shrink to 3 so the gas keeps a
+        // support's clearance in front of the cube.
+        let (_, info) = build_with_info(&cube_layout_upstream(0.5, 0.0, 2.5), &base).unwrap();
+        assert!(
+            (info.inflow_end_x - (-3.5 + 1.5)).abs() < 1e-9,
+            "{}",
+            info.inflow_end_x
+        );
         for (name, p) in cases {
             let e = build(&layout, &p)
                 .err()
