@@ -150,6 +150,9 @@ impl CellGrid {
     #[inline(always)]
     pub fn delta(&self, pi: &[f32; 3], pj: &[f32; 3]) -> [f32; 3] {
         let mut d = [pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]];
+        if !(self.periodic[0] || self.periodic[1] || self.periodic[2]) {
+            return d;
+        }
         for a in 0..3 {
             if self.periodic[a] {
                 let l = self.lengths[a];

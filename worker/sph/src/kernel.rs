@@ -35,6 +35,20 @@ pub fn grad_factor(r: f32, h: f32) -> f32 {
     -5.0 * a * t * t * t / (h * h)
 }
 
+/// W and (dW/dr)/r from 1/h, with one shared evaluation (the force loop's
+/// form: a single division per pair).
+#[inline(always)]
+pub fn w_and_grad(r: f32, inv_h: f32) -> (f32, f32) {
+    let q = r * inv_h;
+    if q >= 2.0 {
+        return (0.0, 0.0);
+    }
+    let a = (21.0 / (16.0 * PI)) * inv_h * inv_h * inv_h;
+    let t = 1.0 - 0.5 * q;
+    let t3 = t * t * t;
+    (a * t3 * t * (2.0 * q + 1.0), -5.0 * a * t3 * inv_h * inv_h)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -62,5 +76,10 @@ mod tests {
             );
         }
         assert_eq!(w(2.0 * h, h), 0.0);
+        for r in [0.0f32, 0.3, 0.9, 1.39] {
+            let (a, b) = w_and_grad(r, 1.0 / h);
+            assert!((a - w(r, h)).abs() < 1e-5 * w(0.0, h));
+            assert!((b - grad_factor(r, h)).abs() < 1e-5 * grad_factor(0.0, h).abs());
+        }
     }
 }

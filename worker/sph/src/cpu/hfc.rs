@@ -32,14 +32,22 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
     let delta = if continuity { ph.delta_sph } else { 0.0 };
     let st = &*s;
 
-    let balsara = |i: usize| -> f32 {
-        if !av.balsara {
-            return 1.0;
-        }
-        let dv = st.div_v[i].abs();
-        let eps = 1e-4 * st.sound[i] / st.h[i];
-        dv / (dv + st.vorticity[i] + eps)
-    };
+    // Per-particle factors, once, instead of per pair.
+    let balsara: Vec<f32> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if !av.balsara {
+                return 1.0;
+            }
+            let dv = st.div_v[i].abs();
+            let eps = 1e-4 * st.sound[i] / st.h[i];
+            dv / (dv + st.vorticity[i] + eps)
+        })
+        .collect();
+    let mu: Vec<f32> = (0..n)
+        .into_par_iter()
+        .map(|i| st.rho[i] * (nu_lam + cs_delta2 * st.shear_rate[i]))
+        .collect();
 
     let rates: Vec<Rates> = (0..n)
         .into_par_iter()
@@ -56,9 +64,8 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
             let ci = st.sound[i];
             let ui = st.u[i];
             let alphai = st.alpha[i];
-            let fi = balsara(i);
-            let nui = nu_lam + cs_delta2 * st.shear_rate[i];
-            let mui = rhoi * nui;
+            let fi = balsara[i];
+            let mui = mu[i];
             let mut acc = [0.0f32; 3];
             let mut drho = 0.0f32;
             let mut du = 0.0f32;
@@ -74,7 +81,7 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
                     return;
                 }
                 let r = r2.sqrt();
-                let fw = kernel::grad_factor(r, hij);
+                let (_, fw) = kernel::w_and_grad(r, 1.0 / hij);
                 let gw = [d[0] * fw, d[1] * fw, d[2] * fw];
                 let mj = st.mass[j];
                 let rhoj = st.rho[j];
@@ -98,7 +105,7 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
                     } else {
                         0.5 * (alphai + st.alpha[j])
                     };
-                    let fb = if is_wall { fi } else { 0.5 * (fi + balsara(j)) };
+                    let fb = if is_wall { fi } else { 0.5 * (fi + balsara[j]) };
                     let mu = hij * vdotr / (r2 + 0.01 * hij * hij);
                     let cij = 0.5 * (ci + st.sound[j]);
                     let rhoij = 0.5 * (rhoi + rhoj);
