@@ -21,11 +21,11 @@ export RUST_LOG=${RUST_LOG:-info}
   "$BIN" --version
 } 2>&1 | tee "$OUT/gpu.txt"
 if [ "${SKIP_VERIFY:-0}" != 1 ]; then
-  "$BIN" verify --backends cpu,cuda --steps "${VERIFY_STEPS:-10}" ${VERIFY_ARGS:-} \
+  timeout "${VERIFY_TIMEOUT:-240}" "$BIN" verify --backends cpu,cuda --steps "${VERIFY_STEPS:-10}" ${VERIFY_ARGS:-} \
     --out "$OUT/verify.json" > "$OUT/verify.log" 2>&1
   echo "verify exit $?" >> "$OUT/verify.log"
 fi
-"$BIN" bench --backend cuda --case "${CASE:-stadium}" --particles "$SIZES" --steps "$STEPS" \
+timeout "${BENCH_TIMEOUT:-300}" "$BIN" bench --backend cuda --case "${CASE:-stadium}" --particles "$SIZES" --steps "$STEPS" \
   --cpu-particles "${CPU_PARTICLES:-1000000}" --cpu-steps "${CPU_STEPS:-5}" \
   --out "$OUT/bench.json" > "$OUT/bench.log" 2>&1
 echo "bench exit $?" >> "$OUT/bench.log"

@@ -377,17 +377,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     let mut results = Vec::new();
-    for &target in &args.particles {
-        let m = time_one(&args.backend, &args.case, target, args.steps, args.warmup)
-            .with_context(|| format!("{} at {target} particles", args.backend))?;
-        results.push(to_json(&args.backend, &m, bw));
-        rows.push((args.backend.clone(), m));
-    }
+    let mut failed = Vec::new();
+    let mut jobs: Vec<(String, u64, u64, u64)> = args
+        .particles
+        .iter()
+        .map(|&t| (args.backend.clone(), t, args.steps, args.warmup))
+        .collect();
     if args.cpu_particles > 0 {
-        let m = time_one("cpu", &args.case, args.cpu_particles, args.cpu_steps, 1)
-            .context("cpu reference run")?;
-        results.push(to_json("cpu", &m, bw));
-        rows.push(("cpu".to_string(), m));
+        jobs.push(("cpu".into(), args.cpu_particles, args.cpu_steps, 1));
+    }
+    // One size failing (memory, a blow-up) must not hide the others.
+    for (backend, target, steps, warmup) in jobs {
+        match time_one(&backend, &args.case, target, steps, warmup) {
+            Ok(m) => {
+                results.push(to_json(&backend, &m, bw));
+                rows.push((backend, m));
+            }
+            Err(e) => {
+                let msg = format!("{backend} at {target} particles: {e:#}");
+                println!("FAILED {msg}");
+                results
+                    .push(json!({ "backend": backend, "target_particles": target, "error": msg }));
+                failed.push(msg);
+            }
+        }
     }
     if let Some(path) = &args.out {
         let doc = json!({ "case": args.case, "device": device, "results": results });
@@ -444,6 +457,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .collect();
             println!("{b} {:>10}: {}", m.particles, frac.join(", "));
         }
+    }
+    if !failed.is_empty() {
+        bail!("{} of the runs failed: {}", failed.len(), failed.join("; "));
     }
     Ok(())
 }
