@@ -39,7 +39,8 @@ fn parse() -> Result<Opts, String> {
             "--token" => o.token = Some(v()?),
             "--pollers" => o.pollers = v()?.parse().map_err(|e| format!("--pollers: {e}"))?,
             "--interval-ms" => {
-                o.interval = Duration::from_millis(v()?.parse().map_err(|e| format!("--interval-ms: {e}"))?)
+                o.interval =
+                    Duration::from_millis(v()?.parse().map_err(|e| format!("--interval-ms: {e}"))?)
             }
             "--seconds" => o.seconds = v()?.parse().map_err(|e| format!("--seconds: {e}"))?,
             "--max-requests" => {
@@ -52,7 +53,10 @@ fn parse() -> Result<Opts, String> {
         return Err("--url and --job are required".into());
     }
     let host = reqwest::Url::parse(&o.url).map_err(|e| format!("--url: {e}"))?;
-    let loopback = matches!(host.host_str(), Some("127.0.0.1" | "localhost" | "[::1]" | "::1"));
+    let loopback = matches!(
+        host.host_str(),
+        Some("127.0.0.1" | "localhost" | "[::1]" | "::1")
+    );
     if !loopback {
         return Err("this load generator only targets loopback servers".into());
     }

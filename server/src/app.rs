@@ -69,7 +69,8 @@ impl AppState {
 }
 
 pub fn router(st: AppState) -> Router {
-    let timeout = TimeoutLayer::with_status_code(StatusCode::REQUEST_TIMEOUT, st.config.request_timeout);
+    let timeout =
+        TimeoutLayer::with_status_code(StatusCode::REQUEST_TIMEOUT, st.config.request_timeout);
 
     let client_quick = Router::new()
         .route("/v1/models", get(models::list))
@@ -122,9 +123,20 @@ pub fn router(st: AppState) -> Router {
         .with_state(st.clone());
 
     api.merge(crate::dashboard::router())
-        .fallback(|| async { ApiError::new(StatusCode::NOT_FOUND, aerosph_api::codes::NOT_FOUND, "no such route").into_response() })
+        .fallback(|| async {
+            ApiError::new(
+                StatusCode::NOT_FOUND,
+                aerosph_api::codes::NOT_FOUND,
+                "no such route",
+            )
+            .into_response()
+        })
         .layer(map_response(json_errors))
-        .layer(CompressionLayer::new().gzip(true).compress_when(compressible))
+        .layer(
+            CompressionLayer::new()
+                .gzip(true)
+                .compress_when(compressible),
+        )
         .layer(cors(&st.config))
         .layer(TraceLayer::new_for_http())
         .layer(CatchPanicLayer::custom(panic_response))

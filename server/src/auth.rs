@@ -29,7 +29,8 @@ fn same(a: &str, b: &str) -> bool {
 }
 
 fn unauthorized(message: &str) -> Response {
-    let mut r = ApiError::new(StatusCode::UNAUTHORIZED, codes::UNAUTHORIZED, message).into_response();
+    let mut r =
+        ApiError::new(StatusCode::UNAUTHORIZED, codes::UNAUTHORIZED, message).into_response();
     r.headers_mut().insert(
         axum::http::header::WWW_AUTHENTICATE,
         axum::http::HeaderValue::from_static("Bearer"),
@@ -57,7 +58,13 @@ pub async fn client(State(state): State<AppState>, req: Request, next: Next) -> 
 pub async fn worker(State(state): State<AppState>, req: Request, next: Next) -> Response {
     match bearer(&req) {
         Some(t) if same(t, &state.worker_token) => next.run(req).await,
-        Some(t) if state.config.client_token.as_deref().is_some_and(|c| same(t, c)) => {
+        Some(t)
+            if state
+                .config
+                .client_token
+                .as_deref()
+                .is_some_and(|c| same(t, c)) =>
+        {
             ApiError::new(
                 StatusCode::FORBIDDEN,
                 codes::FORBIDDEN,

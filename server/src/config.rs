@@ -138,7 +138,11 @@ pub struct Args {
     #[arg(long, env = "AEROSPH_REQUEST_TIMEOUT_S")]
     pub request_timeout_s: Option<f64>,
     /// Allowed CORS origin (repeatable; none = any).
-    #[arg(long = "cors-origin", env = "AEROSPH_CORS_ORIGINS", value_delimiter = ',')]
+    #[arg(
+        long = "cors-origin",
+        env = "AEROSPH_CORS_ORIGINS",
+        value_delimiter = ','
+    )]
     pub cors_origins: Vec<String>,
 }
 

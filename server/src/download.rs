@@ -76,7 +76,11 @@ pub struct FileMeta<'a> {
     pub filename: &'a str,
 }
 
-pub async fn serve(path: &Path, meta: FileMeta<'_>, req_headers: &HeaderMap) -> Result<Response, ApiError> {
+pub async fn serve(
+    path: &Path,
+    meta: FileMeta<'_>,
+    req_headers: &HeaderMap,
+) -> Result<Response, ApiError> {
     let mut file = match tokio::fs::File::open(path).await {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -93,7 +97,10 @@ pub async fn serve(path: &Path, meta: FileMeta<'_>, req_headers: &HeaderMap) -> 
         .map_err(|e| ApiError::internal("reading a stored file's size", e))?
         .len();
     let etag = format!("\"{}\"", meta.sha256);
-    let if_range_ok = match req_headers.get(header::IF_RANGE).and_then(|v| v.to_str().ok()) {
+    let if_range_ok = match req_headers
+        .get(header::IF_RANGE)
+        .and_then(|v| v.to_str().ok())
+    {
         Some(tag) => tag.trim() == etag,
         None => true,
     };
@@ -102,7 +109,9 @@ pub async fn serve(path: &Path, meta: FileMeta<'_>, req_headers: &HeaderMap) -> 
         _ => RangeRequest::Whole,
     };
     let mut headers = HeaderMap::new();
-    let hv = |s: &str| HeaderValue::from_str(s).unwrap_or(HeaderValue::from_static("application/octet-stream"));
+    let hv = |s: &str| {
+        HeaderValue::from_str(s).unwrap_or(HeaderValue::from_static("application/octet-stream"))
+    };
     headers.insert(header::CONTENT_TYPE, hv(meta.content_type));
     headers.insert(header::ACCEPT_RANGES, HeaderValue::from_static("bytes"));
     if let Ok(v) = HeaderValue::from_str(&etag) {
@@ -111,7 +120,13 @@ pub async fn serve(path: &Path, meta: FileMeta<'_>, req_headers: &HeaderMap) -> 
     let safe_name: String = meta
         .filename
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{safe_name}\"")) {
         headers.insert(header::CONTENT_DISPOSITION, v);
@@ -119,7 +134,8 @@ pub async fn serve(path: &Path, meta: FileMeta<'_>, req_headers: &HeaderMap) -> 
     match range {
         RangeRequest::Whole => {
             headers.insert(header::CONTENT_LENGTH, HeaderValue::from(len));
-            let body = Body::from_stream(tokio_util::io::ReaderStream::with_capacity(file, 1 << 16));
+            let body =
+                Body::from_stream(tokio_util::io::ReaderStream::with_capacity(file, 1 << 16));
             Ok((StatusCode::OK, headers, body).into_response())
         }
         RangeRequest::Part(r) => {
@@ -131,7 +147,10 @@ pub async fn serve(path: &Path, meta: FileMeta<'_>, req_headers: &HeaderMap) -> 
             if let Ok(v) = HeaderValue::from_str(&format!("bytes {}-{}/{len}", r.start, r.end)) {
                 headers.insert(header::CONTENT_RANGE, v);
             }
-            let body = Body::from_stream(tokio_util::io::ReaderStream::with_capacity(file.take(n), 1 << 16));
+            let body = Body::from_stream(tokio_util::io::ReaderStream::with_capacity(
+                file.take(n),
+                1 << 16,
+            ));
             Ok((StatusCode::PARTIAL_CONTENT, headers, body).into_response())
         }
         RangeRequest::Unsatisfiable => {
@@ -157,11 +176,26 @@ mod tests {
     #[test]
     fn ranges() {
         let p = |s| parse_range(s, 100);
-        assert_eq!(p("bytes=0-9"), RangeRequest::Part(ByteRange { start: 0, end: 9 }));
-        assert_eq!(p("bytes=90-"), RangeRequest::Part(ByteRange { start: 90, end: 99 }));
-        assert_eq!(p("bytes=-10"), RangeRequest::Part(ByteRange { start: 90, end: 99 }));
-        assert_eq!(p("bytes=-1000"), RangeRequest::Part(ByteRange { start: 0, end: 99 }));
-        assert_eq!(p("bytes=50-5000"), RangeRequest::Part(ByteRange { start: 50, end: 99 }));
+        assert_eq!(
+            p("bytes=0-9"),
+            RangeRequest::Part(ByteRange { start: 0, end: 9 })
+        );
+        assert_eq!(
+            p("bytes=90-"),
+            RangeRequest::Part(ByteRange { start: 90, end: 99 })
+        );
+        assert_eq!(
+            p("bytes=-10"),
+            RangeRequest::Part(ByteRange { start: 90, end: 99 })
+        );
+        assert_eq!(
+            p("bytes=-1000"),
+            RangeRequest::Part(ByteRange { start: 0, end: 99 })
+        );
+        assert_eq!(
+            p("bytes=50-5000"),
+            RangeRequest::Part(ByteRange { start: 50, end: 99 })
+        );
         assert_eq!(p("bytes=100-"), RangeRequest::Unsatisfiable);
         assert_eq!(p("bytes=9-3"), RangeRequest::Unsatisfiable);
         assert_eq!(p("bytes=x-3"), RangeRequest::Unsatisfiable);

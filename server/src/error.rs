@@ -52,7 +52,9 @@ impl ApiError {
         Self::new(
             StatusCode::CONFLICT,
             codes::LEASE_LOST,
-            format!("the lease on job {job} is not held by this token (expired, cancelled or reclaimed); stop the job"),
+            format!(
+                "the lease on job {job} is not held by this token (expired, cancelled or reclaimed); stop the job"
+            ),
         )
     }
 

@@ -27,7 +27,12 @@ impl FromRequest<AppState> for JsonValue {
             .get(CONTENT_TYPE)
             .and_then(|v| v.to_str().ok())
             .map(|ct| {
-                let mime = ct.split(';').next().unwrap_or("").trim().to_ascii_lowercase();
+                let mime = ct
+                    .split(';')
+                    .next()
+                    .unwrap_or("")
+                    .trim()
+                    .to_ascii_lowercase();
                 mime == "application/json" || mime.ends_with("+json")
             })
             .unwrap_or(false);
@@ -55,9 +60,8 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
 
 pub fn parse_json(body: &Bytes) -> Result<serde_json::Value, ApiError> {
     serde_json::from_slice(body).map_err(|e| {
-        ApiError::malformed(format!("the body is not valid JSON: {e}")).details(
-            serde_json::json!({"line": e.line(), "column": e.column()}),
-        )
+        ApiError::malformed(format!("the body is not valid JSON: {e}"))
+            .details(serde_json::json!({"line": e.line(), "column": e.column()}))
     })
 }
 

@@ -1,6 +1,7 @@
 //! Rows of the `jobs` table and their conversion to the API's [`Job`].
 
 use aerosph_api::{Job, JobState, Progress, Scenario};
+use sqlx::AssertSqlSafe;
 use sqlx::SqlitePool;
 use uuid::Uuid;
 
@@ -72,12 +73,12 @@ impl JobRow {
 }
 
 pub async fn get(db: &SqlitePool, id: Uuid) -> Result<Option<JobRow>, ApiError> {
-    Ok(
-        sqlx::query_as(&format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1"))
-            .bind(id.to_string())
-            .fetch_optional(db)
-            .await?,
-    )
+    Ok(sqlx::query_as(AssertSqlSafe(format!(
+        "SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1"
+    )))
+    .bind(id.to_string())
+    .fetch_optional(db)
+    .await?)
 }
 
 pub async fn get_api(db: &SqlitePool, id: Uuid) -> Result<Job, ApiError> {

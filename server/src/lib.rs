@@ -70,7 +70,10 @@ impl Server {
     pub async fn shutdown(self) -> anyhow::Result<()> {
         self.workers_stop.cancel();
         for w in self.workers {
-            if tokio::time::timeout(Duration::from_secs(120), w).await.is_err() {
+            if tokio::time::timeout(Duration::from_secs(120), w)
+                .await
+                .is_err()
+            {
                 tracing::warn!("an embedded worker did not stop within 120 s");
             }
         }

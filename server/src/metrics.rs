@@ -38,7 +38,9 @@ impl Metrics {
                 .or_default() += 1;
         }
         if let Ok(mut m) = self.latency.lock() {
-            let s = m.entry((method.to_string(), route.to_string())).or_default();
+            let s = m
+                .entry((method.to_string(), route.to_string()))
+                .or_default();
             s.count += 1;
             s.sum_s += seconds;
             for (i, b) in BUCKETS.iter().enumerate() {
@@ -95,7 +97,9 @@ impl Metrics {
 }
 
 pub fn escape(s: &str) -> String {
-    s.replace('\\', "\\\\").replace('"', "\\\"").replace('\n', "\\n")
+    s.replace('\\', "\\\\")
+        .replace('"', "\\\"")
+        .replace('\n', "\\n")
 }
 
 /// Middleware: time every request, labelled by its route template (not the

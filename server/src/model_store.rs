@@ -1,6 +1,7 @@
 //! Rows of the `models` table.
 
 use aerosph_api::{BBox, Model, StlFormat, Units};
+use sqlx::AssertSqlSafe;
 use sqlx::SqlitePool;
 use uuid::Uuid;
 
@@ -42,7 +43,10 @@ impl ModelRow {
         Ok(Model {
             id: self.id.parse().map_err(|e| corrupt("id", e))?,
             name: self.name.clone(),
-            units: self.units.parse::<Units>().map_err(|e| corrupt("units", e))?,
+            units: self
+                .units
+                .parse::<Units>()
+                .map_err(|e| corrupt("units", e))?,
             format: self
                 .format
                 .parse::<StlFormat>()
@@ -65,9 +69,9 @@ impl ModelRow {
 
 /// A model that has not been deleted.
 pub async fn get(db: &SqlitePool, id: Uuid) -> Result<Option<ModelRow>, ApiError> {
-    Ok(sqlx::query_as(&format!(
+    Ok(sqlx::query_as(AssertSqlSafe(format!(
         "SELECT {MODEL_COLUMNS} FROM models WHERE id = $1 AND deleted_at IS NULL"
-    ))
+    )))
     .bind(id.to_string())
     .fetch_optional(db)
     .await?)
@@ -75,12 +79,12 @@ pub async fn get(db: &SqlitePool, id: Uuid) -> Result<Option<ModelRow>, ApiError
 
 /// Any model, deleted or not (jobs keep naming theirs).
 pub async fn get_any(db: &SqlitePool, id: &str) -> Result<Option<ModelRow>, ApiError> {
-    Ok(
-        sqlx::query_as(&format!("SELECT {MODEL_COLUMNS} FROM models WHERE id = $1"))
-            .bind(id)
-            .fetch_optional(db)
-            .await?,
-    )
+    Ok(sqlx::query_as(AssertSqlSafe(format!(
+        "SELECT {MODEL_COLUMNS} FROM models WHERE id = $1"
+    )))
+    .bind(id)
+    .fetch_optional(db)
+    .await?)
 }
 
 pub async fn insert(db: &SqlitePool, m: &Model) -> Result<(), ApiError> {

@@ -8,6 +8,7 @@
 //! On Postgres the claim's inner SELECT would add `FOR UPDATE SKIP LOCKED`;
 //! SQLite serialises writers, which makes the statement atomic as it is.
 
+use sqlx::AssertSqlSafe;
 use std::time::Duration;
 
 use aerosph_api::{Backend, EventKind, JobState, LogEvent, Progress, StateEvent};
@@ -40,14 +41,14 @@ fn lease_ms(d: Duration) -> i64 {
 
 /// 256 bits from the OS generator, as hex.
 pub fn random_token() -> String {
-    format!(
-        "{}{}",
-        Uuid::new_v4().simple(),
-        Uuid::new_v4().simple()
-    )
+    format!("{}{}", Uuid::new_v4().simple(), Uuid::new_v4().simple())
 }
 
-pub async fn state_event(conn: &mut SqliteConnection, row: &JobRow, now: i64) -> Result<(), ApiError> {
+pub async fn state_event(
+    conn: &mut SqliteConnection,
+    row: &JobRow,
+    now: i64,
+) -> Result<(), ApiError> {
     let ev = StateEvent {
         state: row.state()?,
         attempts: row.attempts.max(0) as u32,
@@ -55,7 +56,10 @@ pub async fn state_event(conn: &mut SqliteConnection, row: &JobRow, now: i64) ->
         error: row.error.clone(),
         at: to_time(now),
     };
-    let id: Uuid = row.id.parse().map_err(|e| ApiError::internal("reading a job id", e))?;
+    let id: Uuid = row
+        .id
+        .parse()
+        .map_err(|e| ApiError::internal("reading a job id", e))?;
     events::push(conn, id, EventKind::State, &ev, now).await?;
     Ok(())
 }
@@ -89,7 +93,7 @@ impl Queue<'_> {
         let cuda = backends.contains(&Backend::Cuda);
         let cpu = backends.contains(&Backend::Cpu);
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(&format!(
+        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
             "UPDATE jobs SET state = 'running', lease_token = $1, lease_expires_at = $2, \
              worker_id = $3, attempts = attempts + 1, started_at = COALESCE(started_at, $4), \
              updated_at = $4, error = NULL \
@@ -97,7 +101,7 @@ impl Queue<'_> {
                AND (backend = 'auto' OR ($5 AND backend = 'cuda') OR ($6 AND backend = 'cpu')) \
                ORDER BY id LIMIT 1) \
              RETURNING {JOB_COLUMNS}"
-        ))
+        )))
         .bind(&token)
         .bind(expires)
         .bind(worker_id)
@@ -139,10 +143,10 @@ impl Queue<'_> {
             None => None,
         };
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(&format!(
+        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
             "UPDATE jobs SET lease_expires_at = $1, updated_at = $2, progress = COALESCE($3, progress) \
              WHERE id = $4 AND state = 'running' AND lease_token = $5 RETURNING {JOB_COLUMNS}"
-        ))
+        )))
         .bind(expires)
         .bind(now)
         .bind(progress_json)
@@ -163,11 +167,11 @@ impl Queue<'_> {
             events::push(&mut tx, id, EventKind::Progress, p, now).await?;
         }
         if row.cancel_requested {
-            let done: JobRow = sqlx::query_as(&format!(
+            let done: JobRow = sqlx::query_as(AssertSqlSafe(format!(
                 "UPDATE jobs SET state = 'cancelled', finished_at = $1, updated_at = $1, \
                  lease_token = NULL, lease_expires_at = NULL, error = 'cancelled by request' \
                  WHERE id = $2 RETURNING {JOB_COLUMNS}"
-            ))
+            )))
             .bind(now)
             .bind(id.to_string())
             .fetch_one(&mut *tx)
@@ -176,12 +180,19 @@ impl Queue<'_> {
         }
         tx.commit().await?;
         self.hub.events_changed();
-        Ok((if row.cancel_requested { now } else { expires }, row.cancel_requested))
+        Ok((
+            if row.cancel_requested { now } else { expires },
+            row.cancel_requested,
+        ))
     }
 
     /// Checks that `token` holds the lease on `id` inside the caller's
     /// transaction (taking SQLite's write lock, so the answer holds until commit).
-    pub async fn hold_lease(conn: &mut SqliteConnection, id: Uuid, token: &str) -> Result<(), ApiError> {
+    pub async fn hold_lease(
+        conn: &mut SqliteConnection,
+        id: Uuid,
+        token: &str,
+    ) -> Result<(), ApiError> {
         let r = sqlx::query(
             "UPDATE jobs SET updated_at = $1 WHERE id = $2 AND state = 'running' AND lease_token = $3",
         )
@@ -208,7 +219,7 @@ impl Queue<'_> {
             .map_err(|e| ApiError::internal("encoding a summary", e))?;
         self.transition(
             id,
-            &format!(
+            format!(
                 "UPDATE jobs SET state = 'succeeded', finished_at = $1, updated_at = $1, summary = $2, \
                  lease_token = NULL, lease_expires_at = NULL, error = NULL \
                  WHERE id = $3 AND state = 'running' AND lease_token = $4 RETURNING {JOB_COLUMNS}"
@@ -234,7 +245,7 @@ impl Queue<'_> {
         let row = self
             .transition(
                 id,
-                &format!(
+                format!(
                     "UPDATE jobs SET \
                      state = CASE WHEN {retry} = 1 AND attempts < max_attempts AND NOT cancel_requested \
                              THEN 'queued' WHEN cancel_requested THEN 'cancelled' ELSE 'failed' END, \
@@ -256,7 +267,12 @@ impl Queue<'_> {
     }
 
     /// The worker hands the job back (clean shutdown); the attempt is returned.
-    pub async fn release(&self, id: Uuid, token: &str, reason: Option<&str>) -> Result<JobRow, ApiError> {
+    pub async fn release(
+        &self,
+        id: Uuid,
+        token: &str,
+        reason: Option<&str>,
+    ) -> Result<JobRow, ApiError> {
         let now = now_ms();
         let reason = reason
             .map(|r| r.chars().take(1000).collect::<String>())
@@ -264,7 +280,7 @@ impl Queue<'_> {
         let row = self
             .transition(
                 id,
-                &format!(
+                format!(
                     "UPDATE jobs SET \
                      state = CASE WHEN cancel_requested THEN 'cancelled' ELSE 'queued' END, \
                      finished_at = CASE WHEN cancel_requested THEN $1 ELSE NULL END, \
@@ -288,14 +304,14 @@ impl Queue<'_> {
     async fn transition(
         &self,
         id: Uuid,
-        sql: &str,
+        sql: String,
         now: i64,
         text: String,
         token: &str,
         log: Option<String>,
     ) -> Result<JobRow, ApiError> {
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(sql)
+        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(sql))
             .bind(now)
             .bind(text)
             .bind(id.to_string())
@@ -320,7 +336,7 @@ impl Queue<'_> {
     pub async fn cancel(&self, id: Uuid) -> Result<JobRow, ApiError> {
         let now = now_ms();
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(&format!(
+        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
             "UPDATE jobs SET \
              cancel_requested = CASE WHEN state = 'running' THEN TRUE ELSE cancel_requested END, \
              finished_at = CASE WHEN state = 'queued' THEN $1 ELSE finished_at END, \
@@ -328,7 +344,7 @@ impl Queue<'_> {
              state = CASE WHEN state = 'queued' THEN 'cancelled' ELSE state END, \
              updated_at = $1 \
              WHERE id = $2 AND state IN ('queued', 'running') RETURNING {JOB_COLUMNS}"
-        ))
+        )))
         .bind(now)
         .bind(id.to_string())
         .fetch_optional(&mut *tx)
@@ -367,7 +383,7 @@ impl Queue<'_> {
     pub async fn reap(&self) -> Result<usize, ApiError> {
         let now = now_ms();
         let mut tx = self.db.begin().await?;
-        let rows: Vec<JobRow> = sqlx::query_as(&format!(
+        let rows: Vec<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
             "UPDATE jobs SET \
              state = CASE WHEN cancel_requested THEN 'cancelled' \
                      WHEN attempts >= max_attempts THEN 'failed' ELSE 'queued' END, \
@@ -378,13 +394,16 @@ impl Queue<'_> {
              finished_at = CASE WHEN cancel_requested OR attempts >= max_attempts THEN $1 ELSE NULL END, \
              lease_token = NULL, lease_expires_at = NULL, updated_at = $1 \
              WHERE state = 'running' AND lease_expires_at < $1 RETURNING {JOB_COLUMNS}"
-        ))
+        )))
         .bind(now)
         .fetch_all(&mut *tx)
         .await?;
         let mut requeued = false;
         for row in &rows {
-            let id: Uuid = row.id.parse().map_err(|e| ApiError::internal("reading a job id", e))?;
+            let id: Uuid = row
+                .id
+                .parse()
+                .map_err(|e| ApiError::internal("reading a job id", e))?;
             let state = row.state()?;
             requeued |= state == JobState::Queued;
             log_event(

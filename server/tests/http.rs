@@ -125,7 +125,12 @@ async fn job(c: &Client, url: &str, id: &str) -> Value {
 }
 
 /// Reads an SSE stream to its end: (id, event, data) triples.
-async fn read_sse(c: &Client, url: &str, job: &str, last: Option<i64>) -> Vec<(i64, String, Value)> {
+async fn read_sse(
+    c: &Client,
+    url: &str,
+    job: &str,
+    last: Option<i64>,
+) -> Vec<(i64, String, Value)> {
     let mut rb = c.get(format!("{url}/v1/jobs/{job}/events"));
     if let Some(l) = last {
         rb = rb.header("last-event-id", l.to_string());
@@ -187,11 +192,23 @@ async fn bad_stl_is_refused_and_creates_nothing() {
         let e: Value = r.json().await.unwrap();
         assert_eq!(e["error"]["code"], "invalid_stl", "{what}: {e}");
     }
-    let list: Value = c.get(format!("{url}/v1/models")).send().await.unwrap().json().await.unwrap();
+    let list: Value = c
+        .get(format!("{url}/v1/models"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
     assert_eq!(list["models"].as_array().unwrap().len(), 1);
-    let files = std::fs::read_dir(dir.path().join("models")).unwrap().count();
+    let files = std::fs::read_dir(dir.path().join("models"))
+        .unwrap()
+        .count();
     assert_eq!(files, 1);
-    assert_eq!(std::fs::read_dir(dir.path().join("tmp")).unwrap().count(), 0);
+    assert_eq!(
+        std::fs::read_dir(dir.path().join("tmp")).unwrap().count(),
+        0
+    );
 
     // Over the size limit: 413 and nothing kept.
     s.shutdown().await.unwrap();
@@ -213,11 +230,19 @@ async fn submissions_are_validated() {
     let dir = tempfile::tempdir().unwrap();
     let s = start(dir.path(), |_| {}).await;
     let (c, url) = (Client::new(), s.url());
-    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
+    let model = upload_cube(&c, &url).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
 
     let mut sc = scenario(&model);
     sc["wind"]["direction_deg"] = json!(720);
-    let r = c.post(format!("{url}/v1/jobs")).json(&sc).send().await.unwrap();
+    let r = c
+        .post(format!("{url}/v1/jobs"))
+        .json(&sc)
+        .send()
+        .await
+        .unwrap();
     assert_eq!(r.status(), StatusCode::UNPROCESSABLE_ENTITY);
     let e: Value = r.json().await.unwrap();
     assert_eq!(e["error"]["details"]["field"], "wind.direction_deg");
@@ -246,11 +271,22 @@ async fn submissions_are_validated() {
     assert_eq!(job["state"], "queued");
     assert_eq!(job["attempts"], 0);
     assert_eq!(job["scenario"]["wind"]["reference_height_m"], 10.0);
-    let list: Value = c.get(format!("{url}/v1/jobs")).send().await.unwrap().json().await.unwrap();
+    let list: Value = c
+        .get(format!("{url}/v1/jobs"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
     assert_eq!(list["jobs"].as_array().unwrap().len(), 1);
 
     // A model used by a queued job cannot be deleted.
-    let r = c.delete(format!("{url}/v1/models/{model}")).send().await.unwrap();
+    let r = c
+        .delete(format!("{url}/v1/models/{model}"))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(r.status(), StatusCode::CONFLICT);
     s.shutdown().await.unwrap();
 }
@@ -260,8 +296,14 @@ async fn worker_protocol_runs_a_job_with_events_and_artifacts() {
     let dir = tempfile::tempdir().unwrap();
     let s = start(dir.path(), |_| {}).await;
     let (c, url) = (Client::new(), s.url());
-    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
-    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let model = upload_cube(&c, &url).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let id = submit(&c, &url, &model).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
 
     let (st, cl) = claim(&c, &url, "test/w0").await;
     assert_eq!(st, StatusCode::OK);
@@ -380,8 +422,14 @@ async fn expired_leases_requeue_then_fail_at_the_attempt_limit() {
     })
     .await;
     let (c, url) = (Client::new(), s.url());
-    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
-    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let model = upload_cube(&c, &url).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let id = submit(&c, &url, &model).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
 
     let (_, first) = claim(&c, &url, "test/dies").await;
     let old = first["lease_token"].as_str().unwrap().to_string();
@@ -405,7 +453,10 @@ async fn expired_leases_requeue_then_fail_at_the_attempt_limit() {
     let j = job(&c, &url, &id).await;
     assert_eq!(j["state"], "failed", "{j}");
     let why = j["error"].as_str().unwrap();
-    assert!(why.contains("lease expired") && why.contains("2 of 2"), "{why}");
+    assert!(
+        why.contains("lease expired") && why.contains("2 of 2"),
+        "{why}"
+    );
     assert_eq!(claim(&c, &url, "test/late").await.0, StatusCode::NO_CONTENT);
     s.shutdown().await.unwrap();
 }
@@ -415,7 +466,10 @@ async fn concurrent_claims_never_share_a_job() {
     let dir = tempfile::tempdir().unwrap();
     let s = start(dir.path(), |_| {}).await;
     let (c, url) = (Client::new(), s.url());
-    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
+    let model = upload_cube(&c, &url).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     for _ in 0..3 {
         submit(&c, &url, &model).await;
     }
@@ -446,7 +500,10 @@ async fn long_poll_wakes_on_submit_and_cancel_reaches_the_worker() {
     let dir = tempfile::tempdir().unwrap();
     let s = start(dir.path(), |_| {}).await;
     let (c, url) = (Client::new(), s.url());
-    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
+    let model = upload_cube(&c, &url).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     let poll = {
         let (c, url) = (c.clone(), url.clone());
         tokio::spawn(async move {
@@ -462,13 +519,20 @@ async fn long_poll_wakes_on_submit_and_cancel_reaches_the_worker() {
         })
     };
     tokio::time::sleep(Duration::from_millis(300)).await;
-    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let id = submit(&c, &url, &model).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     let (st, cl, waited) = poll.await.unwrap();
     assert_eq!(st, StatusCode::OK);
     assert!(waited < Duration::from_secs(5), "woke after {waited:?}");
     let token = cl["lease_token"].as_str().unwrap().to_string();
 
-    let r = c.post(format!("{url}/v1/jobs/{id}/cancel")).send().await.unwrap();
+    let r = c
+        .post(format!("{url}/v1/jobs/{id}/cancel"))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let (st, hb) = worker_post(
         &c,
@@ -496,8 +560,14 @@ async fn release_and_retryable_failure_requeue() {
     let dir = tempfile::tempdir().unwrap();
     let s = start(dir.path(), |_| {}).await;
     let (c, url) = (Client::new(), s.url());
-    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
-    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let model = upload_cube(&c, &url).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let id = submit(&c, &url, &model).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     let (_, cl) = claim(&c, &url, "test/a").await;
     let (st, j) = worker_post(
         &c,
@@ -507,7 +577,10 @@ async fn release_and_retryable_failure_requeue() {
     )
     .await;
     assert_eq!(st, StatusCode::OK);
-    assert_eq!((j["state"].as_str(), j["attempts"].as_u64()), (Some("queued"), Some(0)));
+    assert_eq!(
+        (j["state"].as_str(), j["attempts"].as_u64()),
+        (Some("queued"), Some(0))
+    );
     let (_, cl) = claim(&c, &url, "test/b").await;
     let (_, j) = worker_post(
         &c,
@@ -533,7 +606,10 @@ async fn release_and_retryable_failure_requeue() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn tokens_are_enforced() {
     let dir = tempfile::tempdir().unwrap();
-    let s = start(dir.path(), |c| c.client_token = Some("client-token-abcdefghij".into())).await;
+    let s = start(dir.path(), |c| {
+        c.client_token = Some("client-token-abcdefghij".into())
+    })
+    .await;
     let (c, url) = (Client::new(), s.url());
     let r = c.get(format!("{url}/v1/jobs")).send().await.unwrap();
     assert_eq!(r.status(), StatusCode::UNAUTHORIZED);
@@ -562,12 +638,22 @@ async fn tokens_are_enforced() {
         .await
         .unwrap();
     assert_eq!(r.status(), StatusCode::UNAUTHORIZED);
-    assert_eq!(c.get(format!("{url}/healthz")).send().await.unwrap().status(), StatusCode::OK);
+    assert_eq!(
+        c.get(format!("{url}/healthz"))
+            .send()
+            .await
+            .unwrap()
+            .status(),
+        StatusCode::OK
+    );
     s.shutdown().await.unwrap();
 
     let mut cfg = Config::local(dir.path());
     cfg.listen = "0.0.0.0:0".parse().unwrap();
-    assert!(aerosph_server::start(cfg).await.is_err(), "public address without tokens");
+    assert!(
+        aerosph_server::start(cfg).await.is_err(),
+        "public address without tokens"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -575,12 +661,20 @@ async fn a_restart_keeps_jobs_and_uploads() {
     let dir = tempfile::tempdir().unwrap();
     let s = start(dir.path(), |_| {}).await;
     let (c, url) = (Client::new(), s.url());
-    let model = upload_cube(&c, &url).await["id"].as_str().unwrap().to_string();
-    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let model = upload_cube(&c, &url).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let id = submit(&c, &url, &model).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     let (_, cl) = claim(&c, &url, "test/w").await;
     let token = cl["lease_token"].as_str().unwrap().to_string();
     let r = c
-        .put(format!("{url}/v1/worker/jobs/{id}/artifacts/snapshots/000000.mcap"))
+        .put(format!(
+            "{url}/v1/worker/jobs/{id}/artifacts/snapshots/000000.mcap"
+        ))
         .bearer_auth(WORKER_TOKEN)
         .header("x-lease-token", &token)
         .body("segment bytes")
@@ -595,7 +689,9 @@ async fn a_restart_keeps_jobs_and_uploads() {
     let j = job(&c, &url, &id).await;
     assert_eq!(j["state"], "running");
     let body = c
-        .get(format!("{url}/v1/jobs/{id}/artifacts/snapshots/000000.mcap"))
+        .get(format!(
+            "{url}/v1/jobs/{id}/artifacts/snapshots/000000.mcap"
+        ))
         .send()
         .await
         .unwrap()
@@ -620,17 +716,44 @@ async fn openapi_metrics_and_json_errors_everywhere() {
     let dir = tempfile::tempdir().unwrap();
     let s = start(dir.path(), |_| {}).await;
     let (c, url) = (Client::new(), s.url());
-    let doc: Value = c.get(format!("{url}/v1/openapi.json")).send().await.unwrap().json().await.unwrap();
-    for p in ["/v1/models", "/v1/jobs/{id}/events", "/v1/worker/claim", "/healthz"] {
+    let doc: Value = c
+        .get(format!("{url}/v1/openapi.json"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    for p in [
+        "/v1/models",
+        "/v1/jobs/{id}/events",
+        "/v1/worker/claim",
+        "/healthz",
+    ] {
         assert!(doc["paths"].get(p).is_some(), "{p} missing");
     }
     for schema in ["Scenario", "Job", "ClaimResponse", "ErrorBody"] {
-        assert!(doc["components"]["schemas"].get(schema).is_some(), "{schema} missing");
+        assert!(
+            doc["components"]["schemas"].get(schema).is_some(),
+            "{schema} missing"
+        );
     }
-    let metrics = c.get(format!("{url}/metrics")).send().await.unwrap().text().await.unwrap();
-    assert!(metrics.contains("aerosph_jobs{state=\"queued\"} 0"), "{metrics}");
+    let metrics = c
+        .get(format!("{url}/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(
+        metrics.contains("aerosph_jobs{state=\"queued\"} 0"),
+        "{metrics}"
+    );
     assert!(metrics.contains("aerosph_queue_depth 0"));
-    assert!(metrics.contains("aerosph_http_requests_total{method=\"GET\",route=\"/v1/openapi.json\",status=\"200\"} 1"));
+    assert!(metrics.contains(
+        "aerosph_http_requests_total{method=\"GET\",route=\"/v1/openapi.json\",status=\"200\"} 1"
+    ));
     for (method, path, status) in [
         ("GET", "/v1/nope", 404),
         ("DELETE", "/v1/jobs", 405),

@@ -47,8 +47,12 @@ impl ArtifactRow {
 
 fn checked_name(name: &str) -> ApiResult<()> {
     validate_artifact_name(name).map_err(|e| {
-        ApiError::new(StatusCode::BAD_REQUEST, codes::INVALID_ARTIFACT_NAME, e.to_string())
-            .details(serde_json::json!({"name": name}))
+        ApiError::new(
+            StatusCode::BAD_REQUEST,
+            codes::INVALID_ARTIFACT_NAME,
+            e.to_string(),
+        )
+        .details(serde_json::json!({"name": name}))
     })
 }
 
@@ -130,7 +134,9 @@ pub async fn upload(
     let token = headers
         .get(LEASE_TOKEN_HEADER)
         .and_then(|v| v.to_str().ok())
-        .ok_or_else(|| ApiError::bad_request(format!("the {LEASE_TOKEN_HEADER} header is required")))?
+        .ok_or_else(|| {
+            ApiError::bad_request(format!("the {LEASE_TOKEN_HEADER} header is required"))
+        })?
         .to_string();
     // Cheap early refusal before receiving a large body for a lost lease.
     match job_store::get(&st.db, id).await? {
@@ -153,7 +159,9 @@ pub async fn upload(
         .await
         .map_err(|e| match e {
             UploadError::TooLarge { limit } => ApiError::too_large(limit),
-            UploadError::Body(m) => ApiError::bad_request(format!("reading the upload failed: {m}")),
+            UploadError::Body(m) => {
+                ApiError::bad_request(format!("reading the upload failed: {m}"))
+            }
             e @ UploadError::Io { .. } => ApiError::internal("storing an artifact", e),
         })?;
     let now = now_ms();
@@ -202,7 +210,11 @@ pub async fn upload(
     match result {
         Ok(replaced) => {
             st.hub.events_changed();
-            let status = if replaced { StatusCode::OK } else { StatusCode::CREATED };
+            let status = if replaced {
+                StatusCode::OK
+            } else {
+                StatusCode::CREATED
+            };
             Ok((status, Json(info)).into_response())
         }
         Err(e) => {

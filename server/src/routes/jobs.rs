@@ -1,6 +1,7 @@
 //! `/v1/jobs`: submit (validated scenario), list, get, cancel, and the SSE
 //! event stream.
 
+use sqlx::AssertSqlSafe;
 use std::collections::VecDeque;
 use std::convert::Infallible;
 use std::time::Duration;
@@ -38,13 +39,13 @@ pub async fn submit(State(st): State<AppState>, JsonValue(body): JsonValue) -> A
     let mut tx = st.db.begin().await?;
     // The model check and the insert are one statement, so a concurrent
     // delete cannot slip between them.
-    let row: Option<JobRow> = sqlx::query_as(&format!(
+    let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
         "INSERT INTO jobs (id, model_id, state, scenario, backend, created_at, updated_at, \
          attempts, max_attempts, cancel_requested) \
          SELECT $1, $2, 'queued', $3, $4, $5, $5, 0, $6, FALSE \
          WHERE EXISTS (SELECT 1 FROM models WHERE id = $2 AND deleted_at IS NULL) \
          RETURNING {JOB_COLUMNS}"
-    ))
+    )))
     .bind(id.to_string())
     .bind(scenario.model_id.to_string())
     .bind(scenario_json)
@@ -57,7 +58,10 @@ pub async fn submit(State(st): State<AppState>, JsonValue(body): JsonValue) -> A
         tx.rollback().await?;
         return Err(ApiError::field(
             "model_id",
-            format!("no model with id {} (upload it with POST /v1/models)", scenario.model_id),
+            format!(
+                "no model with id {} (upload it with POST /v1/models)",
+                scenario.model_id
+            ),
         ));
     };
     state_event(&mut tx, &row, now).await?;
@@ -95,31 +99,31 @@ pub async fn list(
     let param = |name: &str, msg: String| {
         ApiError::bad_request(msg).details(serde_json::json!({"parameter": name}))
     };
-    let filter = ListFilter {
-        state: match q.state.as_deref().filter(|s| !s.is_empty()) {
-            Some(s) => Some(s.parse::<JobState>().map_err(|e| param("state", e))?),
-            None => None,
-        },
-        model_id: match q.model_id.as_deref().filter(|s| !s.is_empty()) {
-            Some(s) => Some(
-                s.parse::<Uuid>()
-                    .map_err(|e| param("model_id", format!("model_id is not a UUID: {e}")))?,
-            ),
-            None => None,
-        },
-        before: match q.cursor.as_deref().filter(|s| !s.is_empty()) {
-            Some(s) => Some(
-                s.parse::<Uuid>()
-                    .map_err(|_| param("cursor", "cursor is not one this server handed out".into()))?,
-            ),
-            None => None,
-        },
-        limit: match q.limit {
-            None => 50,
-            Some(n @ 1..=200) => n,
-            Some(n) => return Err(param("limit", format!("limit must be 1 … 200, got {n}"))),
-        },
-    };
+    let filter =
+        ListFilter {
+            state: match q.state.as_deref().filter(|s| !s.is_empty()) {
+                Some(s) => Some(s.parse::<JobState>().map_err(|e| param("state", e))?),
+                None => None,
+            },
+            model_id: match q.model_id.as_deref().filter(|s| !s.is_empty()) {
+                Some(s) => Some(
+                    s.parse::<Uuid>()
+                        .map_err(|e| param("model_id", format!("model_id is not a UUID: {e}")))?,
+                ),
+                None => None,
+            },
+            before: match q.cursor.as_deref().filter(|s| !s.is_empty()) {
+                Some(s) => Some(s.parse::<Uuid>().map_err(|_| {
+                    param("cursor", "cursor is not one this server handed out".into())
+                })?),
+                None => None,
+            },
+            limit: match q.limit {
+                None => 50,
+                Some(n @ 1..=200) => n,
+                Some(n) => return Err(param("limit", format!("limit must be 1 … 200, got {n}"))),
+            },
+        };
     let mut rows = job_store::list(&st.db, &filter).await?;
     let next_cursor = if rows.len() > filter.limit as usize {
         rows.truncate(filter.limit as usize);
@@ -221,7 +225,12 @@ impl EventStream {
                 if is_terminal_state(&ev) {
                     self.finished = true;
                 }
-                return Some(Event::default().id(ev.id.to_string()).event(ev.kind).data(ev.data));
+                return Some(
+                    Event::default()
+                        .id(ev.id.to_string())
+                        .event(ev.kind)
+                        .data(ev.data),
+                );
             }
             if self.finished {
                 return None;

@@ -9,6 +9,7 @@ use axum::http::{HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use futures::TryStreamExt;
 use serde::Deserialize;
+use sqlx::AssertSqlSafe;
 use uuid::Uuid;
 
 use crate::app::AppState;
@@ -76,7 +77,13 @@ pub async fn upload(
         .headers()
         .get(CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
-        .map(|v| v.split(';').next().unwrap_or("").trim().to_ascii_lowercase());
+        .map(|v| {
+            v.split(';')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_ascii_lowercase()
+        });
     let (tmp, file_name) = match mime.as_deref() {
         Some("multipart/form-data") => receive_multipart(&st, req, limit).await?,
         None
@@ -87,7 +94,13 @@ pub async fn upload(
         | Some("application/sla")
         | Some("application/vnd.ms-pki.stl") => {
             let stream = req.into_body().into_data_stream();
-            (st.storage.receive(stream, limit).await.map_err(upload_error)?, None)
+            (
+                st.storage
+                    .receive(stream, limit)
+                    .await
+                    .map_err(upload_error)?,
+                None,
+            )
         }
         Some(other) => {
             return Err(ApiError::unsupported_media(format!(
@@ -155,10 +168,19 @@ async fn receive_multipart(
         let file_name = field
             .file_name()
             .map(|f| f.rsplit(['/', '\\']).next().unwrap_or(f))
-            .map(|f| f.strip_suffix(".stl").or(f.strip_suffix(".STL")).unwrap_or(f).to_string())
+            .map(|f| {
+                f.strip_suffix(".stl")
+                    .or(f.strip_suffix(".STL"))
+                    .unwrap_or(f)
+                    .to_string()
+            })
             .filter(|f| !f.is_empty());
         let stream = field.map_err(|e| e.body_text());
-        let tmp = st.storage.receive(stream, limit).await.map_err(upload_error)?;
+        let tmp = st
+            .storage
+            .receive(stream, limit)
+            .await
+            .map_err(upload_error)?;
         return Ok((tmp, file_name));
     }
 }
@@ -169,9 +191,10 @@ async fn validate_stl(
 ) -> ApiResult<aerosph_geometry::stats::ModelStats> {
     let path = tmp.path.clone();
     let gu = geometry_units(units);
-    let stats = tokio::task::spawn_blocking(move || aerosph_geometry::stats::analyze_path(&path, gu))
-        .await
-        .map_err(|e| ApiError::internal("validating an STL file", e))?;
+    let stats =
+        tokio::task::spawn_blocking(move || aerosph_geometry::stats::analyze_path(&path, gu))
+            .await
+            .map_err(|e| ApiError::internal("validating an STL file", e))?;
     let stats = stats.map_err(|e| {
         ApiError::new(StatusCode::BAD_REQUEST, codes::INVALID_STL, e.to_string())
             .details(serde_json::json!({"bytes": tmp.bytes}))
@@ -232,12 +255,15 @@ fn build_model(
 #[utoipa::path(get, path = "/v1/models", tag = "models",
     responses((status = 200, body = ModelList)))]
 pub async fn list(State(st): State<AppState>) -> ApiResult<Json<ModelList>> {
-    let rows: Vec<ModelRow> = sqlx::query_as(&format!(
+    let rows: Vec<ModelRow> = sqlx::query_as(AssertSqlSafe(format!(
         "SELECT {MODEL_COLUMNS} FROM models WHERE deleted_at IS NULL ORDER BY id DESC"
-    ))
+    )))
     .fetch_all(&st.db)
     .await?;
-    let models = rows.iter().map(ModelRow::to_api).collect::<Result<_, _>>()?;
+    let models = rows
+        .iter()
+        .map(ModelRow::to_api)
+        .collect::<Result<_, _>>()?;
     Ok(Json(ModelList { models }))
 }
 

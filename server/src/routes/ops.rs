@@ -17,7 +17,10 @@ use crate::error::{ApiError, ApiResult};
 #[utoipa::path(get, path = "/healthz", tag = "operations",
     responses((status = 200, description = "{\"status\":\"ok\"}"), (status = 503)))]
 pub async fn healthz(State(st): State<AppState>) -> Response {
-    match sqlx::query_scalar::<_, i64>("SELECT 1").fetch_one(&st.db).await {
+    match sqlx::query_scalar::<_, i64>("SELECT 1")
+        .fetch_one(&st.db)
+        .await
+    {
         Ok(_) => Json(serde_json::json!({"status": "ok"})).into_response(),
         Err(e) => ApiError::new(
             StatusCode::SERVICE_UNAVAILABLE,
@@ -82,7 +85,11 @@ pub async fn metrics(State(st): State<AppState>) -> ApiResult<Response> {
          aerosph_stored_bytes{{kind=\"models\"}} {model_bytes}\naerosph_stored_bytes{{kind=\"artifacts\"}} {artifact_bytes}"
     );
     st.metrics.render(&mut out);
-    Ok(([(CONTENT_TYPE, "text/plain; version=0.0.4; charset=utf-8")], out).into_response())
+    Ok((
+        [(CONTENT_TYPE, "text/plain; version=0.0.4; charset=utf-8")],
+        out,
+    )
+        .into_response())
 }
 
 /// This API as an OpenAPI 3.1 document.

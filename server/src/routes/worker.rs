@@ -58,12 +58,17 @@ pub async fn claim(
 ) -> ApiResult<Response> {
     check_worker_id(&req.worker_id)?;
     if req.backends.is_empty() {
-        return Err(ApiError::field("backends", "name at least one backend (cuda or cpu)"));
+        return Err(ApiError::field(
+            "backends",
+            "name at least one backend (cuda or cpu)",
+        ));
     }
     let wait = q.wait_s.unwrap_or(30.0);
     if !(0.0..=MAX_WAIT_S).contains(&wait) {
-        return Err(ApiError::bad_request(format!("wait_s must be 0 … {MAX_WAIT_S}"))
-            .details(serde_json::json!({"parameter": "wait_s"})));
+        return Err(
+            ApiError::bad_request(format!("wait_s must be 0 … {MAX_WAIT_S}"))
+                .details(serde_json::json!({"parameter": "wait_s"})),
+        );
     }
     seen(&st, &req).await?;
     let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(wait);
@@ -100,9 +105,9 @@ pub async fn claim(
 async fn seen(st: &AppState, req: &ClaimRequest) -> ApiResult<()> {
     let backends: Vec<&str> = req.backends.iter().map(|b| b.as_str()).collect();
     let device = match &req.device {
-        Some(d) => Some(
-            serde_json::to_string(d).map_err(|e| ApiError::internal("encoding a device", e))?,
-        ),
+        Some(d) => {
+            Some(serde_json::to_string(d).map_err(|e| ApiError::internal("encoding a device", e))?)
+        }
         None => None,
     };
     sqlx::query(
@@ -156,7 +161,10 @@ pub async fn complete(
     ApiJson(req): ApiJson<CompleteRequest>,
 ) -> ApiResult<Json<Job>> {
     let id = parse_id("job", &id)?;
-    let row = st.queue().complete(id, &req.lease_token, &req.summary).await?;
+    let row = st
+        .queue()
+        .complete(id, &req.lease_token, &req.summary)
+        .await?;
     tracing::info!(job = %id, "job succeeded");
     Ok(Json(row.to_api()?))
 }
