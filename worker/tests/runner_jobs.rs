@@ -122,7 +122,7 @@ async fn a_small_job_runs_the_real_solver_and_uploads_readable_results() {
                 let pts = decode_point_cloud(&cloud).unwrap();
                 assert!(!pts.is_empty());
                 // Model frame, wind from the west: the tunnel spans
-                // x ∈ [-2.5, 3.5], y ∈ [-2, 2], z ∈ [0, 2.5] around the cube.
+                // x ∈ [-3, 3.5], y ∈ [-2, 2], z ∈ [0, 2.5] around the cube.
                 for p in &pts {
                     let [x, y, z] = p.position;
                     assert!(

@@ -166,8 +166,14 @@ impl Mock {
         let deadline = tokio::time::Instant::now() + Duration::from_secs(120);
         loop {
             let notified = self.state.activity.notified();
-            if f(&self.rec()) {
-                return;
+            {
+                let rec = self.rec();
+                if f(&rec) {
+                    return;
+                }
+                if let Some(failed) = rec.failed.first() {
+                    panic!("waiting for {what}, the job failed: {}", failed.error);
+                }
             }
             if tokio::time::timeout_at(deadline, notified).await.is_err() {
                 panic!("timed out waiting for {what}");
@@ -391,7 +397,7 @@ pub fn small_scenario(duration_s: f64, snapshot_interval_s: f64) -> serde_json::
         "wind": {"speed_m_s": 5.0, "direction_deg": 270.0, "reference_height_m": 1.0,
                  "profile": {"kind": "uniform"}},
         "resolution": {"particle_spacing_m": 0.25},
-        "domain": {"upstream_m": 2.0, "downstream_m": 3.0, "lateral_m": 1.5, "height_m": 2.5},
+        "domain": {"upstream_m": 2.5, "downstream_m": 3.0, "lateral_m": 1.5, "height_m": 2.5},
         "duration_s": duration_s,
         "outputs": {"snapshot_interval_s": snapshot_interval_s,
                     "slice_heights_m": [0.5], "vertical_slices": [{"axis": "y", "offset_m": 0.0}],
