@@ -112,6 +112,17 @@ __device__ __forceinline__ float kernel_grad_factor(float r, float h) {
     return -5.0f * a * t * t * t / (h * h);
 }
 
+// (dW/dr)/r from 1/h: the force loop's form with one division per pair
+// (aerosph_sph::kernel::w_and_grad).
+__device__ __forceinline__ float kernel_grad_inv(float r, float inv_h) {
+    float q = r * inv_h;
+    if (q >= 2.0f) return 0.0f;
+    float a = (21.0f / (16.0f * PI_F)) * inv_h * inv_h * inv_h;
+    float t = 1.0f - 0.5f * q;
+    float t3 = t * t * t;
+    return -5.0f * a * t3 * inv_h * inv_h;
+}
+
 __device__ __forceinline__ int floor_div_coord(const Grid& g, int a, float x) {
     float t = floorf((x - g.origin[a]) / g.cell[a]);
     long long k = (long long)t;

@@ -49,7 +49,7 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
         float r2 = d0 * d0 + d1 * d1 + d2 * d2;
         if (r2 >= 4.0f * hij * hij || r2 == 0.0f) return;
         float r = sqrtf(r2);
-        float fw = kernel_grad_factor(r, hij);
+        float fw = kernel_grad_inv(r, 1.0f / hij);
         float gw0 = d0 * fw, gw1 = d1 * fw, gw2 = d2 * fw;
         float mj = p.mass[j];
         float rhoj = p.rho[j];
