@@ -76,6 +76,15 @@ pub struct RenderedImage {
 
 /// "Nice" tick values (1, 2, 5 × 10^k) covering [lo, hi], about `target` of them.
 pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
+    // A short axis still gets at least two labelled ticks.
+    let (ticks, step) = nice_ticks_once(lo, hi, target);
+    if ticks.len() >= 2 || !(hi > lo) {
+        return (ticks, step);
+    }
+    nice_ticks_once(lo, hi, 2 * target.max(1) + 1)
+}
+
+fn nice_ticks_once(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
     if !(hi > lo) || !lo.is_finite() || !hi.is_finite() {
         return (vec![lo], 1.0);
     }
@@ -195,7 +204,7 @@ pub fn render(
         v0 + rows as f64 * grid.cell_size,
     );
     let char_h = font::BODY_H * TEXT_SCALE;
-    let (uticks, ustep) = nice_ticks(u0, u1, (plot_w / 110).max(2));
+    let (uticks, ustep) = nice_ticks(u0, u1, (plot_w / 90).max(3));
     for u in uticks {
         let px = plot.x as f64 + (u - u0) / (u1 - u0) * plot_w as f64;
         let px = px.round() as i64;
@@ -214,7 +223,7 @@ pub fn render(
         TEXT_SCALE,
         BLACK,
     );
-    let (vticks, vstep) = nice_ticks(v0, v1, (plot_h / 70).max(2));
+    let (vticks, vstep) = nice_ticks(v0, v1, (plot_h / 60).max(3));
     for v in vticks {
         let py = plot.y as f64 + plot_h as f64 - (v - v0) / (v1 - v0) * plot_h as f64;
         let py = py.round() as i64;
@@ -294,5 +303,8 @@ mod tests {
         assert_eq!(t.len(), 3);
         assert_eq!(format_tick(0.5, 0.5), "0.5");
         assert_eq!(format_tick(40.0, 20.0), "40");
+        // A range that a coarse step would cover with one tick gets more.
+        let (t, _) = nice_ticks(-25.0, 45.0, 2);
+        assert!(t.len() >= 2, "{t:?}");
     }
 }

@@ -45,6 +45,15 @@ pub struct SliceSpec {
     pub plane: Plane,
 }
 
+/// Metres for labels: one decimal, two where the second one matters (1.75).
+fn metres_label(v: f64) -> String {
+    if ((v * 10.0).round() - v * 10.0).abs() < 1e-6 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
 /// Metres as a file-name-safe token: `2` → `002`, `1.75` → `001p75`, `-50` → `n050`.
 fn metres_token(v: f64) -> String {
     let sign = if v < 0.0 { "n" } else { "" };
@@ -140,7 +149,7 @@ pub fn slice(
                 hi[0] - lo[0],
                 hi[1] - lo[1],
                 ['x', 'y'],
-                format!("z = {height_above_ground_m:.1} m above ground"),
+                format!("z = {} m above ground", metres_label(height_above_ground_m)),
             )
         }
         Plane::Vertical { axis, offset_m } => match axis {
@@ -155,7 +164,7 @@ pub fn slice(
                     hi[0] - lo[0],
                     hi[2] - lo[2],
                     ['x', 'z'],
-                    format!("vertical plane y = {offset_m:.1} m"),
+                    format!("vertical plane y = {} m", metres_label(offset_m)),
                 )
             }
             Axis::X => {
@@ -169,7 +178,7 @@ pub fn slice(
                     hi[1] - lo[1],
                     hi[2] - lo[2],
                     ['y', 'z'],
-                    format!("vertical plane x = {offset_m:.1} m"),
+                    format!("vertical plane x = {} m", metres_label(offset_m)),
                 )
             }
         },
