@@ -6,7 +6,9 @@
 //! Size: edge H = 5 m; domain 3H upstream, 5H downstream, 2H each side,
 //! 2.5H high (smaller than COST 732 to keep the default run short; the
 //! blockage is 8 %; whole multiples of H keep the lattice aligned with
-//! the cube's faces at any spacings per edge). Resolution: spacings per edge (default 5, dx = 1 m).
+//! the cube's faces at any spacings per edge). Resolution: spacings per
+//! edge (default 4, dx = 1.25 m; 5 takes ~280 CPU-s, over the 2-minute
+//! budget on two cores).
 //! Default t_end = 10 H/U = 5 s; u is averaged over snapshots of the
 //! second half of the run.
 //!
@@ -15,7 +17,11 @@
 //! rear face; X_R is where it first changes from backflow to forward flow
 //! (linear interpolation between bins one spacing long), measured from
 //! the rear face. Martinuzzi & Tropea (1993): X_R/H ≈ 1.61 at Re ≈ 4e4.
-//! At 5 spacings per edge the effective Reynolds number is set by the
+//! Where no backflow forms (so far at 3–5 spacings per edge: the floor
+//! velocity behind the cube falls to ~0.02 U but stays positive), X_R is
+//! null and `half_recovery_length_over_h` (where the floor u is back to
+//! U/2) tracks the wake length instead.
+//! At 4–5 spacings per edge the effective Reynolds number is set by the
 //! artificial and SPS viscosity, not by air's ν, so this is a plausibility
 //! check of the separated flow, not a validation.
 
@@ -103,6 +109,22 @@ impl WakeAverager {
             .collect()
     }
 
+    /// First distance behind the deepest deficit where the mean u is back
+    /// to `fraction` of `speed`, linearly interpolated.
+    pub fn recovery(&self, fraction: f64, speed: f64) -> Option<f64> {
+        let p = self.profile();
+        let k_min = (0..p.len()).min_by(|&a, &b| p[a].1.total_cmp(&p[b].1))?;
+        let target = fraction * speed;
+        for k in k_min..p.len().saturating_sub(1) {
+            let (x0, u0) = p[k];
+            let (x1, u1) = p[k + 1];
+            if u0 < target && u1 >= target {
+                return Some(x0 + (x1 - x0) * (target - u0) / (u1 - u0));
+            }
+        }
+        None
+    }
+
     /// First backflow → forward-flow crossing, linearly interpolated.
     pub fn reattachment(&self) -> Option<f64> {
         let p = self.profile();
@@ -150,7 +172,7 @@ impl Observer for WakeAverager {
 }
 
 pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    let per_edge = opts.resolution_or(5, 3, 40)?;
+    let per_edge = opts.resolution_or(4, 3, 40)?;
     let h = EDGE_M;
     let t_end = opts.t_end_or(10.0 * h / SPEED_M_S)?;
     let layout = cube_layout(per_edge)?;
@@ -197,6 +219,11 @@ pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, 
     );
     metrics.insert("reference_xr_over_h".into(), json!(REFERENCE_XR_OVER_H));
     metrics.insert("min_mean_u_behind_m_s".into(), json!(min_u));
+    let half = obs.recovery(0.5, SPEED_M_S);
+    metrics.insert(
+        "half_recovery_length_over_h".into(),
+        json!(half.map(|x| x / h)),
+    );
     metrics.insert("snapshots_averaged".into(), json!(obs.snapshots));
     metrics.insert("max_mach".into(), json!(obs.max_mach));
     metrics.insert("inflow_starved_rows".into(), json!(summary.inflow_starved));
@@ -217,7 +244,7 @@ mod tests {
 
     #[test]
     fn cube_in_the_job_tunnel_has_a_wake() {
-        // 3 spacings per edge (default 5), the full 10 H/U: too coarse for
+        // 3 spacings per edge (default 4), the full 10 H/U: too coarse for
         // a backflow bubble (the SPH viscosities dominate), so the checks are
         // the ones that hold at any resolution: the low-Mach flow stays
         // low-Mach, BC never starves, and the cube leaves a velocity
