@@ -32,4 +32,4 @@ echo "bench exit $?" >> "$OUT/bench.log"
 echo "=== verify (tail) ==="
 grep -v "^\s*$" "$OUT/verify.log" 2>/dev/null | grep -v " INFO " | tail -n 60
 echo "=== bench ==="
-grep -v " INFO " "$OUT/bench.log" | tail -n 30
+grep -v " INFO " "$OUT/bench.log" | tail -n 40

@@ -390,6 +390,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for (backend, target, steps, warmup) in jobs {
         match time_one(&backend, &args.case, target, steps, warmup) {
             Ok(m) => {
+                println!(
+                    "result {backend} {} particles: {:.3e} particle-steps/s, {:.3} ms/step, {:.1} B/particle",
+                    m.particles, m.rate, m.ms_per_step, m.bytes_per_particle
+                );
                 results.push(to_json(&backend, &m, bw));
                 rows.push((backend, m));
             }
