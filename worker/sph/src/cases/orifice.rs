@@ -1,6 +1,7 @@
 //! Outflow of real air from a vessel through a round hole into vacuum (the
 //! seed paper's "gas flow from the vessel into the vacuum through a small
-//! hole"). Vessel: a cube of `resolution` spacings (default 20, 0.2 m side)
+//! hole"). Vessel: a cube of `resolution` spacings (default 14, 0.2 m side;
+//! 20 takes over 4 CPU-minutes as the jet's growing h widens the cells)
 //! at 101 325 Pa, 293.15 K, walls of fixed particles three layers thick;
 //! the hole (diameter 0.4 of the side) goes through the +x wall. Gravity
 //! off. Gas leaving the box beyond the exit becomes dead.
@@ -150,7 +151,7 @@ pub fn choked_mass_flow(a: f64, p0: f64, t0: f64) -> f64 {
 }
 
 pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    let res = opts.resolution_or(20, 8, 200)?;
+    let res = opts.resolution_or(14, 8, 200)?;
     let t_end = opts.t_end_or(3.0e-3)?;
     let (mut sim, geo) = build(res)?;
     sim.snapshot_interval = Some(t_end / 40.0);
