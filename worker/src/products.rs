@@ -269,6 +269,13 @@ impl Products {
         particles: &Particles,
     ) -> Result<SnapshotOutput, ProductsError> {
         particles.validate()?;
+        if self.cfg.bounds.is_none() {
+            // Freeze the extent at the first snapshot: particles come and go
+            // (inflow, outflow), and the averages need one grid shape.
+            self.cfg.bounds = particles
+                .live_bounds()
+                .map(|(lo, hi)| self.cfg.frame.bounds_to_model(lo, hi));
+        }
         let cells = CellIndex::build(particles);
         let params = self.params();
         let mut grids = Vec::with_capacity(self.specs.len());
