@@ -95,7 +95,9 @@ impl Storage {
     {
         let mut body = std::pin::pin!(body);
         let path = self.tmp_dir().join(format!("{}.part", Uuid::now_v7()));
-        let file = tokio::fs::File::create(&path).await.map_err(io_err(&path))?;
+        let file = tokio::fs::File::create(&path)
+            .await
+            .map_err(io_err(&path))?;
         let mut out = tokio::io::BufWriter::with_capacity(1 << 20, file);
         let mut hasher = Sha256::new();
         let mut bytes = 0u64;
