@@ -24,7 +24,8 @@ check "units=cm scales the bbox to metres" jpy 'abs(b["bbox"]["max"][2] - b["bbo
 api POST "/v1/models?name=from-form" -F "file=@$fx/cube.stl"
 check "multipart upload → 201" eq "$last_status" 201
 mp_id=$(jf .id)
-api GET "/v1/models/$mp_id/stl" -o "$E2E_DIR/download.stl"
+api GET "/v1/models/$mp_id/stl"
+cp "$last_body" "$E2E_DIR/download.stl"
 check "model download is byte-identical" cmp -s "$E2E_DIR/download.stl" "$fx/cube.stl"
 
 api GET /v1/models

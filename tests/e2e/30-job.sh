@@ -60,13 +60,16 @@ check "artifact list has result.mcap" jpy 'any(a["name"] == "result.mcap" for a 
 check "artifact list has snapshot segments" jpy 'any(a["name"].startswith("snapshots/") for a in b)'
 sha=$(python3 -c "import json; print([a['sha256'] for a in json.load(open('$E2E_DIR/artifacts.json')) if a['name']=='result.mcap'][0])")
 size=$(python3 -c "import json; print([a['bytes'] for a in json.load(open('$E2E_DIR/artifacts.json')) if a['name']=='result.mcap'][0])")
-api GET "/v1/jobs/$job/artifacts/result.mcap" -o "$E2E_DIR/result.mcap"
+api GET "/v1/jobs/$job/artifacts/result.mcap"
+cp "$last_body" "$E2E_DIR/result.mcap"
 check "result.mcap downloads whole (200)" eq "$last_status" 200
 check "downloaded result.mcap matches its SHA-256" eq "$(sha256sum "$E2E_DIR/result.mcap" | cut -d' ' -f1)" "$sha"
-api GET "/v1/jobs/$job/artifacts/result.mcap" -H 'Range: bytes=0-99' -o "$E2E_DIR/head.bin"
+api GET "/v1/jobs/$job/artifacts/result.mcap" -H 'Range: bytes=0-99'
+cp "$last_body" "$E2E_DIR/head.bin"
 check "Range bytes=0-99 → 206" eq "$last_status" 206
 check "Range returns exactly the first 100 bytes" cmp -s "$E2E_DIR/head.bin" <(head -c 100 "$E2E_DIR/result.mcap")
-api GET "/v1/jobs/$job/artifacts/result.mcap" -H 'Range: bytes=-16' -o "$E2E_DIR/tail.bin"
+api GET "/v1/jobs/$job/artifacts/result.mcap" -H 'Range: bytes=-16'
+cp "$last_body" "$E2E_DIR/tail.bin"
 check "suffix Range returns the last 16 bytes" cmp -s "$E2E_DIR/tail.bin" <(tail -c 16 "$E2E_DIR/result.mcap")
 api GET "/v1/jobs/$job/artifacts/result.mcap" -H "Range: bytes=$size-"
 check "Range past the end → 416" eq "$last_status" 416

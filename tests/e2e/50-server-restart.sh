@@ -34,7 +34,8 @@ after = {a['name']: a['sha256'] for a in json.load(open('$E2E_DIR/after-restart.
 assert before and all(after.get(n) == s for n, s in before.items()), (before, after)"
 name=$(python3 -c "import json; print([a['name'] for a in json.load(open('$E2E_DIR/before-restart.json')) if a['name'].startswith('snapshots/')][0])")
 want=$(python3 -c "import json; print([a['sha256'] for a in json.load(open('$E2E_DIR/before-restart.json')) if a['name']=='$name'][0])")
-api GET "/v1/jobs/$job/artifacts/$name" -o "$E2E_DIR/seg.mcap"
+api GET "/v1/jobs/$job/artifacts/$name"
+cp "$last_body" "$E2E_DIR/seg.mcap"
 check "a pre-restart segment downloads intact" eq "$(sha256sum "$E2E_DIR/seg.mcap" | cut -d' ' -f1)" "$want"
 api GET "/v1/jobs/$good_job/artifacts"
 check "the earlier job's artifacts survived too" cmp -s "$last_body" "$E2E_DIR/good-before.json"
