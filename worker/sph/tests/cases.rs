@@ -14,11 +14,12 @@ fn metric(out: &cases::CaseOutput, name: &str) -> f64 {
 
 #[test]
 fn sod_shock_tube_matches_exact_riemann_solution() {
-    // 60 particles per unit length instead of 200: SPH L1 errors fall
-    // roughly as resolution^-0.8 (bench/results/cpu-sod-convergence.md), so
-    // the bars (0.01, 0.03, 0.01) scale to about 2.6× at 60.
+    // 100 particles per unit length instead of the default 200: the L1
+    // errors fall as resolution^-0.9 between 100 and 200
+    // (bench/results/cpu-sod-convergence.md), so the bars (0.01,
+    // 0.03, 0.01) at 200 become twice as wide at 100.
     let opts = CaseOptions {
-        resolution: Some(60),
+        resolution: Some(100),
         t_end: Some(0.2),
     };
     let out = cases::run("sod", &opts, &mut CpuBackend::new()).unwrap();
@@ -27,9 +28,9 @@ fn sod_shock_tube_matches_exact_riemann_solution() {
         metric(&out, "l1_vx"),
         metric(&out, "l1_p"),
     );
-    assert!(r <= 0.026, "L1 rho {r}");
+    assert!(r <= 0.02, "L1 rho {r}");
     assert!(v <= 0.06, "L1 vx {v}");
-    assert!(p <= 0.026, "L1 p {p}");
+    assert!(p <= 0.02, "L1 p {p}");
     // Total energy is conserved by the compatible energy equation (only
     // the frozen end buffers break it, and no wave reaches them).
     assert!(metric(&out, "energy_drift_rel").abs() < 1e-3);

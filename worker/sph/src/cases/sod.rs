@@ -6,9 +6,12 @@
 //! is then the same everywhere, so the cell grid is tight for all
 //! particles (an equal-mass layout with twice the spacing on the right
 //! makes the cells twice as wide for the left and costs 8× the candidate
-//! pairs). h = 1.6 spacings: with 1.3 the x-stretched lattice of the
-//! rarefaction has too few layers in the kernel and summation density
-//! overestimates the star state by 20 %. The cross-section (y, z) is
+//! pairs). h = 2 spacings: the flow is one-dimensional, so a lattice layer
+//! spacing along x grows as 1/ρ while h grows only as ρ^(−1/3); with
+//! h = 1.3 the rarefied gas has barely one layer on each side inside the
+//! kernel and the star state comes out 20 % too dense, with 1.6 still 5 %
+//! (and the error stops converging); 2.0 converges (see
+//! bench/results/cpu-sod-convergence.md). The cross-section (y, z) is
 //! periodic, wide enough for two supports of the most rarefied gas. Beyond
 //! x = ±0.5 a frozen buffer (outflow particles at rest, frozen state) gives
 //! the ends a full kernel; at t = 0.2 no wave has reached them, so the
@@ -32,7 +35,7 @@ use crate::sim::Simulation;
 use crate::state::{GAS, ParticleInit, ParticleType, State};
 
 pub const GAMMA: f64 = 1.4;
-const H_FACTOR: f32 = 1.6;
+const H_FACTOR: f32 = 2.0;
 /// Shocks need the full pressure in the momentum equation.
 const BACKGROUND: f32 = 0.0;
 

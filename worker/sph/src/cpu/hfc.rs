@@ -44,6 +44,16 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
             dv / (dv + st.vorticity[i] + eps)
         })
         .collect();
+    // p'/ρ² and m/ρ of every particle, so the pair loop needs no divisions
+    // by the neighbour's density.
+    let pterm: Vec<f32> = (0..n)
+        .into_par_iter()
+        .map(|j| st.p_pert[j] / (st.rho[j] * st.rho[j]))
+        .collect();
+    let vol: Vec<f32> = (0..n)
+        .into_par_iter()
+        .map(|j| st.mass[j] / st.rho[j])
+        .collect();
     let mu: Vec<f32> = (0..n)
         .into_par_iter()
         .map(|i| st.rho[i] * (nu_lam + cs_delta2 * st.shear_rate[i]))
@@ -59,7 +69,8 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
             let vi = st.vel[i];
             let hi = st.h[i];
             let rhoi = st.rho[i];
-            let ppi = st.p_pert[i] / (rhoi * rhoi);
+            let ppi = pterm[i];
+            let inv_rhoi = 1.0 / rhoi;
             let pfi = st.p[i] / (rhoi * rhoi);
             let ci = st.sound[i];
             let ui = st.u[i];
@@ -93,7 +104,8 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
                 let vdotg = vij[0] * gw[0] + vij[1] * gw[1] + vij[2] * gw[2];
 
                 // Pressure gradient on p − p₀(z).
-                let mut coef = ppi + st.p_pert[j] / (rhoj * rhoj);
+                let mut coef = ppi + pterm[j];
+                let inv_r2e = 1.0 / (r2 + 0.01 * hij * hij);
                 // Compression work with the full pressure (du = p/ρ² dρ).
                 du += mj * pfi * vdotg;
                 drho += mj * vdotg;
@@ -106,7 +118,7 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
                         0.5 * (alphai + st.alpha[j])
                     };
                     let fb = if is_wall { fi } else { 0.5 * (fi + balsara[j]) };
-                    let mu = hij * vdotr / (r2 + 0.01 * hij * hij);
+                    let mu = hij * vdotr * inv_r2e;
                     let cij = 0.5 * (ci + st.sound[j]);
                     let rhoij = 0.5 * (rhoi + rhoj);
                     let pi_ij = fb * (-alpha * cij * mu + av.beta_ratio * alpha * mu * mu) / rhoij;
@@ -127,9 +139,13 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
                     }
                     if delta > 0.0 {
                         let cij = 0.5 * (ci + st.sound[j]);
-                        drho +=
-                            -2.0 * delta * hij * cij * (st.rho_pert[j] - st.rho_pert[i]) * fw * mj
-                                / rhoj;
+                        drho += -2.0
+                            * delta
+                            * hij
+                            * cij
+                            * (st.rho_pert[j] - st.rho_pert[i])
+                            * fw
+                            * vol[j];
                     }
                 }
 
@@ -143,12 +159,8 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
                 };
                 let vvij = [vi[0] - vv[0], vi[1] - vv[1], vi[2] - vv[2]];
                 if viscous && !slip_wall {
-                    let muj = if is_wall {
-                        mui
-                    } else {
-                        rhoj * (nu_lam + cs_delta2 * st.shear_rate[j])
-                    };
-                    let k = mj * (mui + muj) / (rhoi * rhoj) * fw * r2 / (r2 + 0.01 * hij * hij);
+                    let muj = if is_wall { mui } else { mu[j] };
+                    let k = vol[j] * (mui + muj) * inv_rhoi * fw * r2 * inv_r2e;
                     let mut heat = 0.0;
                     for a in 0..3 {
                         acc[a] += k * vvij[a];
@@ -159,10 +171,10 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
 
                 // ∇v = −Σ V_j v_ij ⊗ ∇W (walls: the mirrored/slip velocity).
                 let vg = if slip_wall { vij } else { vvij };
-                let vol = mj / rhoj;
+                let volj = vol[j];
                 for a in 0..3 {
                     for b in 0..3 {
-                        grad[a][b] -= vol * vg[a] * gw[b];
+                        grad[a][b] -= volj * vg[a] * gw[b];
                     }
                 }
             });
