@@ -106,7 +106,10 @@ struct Compared {
 }
 
 /// Field-by-field comparison of `b` against the reference `a`, matched by id.
-fn compare(a: &State, b: &State, gravity: f32) -> anyhow::Result<Compared> {
+/// `rates`: whether HFC's rates and the wall velocities are defined (not
+/// between SP and DC, where the CUDA backend keeps the sort's scratch in
+/// their storage and DC rewrites the wall velocities).
+fn compare(a: &State, b: &State, gravity: f32, rates: bool) -> anyhow::Result<Compared> {
     let idx_b: HashMap<u32, usize> = b.id.iter().enumerate().map(|(k, &id)| (id, k)).collect();
     if idx_b.len() != b.len() || a.len() != b.len() {
         bail!(
@@ -173,8 +176,8 @@ fn compare(a: &State, b: &State, gravity: f32) -> anyhow::Result<Compared> {
     };
     let all = |_: usize| true;
     let moving = |i: usize| a.kind[i] != FIXED;
-    let gas = |i: usize| a.kind[i] == GAS;
-    let wall = |i: usize| a.kind[i] == FIXED;
+    let gas = |i: usize| a.kind[i] == GAS && rates;
+    let wall = |i: usize| a.kind[i] == FIXED && rates;
     for c in 0..3 {
         let name = ["pos.x", "pos.y", "pos.z"][c];
         // The scale of a position error is h, not the coordinate.
@@ -391,7 +394,7 @@ fn stage_compare(
             if step == 0 {
                 let s = snap(backends)?;
                 for k in 1..s.len() {
-                    let c = compare(&s[0], &s[k], gravity)?;
+                    let c = compare(&s[0], &s[k], gravity, stage != "sp")?;
                     let label = format!("step 1 after {stage} [{}]", backends[k].name());
                     records.push(report_compare(&label, &c, TOL_ONE_STEP, failures));
                 }
@@ -434,7 +437,7 @@ fn stage_compare(
         if step == 0 {
             let s = snap(backends)?;
             for k in 1..s.len() {
-                let c = compare(&s[0], &s[k], gravity)?;
+                let c = compare(&s[0], &s[k], gravity, true)?;
                 let label = format!("step 1 after us [{}]", backends[k].name());
                 records.push(report_compare(&label, &c, TOL_ONE_STEP, failures));
             }
@@ -447,7 +450,7 @@ fn stage_compare(
     if steps > 1 {
         let s = snap(backends)?;
         for k in 1..s.len() {
-            let c = compare(&s[0], &s[k], gravity)?;
+            let c = compare(&s[0], &s[k], gravity, true)?;
             let label = format!("after {steps} steps [{}]", backends[k].name());
             records.push(report_compare(&label, &c, TOL_K_STEPS, failures));
         }
