@@ -187,7 +187,9 @@ fn resolution(r: Option<ResolutionIn>) -> anyhow::Result<Resolution> {
     });
     Ok(match (r.particle_spacing_m, r.target_particles) {
         (Some(_), Some(_)) => {
-            bail!("scenario resolution: give either particle_spacing_m or target_particles, not both")
+            bail!(
+                "scenario resolution: give either particle_spacing_m or target_particles, not both"
+            )
         }
         (Some(dx), None) => Resolution::SpacingM(dx),
         (None, Some(n)) => Resolution::TargetParticles(n),
@@ -273,7 +275,15 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let cube = dir.path().join("cube.stl");
         let csv = dir.path().join("fixed.csv");
-        run_args(&["sample", "cube", "--edge", "4", "--out", cube.to_str().unwrap()]).unwrap();
+        run_args(&[
+            "sample",
+            "cube",
+            "--edge",
+            "4",
+            "--out",
+            cube.to_str().unwrap(),
+        ])
+        .unwrap();
         run_args(&[
             "fill",
             cube.to_str().unwrap(),
@@ -330,12 +340,12 @@ mod tests {
             r#"{"wind":{"direction_deg":0},"resolution":{"particle_spacing_m":1,"target_particles":5}}"#,
         )
         .unwrap();
-        let err = run_args(&["domain", &model, "--scenario", scenario.to_str().unwrap()])
-            .unwrap_err();
+        let err =
+            run_args(&["domain", &model, "--scenario", scenario.to_str().unwrap()]).unwrap_err();
         assert!(format!("{err:#}").contains("not both"));
         std::fs::write(&scenario, r#"{"wind":{}}"#).unwrap();
-        let err = run_args(&["domain", &model, "--scenario", scenario.to_str().unwrap()])
-            .unwrap_err();
+        let err =
+            run_args(&["domain", &model, "--scenario", scenario.to_str().unwrap()]).unwrap_err();
         assert!(format!("{err:#}").contains("direction_deg"), "{err:#}");
     }
 
@@ -349,7 +359,14 @@ mod tests {
         let csv = dir.path().join("x.csv");
         for args in [
             vec!["info", bad.to_str().unwrap()],
-            vec!["fill", bad.to_str().unwrap(), "--spacing", "1", "--out", csv.to_str().unwrap()],
+            vec![
+                "fill",
+                bad.to_str().unwrap(),
+                "--spacing",
+                "1",
+                "--out",
+                csv.to_str().unwrap(),
+            ],
             vec!["info", "/nonexistent/model.stl"],
         ] {
             let err = run_args(&args).unwrap_err();
