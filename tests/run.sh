@@ -33,8 +33,8 @@ export LD_LIBRARY_PATH="$nvrtc_lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 ls "$nvrtc_lib"/libnvrtc.so* >/dev/null
 
 status=0
-step "cargo test --workspace --release"
-cargo test --workspace --release || status=1
+step "cargo test --workspace --release --no-fail-fast"
+cargo test --workspace --release --no-fail-fast || status=1
 
 step "release binaries for the end-to-end suites"
 cargo build --release -p aerosph-server -p aerosph-worker

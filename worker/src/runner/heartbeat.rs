@@ -66,10 +66,13 @@ async fn beat(mut s: HeartbeatSetup, done: CancellationToken) {
     let mut last_ok = Instant::now();
     let mut pending_log = Vec::new();
     loop {
-        tokio::select! {
-            _ = done.cancelled() => return,
-            _ = tokio::time::sleep(s.interval) => {}
-        }
+        // When the job's work is done, one last beat carries the final
+        // progress (and log lines), so a succeeded job never shows the
+        // progress of a heartbeat that happened to be sent seconds earlier.
+        let finishing = tokio::select! {
+            _ = done.cancelled() => true,
+            _ = tokio::time::sleep(s.interval) => false,
+        };
         if s.stop.reason().is_some() {
             // The job is stopping; the runner reports the outcome itself.
             return;
@@ -91,6 +94,9 @@ async fn beat(mut s: HeartbeatSetup, done: CancellationToken) {
             Ok(reply) => {
                 last_ok = Instant::now();
                 pending_log.clear();
+                if finishing {
+                    return;
+                }
                 if reply.cancel_requested {
                     debug!(job = %s.job_id, "cancel requested");
                     s.stop.stop(StopReason::Cancelled);
@@ -104,6 +110,9 @@ async fn beat(mut s: HeartbeatSetup, done: CancellationToken) {
             }
             Err(e) => {
                 warn!(job = %s.job_id, error = %e, "heartbeat failed");
+                if finishing {
+                    return;
+                }
                 if last_ok.elapsed() >= s.lease_duration {
                     warn!(job = %s.job_id, "no heartbeat accepted for a whole lease; stopping the job");
                     s.stop.stop(StopReason::LeaseLost);
