@@ -174,7 +174,13 @@ impl Backend for CudaBackend {
         // Free the previous run's memory before allocating the new one.
         self.run = None;
         let gpu = &self.gpu;
-        let st = DeviceState::upload(gpu, state)?;
+        let mut st = DeviceState::upload(gpu, state)?;
+        // Adaptive h gives every particle its own h from its first US on;
+        // us_open can only write it when it is stored (a state that starts
+        // uniform, like Sod's equal-spacing tube, would keep h fixed).
+        if config.physics.adapt_h {
+            st.materialise_h(gpu)?;
+        }
         let phys = PhysArg::from_config(config, st.h_const);
         let mut cpu_grid = CellGrid::default();
         cpu_grid.configure(&config.domain, SUPPORT * live_h_max(state))?;
