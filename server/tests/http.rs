@@ -258,7 +258,10 @@ async fn submissions_are_validated() {
     let e: Value = r.json().await.unwrap();
     assert_eq!(e["error"]["code"], "malformed_body");
 
-    let r = c
+    // Its own client: the server answers 413 before reading the body and
+    // drops the connection, which a pooled connection could race into the
+    // next request (seen once as IncompleteMessage on the submit below).
+    let r = Client::new()
         .post(format!("{url}/v1/jobs"))
         .header("content-type", "application/json")
         .body(vec![b'['; 2 * 1024 * 1024])
