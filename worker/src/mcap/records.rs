@@ -4,21 +4,9 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-/// Particle counts by type (the paper's GP, FP, IP, OP, DP).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct TypeCounts {
-    pub gas: u64,
-    pub fixed: u64,
-    pub inflow: u64,
-    pub outflow: u64,
-    pub dead: u64,
-}
-
-impl TypeCounts {
-    pub fn total(&self) -> u64 {
-        self.gas + self.fixed + self.inflow + self.outflow + self.dead
-    }
-}
+/// Particle counts by type (the paper's GP, FP, IP, OP, DP): the solver's
+/// own diagnostics type, serialised as it is.
+pub use aerosph_sph::state::TypeCounts;
 
 /// One `/progress` message: the solver's global diagnostics at one step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -20,7 +20,7 @@ use foxglove::messages::PointCloud;
 use super::cloud::point_cloud;
 use super::job::{Artifact, JobError, segment_name};
 use super::stop::StopFlag;
-use crate::mcap::{McapWriteError, ProgressRecord, RunMetadata, RunWriter, TypeCounts};
+use crate::mcap::{McapWriteError, ProgressRecord, RunMetadata, RunWriter};
 use crate::products::{Products, SnapshotOutput, particles_from_snapshot};
 
 /// Progress goes to the heartbeat task at most this often (wall seconds).
@@ -186,13 +186,7 @@ impl Bridge {
             step: d.step + 1,
             sim_time_s: d.time + d.dt,
             dt_s: d.dt,
-            particles: TypeCounts {
-                gas: c.gas,
-                fixed: c.fixed,
-                inflow: c.inflow,
-                outflow: c.outflow,
-                dead: c.dead,
-            },
+            particles: c,
             mass_kg: d.diag.mass,
             kinetic_energy_j: d.diag.kinetic_energy,
             max_speed_m_s: d.diag.max_speed,
