@@ -64,6 +64,8 @@ struct Run {
     hmax_bits: CudaSlice<u32>,
     closing: bool,
     cpu_grid: CellGrid,
+    /// The state taken by `begin_download`, until `finish_download`.
+    staged: Option<State>,
 }
 
 pub struct CudaBackend {
@@ -206,6 +208,7 @@ impl Backend for CudaBackend {
             hmax_bits,
             closing: false,
             cpu_grid,
+            staged: None,
         });
         Ok(())
     }
@@ -220,6 +223,29 @@ impl Backend for CudaBackend {
             None => run.config.physics.background_pressure_pa as f64,
         };
         run.st.download(&self.gpu, state, reference)?;
+        Ok(())
+    }
+
+    // Synchronous for now (the copy completes inside begin); the contract
+    // is the asynchronous one, so the driver can rely on it already.
+    fn begin_download(&mut self) -> Result<(), SolverError> {
+        let mut st = State::default();
+        self.download(&mut st)?;
+        let run = self
+            .run
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("begin_download before upload".into()))?;
+        run.staged = Some(st);
+        Ok(())
+    }
+
+    fn finish_download(&mut self, state: &mut State) -> Result<(), SolverError> {
+        let staged = self
+            .run
+            .as_mut()
+            .and_then(|r| r.staged.take())
+            .ok_or_else(|| CudaError::Invalid("finish_download with no download begun".into()))?;
+        *state = staged;
         Ok(())
     }
 

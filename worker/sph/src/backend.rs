@@ -5,7 +5,9 @@
 //! backend can keep the state on the device for the whole run: the driver
 //! (`sim::Simulation`) calls `upload` once, then only the stage methods,
 //! and `download` when it needs the particles on the host (snapshots, the
-//! end, or a stage-by-stage comparison between backends). Every stage's
+//! end, or a stage-by-stage comparison between backends), or the pair
+//! `begin_download` / `finish_download` when the copy should overlap the
+//! following stages (snapshots). Every stage's
 //! effect is defined on the `State` fields, so two backends given the same
 //! uploaded state and config must agree (within f32 noise) after each stage.
 //!
@@ -78,8 +80,22 @@ pub trait Backend {
     /// the next `us` starts a new kick-drift-kick sequence.
     fn upload(&mut self, state: &State, config: &SimConfig) -> Result<(), SolverError>;
 
-    /// Copies the whole state out.
+    /// Copies the whole state out. Does not touch a pending
+    /// `begin_download`.
     fn download(&mut self, state: &mut State) -> Result<(), SolverError>;
+
+    /// Starts copying the whole state out *as it is now*, without waiting
+    /// for the copy: later stages may be called before it is finished and
+    /// do not change what the matching `finish_download` delivers. A begin
+    /// while another download is pending replaces that one (its contents
+    /// are discarded). `upload` discards a pending download.
+    fn begin_download(&mut self) -> Result<(), SolverError>;
+
+    /// Completes the pending download: `state` becomes the state as of the
+    /// matching `begin_download` (exactly what `download` would have given
+    /// at that point), whatever stages ran in between. Blocks until the
+    /// copy is done. Errors if no download is pending; afterwards none is.
+    fn finish_download(&mut self, state: &mut State) -> Result<(), SolverError>;
 
     fn bc(&mut self, inserts: &[InflowInsert]) -> Result<usize, SolverError>;
     fn sp(&mut self) -> Result<(), SolverError>;

@@ -22,6 +22,12 @@ pub struct CpuBackend {
     grid: CellGrid,
     /// The dt of the previous US (None right after upload: no closing kick).
     dt_prev: Option<f64>,
+    /// The state as of the last `begin_download` while `pending`. A copy,
+    /// not a view: the stages in between mutate and reorder `state` in
+    /// place. `finish_download` swaps it with the caller's state, so its
+    /// buffers are reused by the next begin (no allocation per snapshot).
+    staged: State,
+    pending: bool,
 }
 
 impl CpuBackend {
@@ -53,11 +59,30 @@ impl Backend for CpuBackend {
         self.state = state.clone();
         self.config = Some(config.clone());
         self.dt_prev = None;
+        self.pending = false;
         Ok(())
     }
 
     fn download(&mut self, state: &mut State) -> Result<(), SolverError> {
         state.clone_from(&self.state);
+        Ok(())
+    }
+
+    fn begin_download(&mut self) -> Result<(), SolverError> {
+        self.staged.clone_from(&self.state);
+        self.pending = true;
+        Ok(())
+    }
+
+    fn finish_download(&mut self, state: &mut State) -> Result<(), SolverError> {
+        if !self.pending {
+            return Err(SolverError::Backend {
+                backend: "cpu".into(),
+                message: "finish_download with no download begun".into(),
+            });
+        }
+        std::mem::swap(state, &mut self.staged);
+        self.pending = false;
         Ok(())
     }
 
