@@ -7,6 +7,7 @@
 //! dt itself is computed, used and kept on the device.
 
 use crate::device::Gpu;
+use crate::download::{DownloadStats, Downloader, Writes};
 use crate::error::CudaError;
 use crate::launch::{BLOCK, cover};
 use crate::params::{
@@ -42,6 +43,9 @@ pub struct StageMs {
     pub hfc: f64,
     pub us: f64,
     pub steps: u64,
+    /// Steps left out of the totals because the main stream waited for a
+    /// snapshot copy in them (their stage times would include the copy).
+    pub snapshot_steps: u64,
 }
 
 struct Profiler {
@@ -64,14 +68,24 @@ struct Run {
     hmax_bits: CudaSlice<u32>,
     closing: bool,
     cpu_grid: CellGrid,
-    /// The state taken by `begin_download`, until `finish_download`.
-    staged: Option<State>,
 }
 
 pub struct CudaBackend {
     gpu: Gpu,
     run: Option<Run>,
     profiler: Option<Profiler>,
+    /// Snapshot copies (`begin_download`); made at the first one.
+    download: Option<Downloader>,
+}
+
+impl Drop for CudaBackend {
+    fn drop(&mut self) {
+        // The run's arrays are freed on the main stream, which does not
+        // wait for the copy stream by itself.
+        if let Some(d) = &self.download {
+            let _ = d.quiesce();
+        }
+    }
 }
 
 impl std::fmt::Debug for CudaBackend {
@@ -90,6 +104,7 @@ impl CudaBackend {
             gpu: Gpu::open(cache_dir)?,
             run: None,
             profiler: None,
+            download: None,
         })
     }
 
@@ -129,6 +144,29 @@ impl CudaBackend {
         Ok(())
     }
 
+    /// Snapshot downloads finished so far (`begin_download` /
+    /// `finish_download`): count, bytes, device copy time, host wait and
+    /// translation time.
+    pub fn download_stats(&self) -> DownloadStats {
+        self.download
+            .as_ref()
+            .map_or_else(DownloadStats::default, |d| d.stats())
+    }
+
+    /// Page-locked host bytes held for snapshot staging (no device memory).
+    pub fn pinned_bytes(&self) -> usize {
+        self.download.as_ref().map_or(0, |d| d.pinned_bytes())
+    }
+
+    /// Orders the main stream after a pending snapshot copy before a write
+    /// of `w` (see download.rs).
+    fn fence(&self, w: Writes) -> Result<(), CudaError> {
+        if let Some(d) = &self.download {
+            d.fence(&self.gpu, w)?;
+        }
+        Ok(())
+    }
+
     /// Stage times so far; resets the totals.
     pub fn take_stage_ms(&mut self) -> StageMs {
         match &mut self.profiler {
@@ -137,7 +175,14 @@ impl CudaBackend {
         }
     }
 
+    /// Every stage starts here (k = 0 bc, 1 sp, 2 dc, 3 hfc, 4 us; 5 is
+    /// the end of us). DC, HFC and US write the state from their first
+    /// kernel, so a pending snapshot copy is fenced here for them; BC and
+    /// SP fence later, at their first write.
     fn mark(&self, k: usize) -> Result<(), CudaError> {
+        if (2..=4).contains(&k) {
+            self.fence(Writes::State)?;
+        }
         if let Some(p) = &self.profiler {
             p.marks[k]
                 .record(&self.gpu.stream)
@@ -173,7 +218,11 @@ impl Backend for CudaBackend {
     fn upload(&mut self, state: &State, config: &SimConfig) -> Result<(), SolverError> {
         config.validate()?;
         state.validate()?;
-        // Free the previous run's memory before allocating the new one.
+        // Free the previous run's memory before allocating the new one
+        // (after any copy still reading it).
+        if let Some(d) = &mut self.download {
+            d.discard()?;
+        }
         self.run = None;
         let gpu = &self.gpu;
         let mut st = DeviceState::upload(gpu, state)?;
@@ -208,7 +257,6 @@ impl Backend for CudaBackend {
             hmax_bits,
             closing: false,
             cpu_grid,
-            staged: None,
         });
         Ok(())
     }
@@ -226,26 +274,29 @@ impl Backend for CudaBackend {
         Ok(())
     }
 
-    // Synchronous for now (the copy completes inside begin); the contract
-    // is the asynchronous one, so the driver can rely on it already.
     fn begin_download(&mut self) -> Result<(), SolverError> {
-        let mut st = State::default();
-        self.download(&mut st)?;
         let run = self
             .run
-            .as_mut()
+            .as_ref()
             .ok_or_else(|| CudaError::Invalid("begin_download before upload".into()))?;
-        run.staged = Some(st);
+        if self.download.is_none() {
+            self.download = Some(Downloader::new(&self.gpu)?);
+        }
+        if let Some(d) = &mut self.download {
+            d.begin(&self.gpu, &run.st)?;
+        }
         Ok(())
     }
 
     fn finish_download(&mut self, state: &mut State) -> Result<(), SolverError> {
-        let staged = self
-            .run
-            .as_mut()
-            .and_then(|r| r.staged.take())
-            .ok_or_else(|| CudaError::Invalid("finish_download with no download begun".into()))?;
-        *state = staged;
+        let (Some(run), Some(d)) = (self.run.as_ref(), self.download.as_mut()) else {
+            return Err(CudaError::Invalid("finish_download with no download begun".into()).into());
+        };
+        let reference = |z: f32| match &run.config.physics.reference {
+            Some(a) => a.pressure(z as f64),
+            None => run.config.physics.background_pressure_pa as f64,
+        };
+        d.finish(state, reference)?;
         Ok(())
     }
 
@@ -296,7 +347,12 @@ impl Backend for CudaBackend {
         let n = run.st.n;
         let ni = n as i32;
         let k = need as i32;
+        let fence = |w: Writes| match &self.download {
+            Some(d) => d.fence(gpu, w).map(|_| ()),
+            None => Ok(()),
+        };
         // Dead flags and their prefix sum live in `du` (dead until HFC).
+        fence(Writes::Du)?;
         // SAFETY: argument lists match bc.cu's kernels; arrays hold n items.
         unsafe {
             s.launch_builder(gpu.func("bc_flag_dead")?)
@@ -321,6 +377,15 @@ impl Backend for CudaBackend {
                 })
         }
         .map_err(CudaError::driver("launch bc_created"))?;
+        // Read the count before the inserts: it only waits for the flags,
+        // not for a snapshot copy that bc_insert has to wait for.
+        let res = s
+            .clone_dtoh(&run.res)
+            .map_err(CudaError::driver("read back BC's insert count"))?;
+        let mut w = [0u64; DIAG_WORDS];
+        w.copy_from_slice(&res[..DIAG_WORDS]);
+        let created = DiagWords(w).created() as usize;
+        fence(Writes::State)?;
         let ptrs = run.st.ptrs(s);
         unsafe {
             s.launch_builder(gpu.func("bc_insert")?)
@@ -332,12 +397,7 @@ impl Backend for CudaBackend {
                 .launch(cover(n))
         }
         .map_err(CudaError::driver("launch bc_insert"))?;
-        let run = self
-            .run
-            .as_ref()
-            .ok_or_else(|| CudaError::Invalid("bc before upload".into()))?;
-        let words = self.read_result(run)?;
-        Ok(words.created() as usize)
+        Ok(created)
     }
 
     fn sp(&mut self) -> Result<(), SolverError> {
@@ -381,6 +441,10 @@ impl Backend for CudaBackend {
         let grid = GridArg::from_cell_grid(&run.cpu_grid);
         if grid != run.sort.grid {
             run.sort.set_grid(gpu, grid)?;
+        }
+        // The sort's scratch and gathers overwrite every state array.
+        if let Some(d) = &self.download {
+            d.fence(gpu, Writes::State)?;
         }
         run.sort.sort(gpu, &mut run.st)?;
         Ok(())
@@ -505,9 +569,17 @@ impl Backend for CudaBackend {
             .as_ref()
             .ok_or_else(|| CudaError::Invalid("us before upload".into()))?;
         let w = self.read_result(run)?;
+        let fenced = self
+            .download
+            .as_ref()
+            .is_some_and(|d| d.book().take_fenced());
         let timed = match &mut self.profiler {
             Some(p) if p.skip > 0 => {
                 p.skip -= 1;
+                false
+            }
+            Some(p) if fenced => {
+                p.totals.snapshot_steps += 1;
                 false
             }
             Some(_) => true,

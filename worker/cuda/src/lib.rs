@@ -10,6 +10,7 @@
 pub mod backend;
 pub mod compile;
 pub mod device;
+pub mod download;
 pub mod error;
 pub mod kernels;
 pub mod launch;
@@ -19,5 +20,6 @@ pub mod sort;
 pub mod state;
 
 pub use backend::{CudaBackend, StageMs};
+pub use download::DownloadStats;
 pub use error::CudaError;
 pub use probe::{CudaUnavailable, DeviceInfo, probe};

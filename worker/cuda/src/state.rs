@@ -64,18 +64,257 @@ pub struct DeviceState {
     pub du: CudaSlice<f32>,
 }
 
-fn split3(v: &[[f32; 3]]) -> [Vec<f32>; 3] {
-    let mut out = [
-        Vec::with_capacity(v.len()),
-        Vec::with_capacity(v.len()),
-        Vec::with_capacity(v.len()),
-    ];
-    for a in v {
-        for c in 0..3 {
-            out[c].push(a[c]);
+/// How many f32 arrays every device state holds (h, when stored, is extra).
+pub const NF: usize = 29;
+
+/// Index of each always-present f32 array in [`DeviceState::f32_arrays`],
+/// [`pack`] and [`HostArrays::f`]. `du` comes first: it is the first array
+/// BC writes, so an asynchronous download copies it first and BC's first
+/// kernels only wait for that one copy (see `download.rs`).
+pub mod slot {
+    pub const DU: usize = 0;
+    pub const X: usize = 1;
+    pub const Y: usize = 2;
+    pub const Z: usize = 3;
+    pub const VX: usize = 4;
+    pub const VY: usize = 5;
+    pub const VZ: usize = 6;
+    pub const HX: usize = 7;
+    pub const HY: usize = 8;
+    pub const HZ: usize = 9;
+    pub const RHO: usize = 10;
+    pub const RHO_HALF: usize = 11;
+    pub const U: usize = 12;
+    pub const U_HALF: usize = 13;
+    pub const MASS: usize = 14;
+    pub const ID: usize = 15;
+    pub const ALPHA: usize = 16;
+    pub const DIV_V: usize = 17;
+    pub const SHEAR: usize = 18;
+    pub const VORT: usize = 19;
+    pub const P_PERT: usize = 20;
+    pub const RHO_PERT: usize = 21;
+    pub const SOUND: usize = 22;
+    pub const FB: usize = 23;
+    pub const NU: usize = 24;
+    pub const AX: usize = 25;
+    pub const AY: usize = 26;
+    pub const AZ: usize = 27;
+    pub const DRHO: usize = 28;
+}
+
+/// Names of the arrays in slot order (for error messages).
+pub const F32_NAMES: [&str; NF] = [
+    "du",
+    "x",
+    "y",
+    "z",
+    "vx",
+    "vy",
+    "vz",
+    "vel_half.x",
+    "vel_half.y",
+    "vel_half.z",
+    "rho",
+    "rho_half",
+    "u",
+    "u_half",
+    "mass",
+    "id",
+    "alpha",
+    "div_v",
+    "shear_rate",
+    "vorticity",
+    "p_pert",
+    "rho_pert",
+    "sound",
+    "balsara",
+    "nu",
+    "acc.x",
+    "acc.y",
+    "acc.z",
+    "drho",
+];
+
+/// The host side of the device layout: what `upload` copies in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Packed {
+    pub f: [Vec<f32>; NF],
+    /// None when every particle has `h_const`.
+    pub h: Option<Vec<f32>>,
+    pub h_const: f32,
+}
+
+/// Translates a host state into the device layout: vectors split by
+/// component, ids as f32 bits, and the rate slots of fixed particles
+/// carrying their wall velocities.
+pub fn pack(st: &State) -> Packed {
+    let n = st.len();
+    let mut f: [Vec<f32>; NF] = std::array::from_fn(|_| Vec::with_capacity(n));
+    for i in 0..n {
+        let fixed = st.kind[i] == FIXED;
+        let [x, y, z] = st.pos[i];
+        let [vx, vy, vz] = st.vel[i];
+        let [hx, hy, hz] = st.vel_half[i];
+        let ([ax, ay, az], [drho, du, fb]) = if fixed {
+            (st.wall_vel[i], st.wall_vel_visc[i])
+        } else {
+            (st.acc[i], [st.drho[i], st.du[i], 1.0])
+        };
+        let row: [f32; NF] = {
+            let mut r = [0.0f32; NF];
+            r[slot::DU] = du;
+            r[slot::X] = x;
+            r[slot::Y] = y;
+            r[slot::Z] = z;
+            r[slot::VX] = vx;
+            r[slot::VY] = vy;
+            r[slot::VZ] = vz;
+            r[slot::HX] = hx;
+            r[slot::HY] = hy;
+            r[slot::HZ] = hz;
+            r[slot::RHO] = st.rho[i];
+            r[slot::RHO_HALF] = st.rho_half[i];
+            r[slot::U] = st.u[i];
+            r[slot::U_HALF] = st.u_half[i];
+            r[slot::MASS] = st.mass[i];
+            r[slot::ID] = f32::from_bits(st.id[i]);
+            r[slot::ALPHA] = st.alpha[i];
+            r[slot::DIV_V] = st.div_v[i];
+            r[slot::SHEAR] = st.shear_rate[i];
+            r[slot::VORT] = st.vorticity[i];
+            r[slot::P_PERT] = st.p_pert[i];
+            r[slot::RHO_PERT] = st.rho_pert[i];
+            r[slot::SOUND] = st.sound[i];
+            r[slot::FB] = fb;
+            r[slot::NU] = 0.0;
+            r[slot::AX] = ax;
+            r[slot::AY] = ay;
+            r[slot::AZ] = az;
+            r[slot::DRHO] = drho;
+            r
+        };
+        for (a, v) in f.iter_mut().zip(row) {
+            a.push(v);
         }
     }
-    out
+    let h_first = st.h.first().copied().unwrap_or(0.0);
+    let uniform_h = st.h.iter().all(|&h| h.to_bits() == h_first.to_bits());
+    Packed {
+        f,
+        h: (!uniform_h).then(|| st.h.clone()),
+        h_const: if uniform_h { h_first } else { 0.0 },
+    }
+}
+
+/// h as the device holds it.
+#[derive(Debug, Clone, Copy)]
+pub enum HostH<'a> {
+    PerParticle(&'a [f32]),
+    Uniform(f32),
+}
+
+/// A host copy of every device array (from `clone_dtoh` or from the
+/// page-locked staging of an asynchronous download), before translation.
+#[derive(Debug, Clone, Copy)]
+pub struct HostArrays<'a> {
+    pub f: [&'a [f32]; NF],
+    pub h: HostH<'a>,
+    pub kind: &'a [u8],
+    pub flags: &'a [u8],
+}
+
+fn fill<T: Copy>(dst: &mut Vec<T>, src: impl Iterator<Item = T>) {
+    dst.clear();
+    dst.extend(src);
+}
+
+/// Translates the device layout back into `st` (resized to n, its
+/// allocations reused): fixed particles get zero rates and their wall
+/// velocities from the rate slots, the others the rates and
+/// `wall_vel = wall_vel_visc = vel`; p = p₀(z) + p_pert.
+pub fn unpack(
+    a: &HostArrays,
+    st: &mut State,
+    reference: impl Fn(f32) -> f64,
+) -> Result<(), CudaError> {
+    let n = a.kind.len();
+    let short =
+        a.f.iter()
+            .zip(F32_NAMES)
+            .find(|(v, _)| v.len() != n)
+            .map(|(_, name)| name)
+            .or((a.flags.len() != n).then_some("flags"))
+            .or(match a.h {
+                HostH::PerParticle(h) if h.len() != n => Some("h"),
+                _ => None,
+            });
+    if let Some(name) = short {
+        return Err(CudaError::Invalid(format!(
+            "downloaded array {name} does not hold {n} particles"
+        )));
+    }
+    let f = &a.f;
+    let v3 = |i: usize, j: usize, k: usize| (0..n).map(move |p| [f[i][p], f[j][p], f[k][p]]);
+    fill(&mut st.pos, v3(slot::X, slot::Y, slot::Z));
+    fill(&mut st.vel, v3(slot::VX, slot::VY, slot::VZ));
+    fill(&mut st.vel_half, v3(slot::HX, slot::HY, slot::HZ));
+    let copy = |dst: &mut Vec<f32>, k: usize| fill(dst, f[k].iter().copied());
+    copy(&mut st.rho, slot::RHO);
+    copy(&mut st.rho_half, slot::RHO_HALF);
+    copy(&mut st.u, slot::U);
+    copy(&mut st.u_half, slot::U_HALF);
+    copy(&mut st.mass, slot::MASS);
+    match a.h {
+        HostH::PerParticle(h) => fill(&mut st.h, h.iter().copied()),
+        HostH::Uniform(h) => fill(&mut st.h, std::iter::repeat_n(h, n)),
+    }
+    fill(&mut st.kind, a.kind.iter().copied());
+    fill(&mut st.flags, a.flags.iter().copied());
+    fill(&mut st.id, f[slot::ID].iter().map(|v| v.to_bits()));
+    copy(&mut st.alpha, slot::ALPHA);
+    copy(&mut st.div_v, slot::DIV_V);
+    copy(&mut st.shear_rate, slot::SHEAR);
+    copy(&mut st.vorticity, slot::VORT);
+    copy(&mut st.p_pert, slot::P_PERT);
+    copy(&mut st.rho_pert, slot::RHO_PERT);
+    copy(&mut st.sound, slot::SOUND);
+    fill(
+        &mut st.p,
+        (0..n).map(|i| (reference(f[slot::Z][i]) + f[slot::P_PERT][i] as f64) as f32),
+    );
+    let fixed = |i: usize| a.kind[i] == FIXED;
+    let rate3 = v3(slot::AX, slot::AY, slot::AZ);
+    fill(
+        &mut st.acc,
+        rate3
+            .enumerate()
+            .map(|(i, r)| if fixed(i) { [0.0; 3] } else { r }),
+    );
+    let rate = |k: usize| (0..n).map(move |i| if fixed(i) { 0.0 } else { f[k][i] });
+    fill(&mut st.drho, rate(slot::DRHO));
+    fill(&mut st.du, rate(slot::DU));
+    fill(
+        &mut st.wall_vel,
+        (0..n).map(|i| {
+            if fixed(i) {
+                [f[slot::AX][i], f[slot::AY][i], f[slot::AZ][i]]
+            } else {
+                st.vel[i]
+            }
+        }),
+    );
+    fill(
+        &mut st.wall_vel_visc,
+        (0..n).map(|i| {
+            if fixed(i) {
+                [f[slot::DRHO][i], f[slot::DU][i], f[slot::FB][i]]
+            } else {
+                st.vel[i]
+            }
+        }),
+    );
+    Ok(())
 }
 
 fn up<T: cudarc::driver::DeviceRepr>(
@@ -100,67 +339,120 @@ impl DeviceState {
     pub fn upload(gpu: &Gpu, st: &State) -> Result<Self, CudaError> {
         let s = &gpu.stream;
         let n = st.len();
-        let [x, y, z] = split3(&st.pos);
-        let [vx, vy, vz] = split3(&st.vel);
-        let [hx, hy, hz] = split3(&st.vel_half);
-        let h_first = st.h.first().copied().unwrap_or(0.0);
-        let uniform_h = st.h.iter().all(|&h| h.to_bits() == h_first.to_bits());
-        // Fixed particles: rate slots carry the wall velocities.
-        let mut ax = vec![0.0f32; n];
-        let mut ay = vec![0.0f32; n];
-        let mut az = vec![0.0f32; n];
-        let mut drho = st.drho.clone();
-        let mut du = st.du.clone();
-        let mut fb = vec![1.0f32; n];
-        for i in 0..n {
-            if st.kind[i] == FIXED {
-                [ax[i], ay[i], az[i]] = st.wall_vel[i];
-                [drho[i], du[i], fb[i]] = st.wall_vel_visc[i];
-            } else {
-                [ax[i], ay[i], az[i]] = st.acc[i];
-            }
-        }
-        let ids: Vec<f32> = st.id.iter().map(|&i| f32::from_bits(i)).collect();
+        let packed = pack(st);
+        let arrays: Vec<CudaSlice<f32>> = packed
+            .f
+            .iter()
+            .zip(F32_NAMES)
+            .map(|(v, name)| up(s, v, name))
+            .collect::<Result<_, _>>()?;
+        let [
+            du,
+            x,
+            y,
+            z,
+            vx,
+            vy,
+            vz,
+            hx,
+            hy,
+            hz,
+            rho,
+            rho_half,
+            u,
+            u_half,
+            mass,
+            id,
+            alpha,
+            div_v,
+            shear,
+            vort,
+            p_pert,
+            rho_pert,
+            sound,
+            fb,
+            nu,
+            ax,
+            ay,
+            az,
+            drho,
+        ]: [CudaSlice<f32>; NF] = arrays
+            .try_into()
+            .map_err(|_| CudaError::Invalid("packed state has the wrong array count".into()))?;
         Ok(DeviceState {
             n,
-            x: up(s, &x, "x")?,
-            y: up(s, &y, "y")?,
-            z: up(s, &z, "z")?,
-            vx: up(s, &vx, "vx")?,
-            vy: up(s, &vy, "vy")?,
-            vz: up(s, &vz, "vz")?,
-            hx: up(s, &hx, "vel_half.x")?,
-            hy: up(s, &hy, "vel_half.y")?,
-            hz: up(s, &hz, "vel_half.z")?,
-            rho: up(s, &st.rho, "rho")?,
-            rho_half: up(s, &st.rho_half, "rho_half")?,
-            u: up(s, &st.u, "u")?,
-            u_half: up(s, &st.u_half, "u_half")?,
-            mass: up(s, &st.mass, "mass")?,
-            h: if uniform_h {
-                None
-            } else {
-                Some(up(s, &st.h, "h")?)
+            x,
+            y,
+            z,
+            vx,
+            vy,
+            vz,
+            hx,
+            hy,
+            hz,
+            rho,
+            rho_half,
+            u,
+            u_half,
+            mass,
+            h: match &packed.h {
+                Some(h) => Some(up(s, h, "h")?),
+                None => None,
             },
-            h_const: if uniform_h { h_first } else { 0.0 },
+            h_const: packed.h_const,
             kind: up(s, &st.kind, "kind")?,
             flags: up(s, &st.flags, "flags")?,
-            id: up(s, &ids, "id")?,
-            alpha: up(s, &st.alpha, "alpha")?,
-            div_v: up(s, &st.div_v, "div_v")?,
-            shear: up(s, &st.shear_rate, "shear_rate")?,
-            vort: up(s, &st.vorticity, "vorticity")?,
-            p_pert: up(s, &st.p_pert, "p_pert")?,
-            rho_pert: up(s, &st.rho_pert, "rho_pert")?,
-            sound: up(s, &st.sound, "sound")?,
-            fb: up(s, &fb, "balsara")?,
-            nu: up(s, &vec![0.0f32; n], "nu")?,
-            ax: up(s, &ax, "acc.x")?,
-            ay: up(s, &ay, "acc.y")?,
-            az: up(s, &az, "acc.z")?,
-            drho: up(s, &drho, "drho")?,
-            du: up(s, &du, "du")?,
+            id,
+            alpha,
+            div_v,
+            shear,
+            vort,
+            p_pert,
+            rho_pert,
+            sound,
+            fb,
+            nu,
+            ax,
+            ay,
+            az,
+            drho,
+            du,
         })
+    }
+
+    /// The always-present f32 arrays in slot order.
+    pub fn f32_arrays(&self) -> [&CudaSlice<f32>; NF] {
+        let mut a = [&self.x; NF];
+        a[slot::DU] = &self.du;
+        a[slot::X] = &self.x;
+        a[slot::Y] = &self.y;
+        a[slot::Z] = &self.z;
+        a[slot::VX] = &self.vx;
+        a[slot::VY] = &self.vy;
+        a[slot::VZ] = &self.vz;
+        a[slot::HX] = &self.hx;
+        a[slot::HY] = &self.hy;
+        a[slot::HZ] = &self.hz;
+        a[slot::RHO] = &self.rho;
+        a[slot::RHO_HALF] = &self.rho_half;
+        a[slot::U] = &self.u;
+        a[slot::U_HALF] = &self.u_half;
+        a[slot::MASS] = &self.mass;
+        a[slot::ID] = &self.id;
+        a[slot::ALPHA] = &self.alpha;
+        a[slot::DIV_V] = &self.div_v;
+        a[slot::SHEAR] = &self.shear;
+        a[slot::VORT] = &self.vort;
+        a[slot::P_PERT] = &self.p_pert;
+        a[slot::RHO_PERT] = &self.rho_pert;
+        a[slot::SOUND] = &self.sound;
+        a[slot::FB] = &self.fb;
+        a[slot::NU] = &self.nu;
+        a[slot::AX] = &self.ax;
+        a[slot::AY] = &self.ay;
+        a[slot::AZ] = &self.az;
+        a[slot::DRHO] = &self.drho;
+        a
     }
 
     /// Gives every particle its own h (when an insert or adaptive h breaks
@@ -176,41 +468,10 @@ impl DeviceState {
 
     /// Device bytes held by the state arrays.
     pub fn bytes(&self) -> usize {
-        let f = |s: &CudaSlice<f32>| s.num_bytes();
-        [
-            &self.x,
-            &self.y,
-            &self.z,
-            &self.vx,
-            &self.vy,
-            &self.vz,
-            &self.hx,
-            &self.hy,
-            &self.hz,
-            &self.rho,
-            &self.rho_half,
-            &self.u,
-            &self.u_half,
-            &self.mass,
-            &self.id,
-            &self.alpha,
-            &self.div_v,
-            &self.shear,
-            &self.vort,
-            &self.p_pert,
-            &self.rho_pert,
-            &self.sound,
-            &self.fb,
-            &self.nu,
-            &self.ax,
-            &self.ay,
-            &self.az,
-            &self.drho,
-            &self.du,
-        ]
-        .iter()
-        .map(|s| f(s))
-        .sum::<usize>()
+        self.f32_arrays()
+            .iter()
+            .map(|s| s.num_bytes())
+            .sum::<usize>()
             + self.h.as_ref().map_or(0, |h| h.num_bytes())
             + self.kind.num_bytes()
             + self.flags.num_bytes()
@@ -254,9 +515,7 @@ impl DeviceState {
         }
     }
 
-    /// Copies the device state into `st` (resized to n), translating the
-    /// shared storage back: fixed particles get zero rates and their wall
-    /// velocities, p = p₀(z) + p_pert.
+    /// Copies the device state into `st` (see [`unpack`]), synchronously.
     pub fn download(
         &self,
         gpu: &Gpu,
@@ -264,70 +523,27 @@ impl DeviceState {
         reference: impl Fn(f32) -> f64,
     ) -> Result<(), CudaError> {
         let s = &gpu.stream;
-        let n = self.n;
-        let x = down(s, &self.x, "x")?;
-        let y = down(s, &self.y, "y")?;
-        let z = down(s, &self.z, "z")?;
-        let join = |a: Vec<f32>, b: Vec<f32>, c: Vec<f32>| -> Vec<[f32; 3]> {
-            (0..n).map(|i| [a[i], b[i], c[i]]).collect()
+        let f: Vec<Vec<f32>> = self
+            .f32_arrays()
+            .iter()
+            .zip(F32_NAMES)
+            .map(|(d, name)| down(s, d, name))
+            .collect::<Result<_, _>>()?;
+        let h = match &self.h {
+            Some(h) => Some(down(s, h, "h")?),
+            None => None,
         };
-        st.pos = join(x, y, z);
-        st.vel = join(
-            down(s, &self.vx, "vx")?,
-            down(s, &self.vy, "vy")?,
-            down(s, &self.vz, "vz")?,
-        );
-        st.vel_half = join(
-            down(s, &self.hx, "vel_half.x")?,
-            down(s, &self.hy, "vel_half.y")?,
-            down(s, &self.hz, "vel_half.z")?,
-        );
-        st.rho = down(s, &self.rho, "rho")?;
-        st.rho_half = down(s, &self.rho_half, "rho_half")?;
-        st.u = down(s, &self.u, "u")?;
-        st.u_half = down(s, &self.u_half, "u_half")?;
-        st.mass = down(s, &self.mass, "mass")?;
-        st.h = match &self.h {
-            Some(h) => down(s, h, "h")?,
-            None => vec![self.h_const; n],
+        let kind = down(s, &self.kind, "kind")?;
+        let flags = down(s, &self.flags, "flags")?;
+        let arrays = HostArrays {
+            f: std::array::from_fn(|k| f[k].as_slice()),
+            h: match &h {
+                Some(h) => HostH::PerParticle(h),
+                None => HostH::Uniform(self.h_const),
+            },
+            kind: &kind,
+            flags: &flags,
         };
-        st.kind = down(s, &self.kind, "kind")?;
-        st.flags = down(s, &self.flags, "flags")?;
-        st.id = down(s, &self.id, "id")?
-            .into_iter()
-            .map(f32::to_bits)
-            .collect();
-        st.alpha = down(s, &self.alpha, "alpha")?;
-        st.div_v = down(s, &self.div_v, "div_v")?;
-        st.shear_rate = down(s, &self.shear, "shear_rate")?;
-        st.vorticity = down(s, &self.vort, "vorticity")?;
-        st.p_pert = down(s, &self.p_pert, "p_pert")?;
-        st.rho_pert = down(s, &self.rho_pert, "rho_pert")?;
-        st.sound = down(s, &self.sound, "sound")?;
-        st.p = (0..n)
-            .map(|i| (reference(st.pos[i][2]) + st.p_pert[i] as f64) as f32)
-            .collect();
-        let ax = down(s, &self.ax, "acc.x")?;
-        let ay = down(s, &self.ay, "acc.y")?;
-        let az = down(s, &self.az, "acc.z")?;
-        let drho = down(s, &self.drho, "drho")?;
-        let du = down(s, &self.du, "du")?;
-        let fb = down(s, &self.fb, "balsara")?;
-        st.acc = vec![[0.0; 3]; n];
-        st.drho = vec![0.0; n];
-        st.du = vec![0.0; n];
-        st.wall_vel = st.vel.clone();
-        st.wall_vel_visc = st.vel.clone();
-        for i in 0..n {
-            if st.kind[i] == FIXED {
-                st.wall_vel[i] = [ax[i], ay[i], az[i]];
-                st.wall_vel_visc[i] = [drho[i], du[i], fb[i]];
-            } else {
-                st.acc[i] = [ax[i], ay[i], az[i]];
-                st.drho[i] = drho[i];
-                st.du[i] = du[i];
-            }
-        }
-        Ok(())
+        unpack(&arrays, st, reference)
     }
 }
