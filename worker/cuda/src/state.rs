@@ -547,3 +547,136 @@ impl DeviceState {
         unpack(&arrays, st, reference)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aerosph_sph::state::{ParticleInit, ParticleType};
+
+    /// A distinct, exactly representable value per (field, particle).
+    fn v(field: u32, i: usize) -> f32 {
+        field as f32 * 1000.0 + i as f32 * 0.25 + 0.125
+    }
+
+    fn reference(z: f32) -> f64 {
+        101_325.0 - 11.7 * z as f64
+    }
+
+    /// Every type, every field distinct, and the translation's invariants
+    /// held (fixed: zero rates; others: wall velocities equal to vel).
+    fn sample_state(n: usize, uniform_h: bool) -> State {
+        let mut st = State::new();
+        for i in 0..n {
+            let kind = ParticleType::ALL[i % 5];
+            st.push(ParticleInit {
+                pos: [v(1, i), v(2, i), v(3, i)],
+                vel: [v(4, i), v(5, i), v(6, i)],
+                rho: v(7, i),
+                u: v(8, i),
+                mass: v(9, i),
+                h: if uniform_h { 0.05 } else { v(10, i) },
+                kind,
+                flags: (i % 7) as u8,
+            });
+        }
+        for i in 0..n {
+            st.id[i] = 0x7fc0_0000 + i as u32 * 3; // NaN bit patterns survive
+            st.vel_half[i] = [v(11, i), v(12, i), v(13, i)];
+            st.rho_half[i] = v(14, i);
+            st.u_half[i] = v(15, i);
+            st.alpha[i] = v(16, i);
+            st.div_v[i] = v(17, i);
+            st.shear_rate[i] = v(18, i);
+            st.vorticity[i] = v(19, i);
+            st.p_pert[i] = v(20, i);
+            st.rho_pert[i] = v(21, i);
+            st.sound[i] = v(22, i);
+            st.p[i] = (reference(st.pos[i][2]) + st.p_pert[i] as f64) as f32;
+            if st.kind[i] == FIXED {
+                st.acc[i] = [0.0; 3];
+                st.drho[i] = 0.0;
+                st.du[i] = 0.0;
+                st.wall_vel[i] = [v(23, i), v(24, i), v(25, i)];
+                st.wall_vel_visc[i] = [v(26, i), v(27, i), v(28, i)];
+            } else {
+                st.acc[i] = [v(29, i), v(30, i), v(31, i)];
+                st.drho[i] = v(32, i);
+                st.du[i] = v(33, i);
+                st.wall_vel[i] = st.vel[i];
+                st.wall_vel_visc[i] = st.vel[i];
+            }
+        }
+        st
+    }
+
+    fn view<'a>(p: &'a Packed, st: &'a State) -> HostArrays<'a> {
+        HostArrays {
+            f: std::array::from_fn(|k| p.f[k].as_slice()),
+            h: match &p.h {
+                Some(h) => HostH::PerParticle(h),
+                None => HostH::Uniform(p.h_const),
+            },
+            kind: &st.kind,
+            flags: &st.flags,
+        }
+    }
+
+    #[test]
+    fn pack_then_unpack_gives_the_state_back_bit_for_bit() {
+        for uniform in [true, false] {
+            let st = sample_state(23, uniform);
+            let p = pack(&st);
+            assert_eq!(p.h.is_none(), uniform);
+            // A dirty, wrongly sized target: unpack must overwrite it all.
+            let mut out = sample_state(40, !uniform);
+            out.p.iter_mut().for_each(|x| *x = f32::NAN);
+            unpack(&view(&p, &st), &mut out, reference).expect("lengths agree");
+            assert_eq!(out.len(), st.len());
+            // NaN ids compare unequal as floats but are u32 here.
+            assert_eq!(out, st, "uniform h: {uniform}");
+        }
+    }
+
+    #[test]
+    fn fixed_particles_carry_wall_velocities_in_the_rate_slots() {
+        let st = sample_state(10, true);
+        let p = pack(&st);
+        for i in 0..10 {
+            if st.kind[i] == FIXED {
+                assert_eq!(p.f[slot::AX][i], st.wall_vel[i][0]);
+                assert_eq!(p.f[slot::AZ][i], st.wall_vel[i][2]);
+                assert_eq!(p.f[slot::DRHO][i], st.wall_vel_visc[i][0]);
+                assert_eq!(p.f[slot::DU][i], st.wall_vel_visc[i][1]);
+                assert_eq!(p.f[slot::FB][i], st.wall_vel_visc[i][2]);
+            } else {
+                assert_eq!(p.f[slot::AY][i], st.acc[i][1]);
+                assert_eq!(p.f[slot::DU][i], st.du[i]);
+                assert_eq!(p.f[slot::FB][i], 1.0);
+            }
+            assert_eq!(p.f[slot::NU][i], 0.0);
+            assert_eq!(p.f[slot::ID][i].to_bits(), st.id[i]);
+        }
+    }
+
+    #[test]
+    fn one_different_h_stores_h_per_particle() {
+        let mut st = sample_state(6, true);
+        assert_eq!(pack(&st).h, None);
+        assert_eq!(pack(&st).h_const, 0.05);
+        st.h[4] = 0.06;
+        let p = pack(&st);
+        assert_eq!(p.h.as_deref(), Some(st.h.as_slice()));
+        assert_eq!(p.h_const, 0.0);
+    }
+
+    #[test]
+    fn unpack_refuses_arrays_of_another_length() {
+        let st = sample_state(8, false);
+        let p = pack(&st);
+        let mut a = view(&p, &st);
+        a.f[slot::SOUND] = &a.f[slot::SOUND][..7];
+        let mut out = State::new();
+        let e = unpack(&a, &mut out, reference).expect_err("short array");
+        assert!(e.to_string().contains("sound"), "{e}");
+    }
+}
