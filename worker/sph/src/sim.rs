@@ -1,6 +1,21 @@
 //! The driver: runs the stages BC → SP → DC → HFC → US on a backend until
 //! t_end, feeding the observer, taking snapshots and stopping with a
 //! diagnostic on a blow-up.
+//!
+//! # Snapshots
+//! A snapshot due after step k is taken with `begin_download` right after
+//! that step and delivered (`finish_download` into `self.state`, then
+//! `Observer::on_snapshot` with step k's step count and time) during step
+//! k + 1, between its HFC and its US: on a GPU the copy then runs behind
+//! the host's bookkeeping and the next step's queued stages, and the
+//! host-side translation of the copy overlaps that step's SP/DC/HFC (US is
+//! where the host waits for the device). Contents, steps, times and the
+//! number of snapshots are those of a synchronous download at step k; only
+//! the interleaving with `on_step` changes: `on_step(k)` now comes before
+//! `on_snapshot(k)`. A snapshot due after the run's last step is
+//! downloaded synchronously (there is no next step to overlap), and one
+//! begun before an observer stop or a failing stage is still finished and
+//! delivered before `run` returns.
 
 use std::time::Instant;
 
@@ -22,6 +37,19 @@ pub struct StageTimings {
     pub dc: f64,
     pub hfc: f64,
     pub us: f64,
+    /// Wall seconds spent getting snapshots to the host: in
+    /// `finish_download` (waiting for the copy and translating it), or in
+    /// `download` for a snapshot after the last step. Not part of any
+    /// stage above.
+    #[serde(default)]
+    pub snapshot_download: f64,
+}
+
+/// A snapshot whose download was begun and not yet delivered.
+#[derive(Debug, Clone, Copy)]
+struct PendingSnapshot {
+    step: u64,
+    time: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -80,6 +108,56 @@ impl Simulation {
         }
     }
 
+    /// Finishes a begun snapshot download into `self.state` and hands it
+    /// to the observer.
+    fn deliver(
+        &mut self,
+        backend: &mut dyn Backend,
+        observer: &mut dyn Observer,
+        pending: &mut Option<PendingSnapshot>,
+        stages: &mut StageTimings,
+    ) -> Result<(), SolverError> {
+        if let Some(snap) = pending.take() {
+            let t = Instant::now();
+            backend.finish_download(&mut self.state)?;
+            stages.snapshot_download += t.elapsed().as_secs_f64();
+            observer.on_snapshot(&Snapshot {
+                step: snap.step,
+                time: snap.time,
+                state: &self.state,
+                config: &self.config,
+            });
+        }
+        Ok(())
+    }
+
+    /// BC, SP, DC and HFC of one step, timed.
+    fn stages_before_us(
+        &mut self,
+        backend: &mut dyn Backend,
+        dead_available: usize,
+        stages: &mut StageTimings,
+    ) -> Result<(), SolverError> {
+        let t0 = Instant::now();
+        let inserts = match &mut self.inflow {
+            Some(book) => book.due(dead_available),
+            None => Vec::new(),
+        };
+        backend.bc(&inserts)?;
+        let t1 = Instant::now();
+        backend.sp()?;
+        let t2 = Instant::now();
+        backend.dc()?;
+        let t3 = Instant::now();
+        backend.hfc()?;
+        let t4 = Instant::now();
+        stages.bc += (t1 - t0).as_secs_f64();
+        stages.sp += (t2 - t1).as_secs_f64();
+        stages.dc += (t3 - t2).as_secs_f64();
+        stages.hfc += (t4 - t3).as_secs_f64();
+        Ok(())
+    }
+
     pub fn run(
         &mut self,
         backend: &mut dyn Backend,
@@ -108,31 +186,22 @@ impl Simulation {
         let mut max_dt = 0.0f64;
         let mut next_snapshot = self.snapshot_interval.map(|iv| self.time + iv);
         let eps = 1e-12 * t_end.max(1.0);
+        let mut pending: Option<PendingSnapshot> = None;
         while self.time < t_end - eps {
-            let t0 = Instant::now();
-            let inserts = match &mut self.inflow {
-                Some(book) => book.due(dead_available),
-                None => Vec::new(),
-            };
-            backend.bc(&inserts)?;
-            let t1 = Instant::now();
-            backend.sp()?;
-            let t2 = Instant::now();
-            backend.dc()?;
-            let t3 = Instant::now();
-            backend.hfc()?;
-            let t4 = Instant::now();
+            if let Err(e) = self.stages_before_us(backend, dead_available, &mut stages) {
+                // The snapshot was due before this step: deliver it anyway
+                // if the backend still can; the stage's error wins.
+                let _ = self.deliver(backend, observer, &mut pending, &mut stages);
+                return Err(e);
+            }
+            self.deliver(backend, observer, &mut pending, &mut stages)?;
             let mut cap = t_end - self.time;
             if let Some(ns) = next_snapshot {
                 cap = cap.min((ns - self.time).max(eps));
             }
+            let t4 = Instant::now();
             let rep = backend.us(cap)?;
-            let t5 = Instant::now();
-            stages.bc += (t1 - t0).as_secs_f64();
-            stages.sp += (t2 - t1).as_secs_f64();
-            stages.dc += (t3 - t2).as_secs_f64();
-            stages.hfc += (t4 - t3).as_secs_f64();
-            stages.us += (t5 - t4).as_secs_f64();
+            stages.us += t4.elapsed().as_secs_f64();
 
             if let Some(i) = rep.non_finite {
                 backend.download(&mut self.state)?;
@@ -184,13 +253,23 @@ impl Simulation {
             if let Some(ns) = next_snapshot
                 && self.time >= ns - eps
             {
-                backend.download(&mut self.state)?;
-                observer.on_snapshot(&Snapshot {
-                    step: self.step,
-                    time: self.time,
-                    state: &self.state,
-                    config: &self.config,
-                });
+                if self.time < t_end - eps {
+                    backend.begin_download()?;
+                    pending = Some(PendingSnapshot {
+                        step: self.step,
+                        time: self.time,
+                    });
+                } else {
+                    let t = Instant::now();
+                    backend.download(&mut self.state)?;
+                    stages.snapshot_download += t.elapsed().as_secs_f64();
+                    observer.on_snapshot(&Snapshot {
+                        step: self.step,
+                        time: self.time,
+                        state: &self.state,
+                        config: &self.config,
+                    });
+                }
                 next_snapshot = self.snapshot_interval.map(|iv| ns + iv);
             }
             if observer.on_step(&step_diag) == Control::Stop {
@@ -198,6 +277,9 @@ impl Simulation {
                 break;
             }
         }
+        // Stopped right after a begun snapshot: no stage ran since, so it
+        // is also the final state below.
+        self.deliver(backend, observer, &mut pending, &mut stages)?;
         backend.download(&mut self.state)?;
         let wall_s = start.elapsed().as_secs_f64();
         let n = self.state.len();
@@ -225,5 +307,236 @@ impl Simulation {
             min_dt: if min_dt.is_finite() { min_dt } else { max_dt },
             max_dt,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backend::{InflowInsert, UsReport};
+    use crate::cpu::CpuBackend;
+    use crate::observer::Recorder;
+    use crate::wind::{self, WindCaseParams};
+
+    /// The CPU backend with `begin_download` done as a synchronous
+    /// `download` at that point: the snapshot semantics before the copy
+    /// was made asynchronous. Optionally fails SP at its n-th call.
+    struct SyncDownloads {
+        inner: CpuBackend,
+        staged: Option<State>,
+        sp_calls: u64,
+        fail_sp_at: Option<u64>,
+    }
+
+    impl SyncDownloads {
+        fn new() -> Self {
+            SyncDownloads {
+                inner: CpuBackend::new(),
+                staged: None,
+                sp_calls: 0,
+                fail_sp_at: None,
+            }
+        }
+    }
+
+    impl Backend for SyncDownloads {
+        fn name(&self) -> &str {
+            "cpu-sync"
+        }
+        fn upload(&mut self, state: &State, config: &SimConfig) -> Result<(), SolverError> {
+            self.staged = None;
+            self.inner.upload(state, config)
+        }
+        fn download(&mut self, state: &mut State) -> Result<(), SolverError> {
+            self.inner.download(state)
+        }
+        fn begin_download(&mut self) -> Result<(), SolverError> {
+            let mut st = State::new();
+            self.inner.download(&mut st)?;
+            self.staged = Some(st);
+            Ok(())
+        }
+        fn finish_download(&mut self, state: &mut State) -> Result<(), SolverError> {
+            *state = self.staged.take().ok_or_else(|| SolverError::Backend {
+                backend: "cpu-sync".into(),
+                message: "nothing begun".into(),
+            })?;
+            Ok(())
+        }
+        fn bc(&mut self, inserts: &[InflowInsert]) -> Result<usize, SolverError> {
+            self.inner.bc(inserts)
+        }
+        fn sp(&mut self) -> Result<(), SolverError> {
+            self.sp_calls += 1;
+            if self.fail_sp_at == Some(self.sp_calls) {
+                return Err(SolverError::Backend {
+                    backend: "cpu-sync".into(),
+                    message: "injected SP failure".into(),
+                });
+            }
+            self.inner.sp()
+        }
+        fn dc(&mut self) -> Result<(), SolverError> {
+            self.inner.dc()
+        }
+        fn hfc(&mut self) -> Result<(), SolverError> {
+            self.inner.hfc()
+        }
+        fn us(&mut self, dt_cap: f64) -> Result<UsReport, SolverError> {
+            self.inner.us(dt_cap)
+        }
+    }
+
+    /// A short empty tunnel at 40 m/s: outflow particles leave the box and
+    /// BC recycles them into inflow layers within these steps, so every
+    /// stage (BC with inserts included) runs between begin and finish.
+    fn tunnel() -> Simulation {
+        let mut p = WindCaseParams::new(40.0, 2.0, 1.0);
+        p.duration_s = 1.0;
+        let sites = wind::box_tunnel_sites([14.0, 4.0, 4.0], 1.0, p.wall_layers, None);
+        wind::build_from_sites(&sites, &p)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .0
+    }
+
+    struct Taken {
+        snapshots: Vec<(u64, f64, State)>,
+        steps: Vec<StepDiagnostics>,
+        summary: RunSummary,
+        final_state: State,
+    }
+
+    fn run_with(
+        backend: &mut dyn Backend,
+        interval: f64,
+        t_end: f64,
+        stop_after: Option<u64>,
+    ) -> Result<Taken, (SolverError, Vec<(u64, f64, State)>)> {
+        let mut sim = tunnel();
+        sim.snapshot_interval = Some(interval);
+        let mut snaps = Vec::new();
+        let mut rec = Recorder::new(|s: &Snapshot| snaps.push((s.step, s.time, s.state.clone())));
+        rec.stop_after = stop_after;
+        let out = sim.run(backend, t_end, &mut rec);
+        let steps = std::mem::take(&mut rec.steps);
+        drop(rec);
+        match out {
+            Ok(summary) => Ok(Taken {
+                snapshots: snaps,
+                steps,
+                summary,
+                final_state: sim.state,
+            }),
+            Err(e) => Err((e, snaps)),
+        }
+    }
+
+    /// Simulated time after `n` steps of the tunnel.
+    fn time_after(n: u64) -> f64 {
+        let mut sim = tunnel();
+        let mut rec = Recorder::new(|_: &Snapshot| {});
+        rec.stop_after = Some(n);
+        sim.run(&mut CpuBackend::new(), 1e9, &mut rec)
+            .unwrap_or_else(|e| panic!("{e}"));
+        sim.time
+    }
+
+    fn same_snapshots(a: &[(u64, f64, State)], b: &[(u64, f64, State)]) {
+        assert_eq!(a.len(), b.len(), "snapshot count");
+        for (k, (x, y)) in a.iter().zip(b).enumerate() {
+            assert_eq!(x.0, y.0, "step of snapshot {k}");
+            assert_eq!(x.1.to_bits(), y.1.to_bits(), "time of snapshot {k}");
+            // Every field, bit for bit (PartialEq on the f32 arrays; the
+            // states hold no NaN).
+            assert!(x.2 == y.2, "contents of snapshot {k} (step {})", x.0);
+        }
+    }
+
+    #[test]
+    fn async_snapshots_match_synchronous_downloads_bit_for_bit() {
+        let t_end = time_after(40);
+        let interval = t_end / 5.0;
+        let sync = run_with(&mut SyncDownloads::new(), interval, t_end, None)
+            .unwrap_or_else(|(e, _)| panic!("{e}"));
+        let asy = run_with(&mut CpuBackend::new(), interval, t_end, None)
+            .unwrap_or_else(|(e, _)| panic!("{e}"));
+        // Five intervals, the last one landing on t_end (taken synchronously).
+        assert_eq!(sync.snapshots.len(), 5);
+        for (k, (step, time, st)) in sync.snapshots.iter().enumerate() {
+            let want = interval * (k + 1) as f64;
+            assert!(
+                (time - want).abs() < 1e-9 * t_end,
+                "snapshot {k} at {time}, not {want}"
+            );
+            assert!(*step > 0 && st.len() > 0);
+        }
+        same_snapshots(&sync.snapshots, &asy.snapshots);
+        assert_eq!(sync.summary.steps, asy.summary.steps);
+        assert_eq!(sync.summary.time.to_bits(), asy.summary.time.to_bits());
+        assert!(sync.final_state == asy.final_state, "final states differ");
+        let no_wall = |v: &[StepDiagnostics]| -> Vec<StepDiagnostics> {
+            v.iter()
+                .map(|d| StepDiagnostics { wall_s: 0.0, ..*d })
+                .collect()
+        };
+        assert_eq!(
+            no_wall(&sync.steps),
+            no_wall(&asy.steps),
+            "step diagnostics differ"
+        );
+        // The particles changed between snapshots, and BC turned dead
+        // particles into inflow ones during the run (so BC's inserts ran
+        // between a begin and its finish).
+        assert!(asy.snapshots[0].2 != asy.snapshots[1].2);
+        let initial = tunnel().state.kind;
+        let fin = &asy.final_state;
+        let recycled = (0..fin.len())
+            .filter(|&i| {
+                fin.kind[i] == crate::state::INFLOW
+                    && initial[fin.id[i] as usize] != crate::state::INFLOW
+            })
+            .count();
+        assert!(
+            recycled > 0,
+            "BC created no inflow particle ({:?})",
+            asy.summary.last.counts
+        );
+    }
+
+    #[test]
+    fn a_stop_right_after_a_snapshot_still_delivers_it() {
+        let t_end = time_after(30);
+        let interval = t_end / 3.0;
+        let all = run_with(&mut SyncDownloads::new(), interval, t_end, None)
+            .unwrap_or_else(|(e, _)| panic!("{e}"));
+        let (step, time, _) = all.snapshots[1].clone();
+        let stopped = run_with(&mut CpuBackend::new(), interval, t_end, Some(step))
+            .unwrap_or_else(|(e, _)| panic!("{e}"));
+        assert!(stopped.summary.stopped_by_observer);
+        assert_eq!(stopped.summary.steps, step);
+        same_snapshots(&all.snapshots[..2], &stopped.snapshots);
+        assert_eq!(stopped.snapshots[1].1.to_bits(), time.to_bits());
+        assert!(
+            stopped.snapshots[1].2 == stopped.final_state,
+            "the delivered snapshot is not the state the run stopped at"
+        );
+    }
+
+    #[test]
+    fn a_stage_failing_after_a_begun_snapshot_delivers_it_then_errors() {
+        let t_end = time_after(20);
+        let interval = t_end / 2.0;
+        let all = run_with(&mut SyncDownloads::new(), interval, t_end, None)
+            .unwrap_or_else(|(e, _)| panic!("{e}"));
+        let first = all.snapshots[0].0;
+        // SP of the step after the first snapshot fails.
+        let mut failing = SyncDownloads::new();
+        failing.fail_sp_at = Some(first + 1);
+        let (e, snaps) = match run_with(&mut failing, interval, t_end, None) {
+            Ok(_) => panic!("the injected failure did not stop the run"),
+            Err(x) => x,
+        };
+        assert!(e.to_string().contains("injected SP failure"), "{e}");
+        same_snapshots(&all.snapshots[..1], &snaps);
     }
 }

@@ -132,3 +132,72 @@ impl Backend for CpuBackend {
         Ok(report)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wind::{self, WindCaseParams};
+
+    fn uploaded() -> CpuBackend {
+        let p = WindCaseParams::new(40.0, 2.0, 1.0);
+        let sites = wind::box_tunnel_sites([14.0, 4.0, 4.0], 1.0, p.wall_layers, None);
+        let sim = wind::build_from_sites(&sites, &p)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .0;
+        let mut b = CpuBackend::new();
+        b.upload(&sim.state, &sim.config)
+            .unwrap_or_else(|e| panic!("{e}"));
+        b
+    }
+
+    fn step(b: &mut CpuBackend) {
+        b.bc(&[]).unwrap_or_else(|e| panic!("{e}"));
+        b.sp().unwrap_or_else(|e| panic!("{e}"));
+        b.dc().unwrap_or_else(|e| panic!("{e}"));
+        b.hfc().unwrap_or_else(|e| panic!("{e}"));
+        b.us(1e-3).unwrap_or_else(|e| panic!("{e}"));
+    }
+
+    #[test]
+    fn finish_gives_the_state_of_the_begin_whatever_ran_since() {
+        let mut b = uploaded();
+        step(&mut b);
+        let mut at_begin = State::new();
+        b.download(&mut at_begin).unwrap_or_else(|e| panic!("{e}"));
+        b.begin_download().unwrap_or_else(|e| panic!("{e}"));
+        step(&mut b);
+        step(&mut b);
+        // A synchronous download in between leaves the pending one alone.
+        let mut now = State::new();
+        b.download(&mut now).unwrap_or_else(|e| panic!("{e}"));
+        assert!(now != at_begin, "the steps changed nothing");
+        let mut got = now.clone();
+        b.finish_download(&mut got)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(got == at_begin);
+        assert!(b.finish_download(&mut got).is_err(), "finished twice");
+        // Reusing the staging: a second begin/finish is right too.
+        b.begin_download().unwrap_or_else(|e| panic!("{e}"));
+        step(&mut b);
+        let mut again = State::new();
+        b.finish_download(&mut again)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(again == now);
+    }
+
+    #[test]
+    fn finish_without_begin_or_after_upload_is_an_error() {
+        let mut b = uploaded();
+        let mut st = State::new();
+        let e = b.finish_download(&mut st).expect_err("nothing begun");
+        assert!(e.to_string().contains("no download begun"), "{e}");
+        b.begin_download().unwrap_or_else(|e| panic!("{e}"));
+        let copy = b.state().clone();
+        let config = b.config().unwrap_or_else(|e| panic!("{e}")).clone();
+        b.upload(&copy, &config).unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            b.finish_download(&mut st).is_err(),
+            "upload kept the pending download"
+        );
+    }
+}
