@@ -151,58 +151,96 @@ __device__ __forceinline__ float min_image(const Grid& g, int a, float d) {
     return d;
 }
 
-// The distinct neighbour cells along one axis, in CellGrid's order.
-__device__ __forceinline__ int axis_cells(const Grid& g, int a, int home, int out[3]) {
+// The distinct neighbour cells along one axis, as scalars (no local
+// array: a dynamically indexed one lives in local memory and spills).
+__device__ __forceinline__ int axis_cells3(const Grid& g, int a, int home, int& c0, int& c1, int& c2) {
     int n = g.dims[a];
     int cnt = 0;
-    int offs[3];
-    int no;
-    if (n == 1) { offs[0] = 0; no = 1; }
-    else if (n == 2 && g.periodic[a]) { offs[0] = 0; offs[1] = 1; no = 2; }
-    else { offs[0] = -1; offs[1] = 0; offs[2] = 1; no = 3; }
+    int lo, no;
+    if (n == 1) { lo = 0; no = 1; }
+    else if (n == 2 && g.periodic[a]) { lo = 0; no = 2; }
+    else { lo = -1; no = 3; }
+    c0 = c1 = c2 = 0;
     for (int k = 0; k < no; ++k) {
-        int t = home + offs[k];
+        int t = home + lo + k;
         if (g.periodic[a]) {
             t %= n;
             if (t < 0) t += n;
         } else if (t < 0 || t >= n) {
             continue;
         }
-        out[cnt++] = t;
+        if (cnt == 0) c0 = t; else if (cnt == 1) c1 = t; else c2 = t;
+        ++cnt;
     }
     return cnt;
 }
 
-// Calls f(j) for every live particle in the cells around the cell of
-// (x, y, z), in CellGrid::for_neighbours' order. Consecutive x cells of a
-// row are one contiguous range of the sorted order.
-template <class F>
-__device__ __forceinline__ void for_neighbours(const Grid& g, const u32* __restrict__ cell_start,
-                                               float x, float y, float z, F f) {
+// A resumable walk over the candidates of for_neighbours, in the same
+// order: rows (z outer, y inner), each row as at most two runs of
+// ascending consecutive x cells (offsets −1, 0, 1 taken mod n wrap at
+// most once, so a third run cannot occur). Lets a kernel stop after a
+// batch of accepted neighbours and continue where it left off.
+struct NbrCursor {
+    int y0, y1, y2, z0, z1, z2;
+    int xa0, xb0, xa1, xb1;
+    int nyc, nruns;
+    int q, nq;      // next range, number of ranges
+    u32 j, e;       // next candidate, end of the current range
+};
+
+__device__ __forceinline__ void cursor_init(NbrCursor& c, const Grid& g, float x, float y, float z) {
     int hx = floor_div_coord(g, 0, x);
     int hy = floor_div_coord(g, 1, y);
     int hz = floor_div_coord(g, 2, z);
-    int ax[3], ay[3], az[3];
-    int nxc = axis_cells(g, 0, hx, ax);
-    int nyc = axis_cells(g, 1, hy, ay);
-    int nzc = axis_cells(g, 2, hz, az);
-    int nx = g.dims[0], ny = g.dims[1];
-    for (int kz = 0; kz < nzc; ++kz) {
-        for (int ky = 0; ky < nyc; ++ky) {
-            int row = (az[kz] * ny + ay[ky]) * nx;
-            int kx = 0;
-            while (kx < nxc) {
-                // Merge a run of ascending consecutive cells into one range.
-                int first = ax[kx];
-                int last = first;
-                while (kx + 1 < nxc && ax[kx + 1] == last + 1) { ++kx; last = ax[kx]; }
-                ++kx;
-                u32 s = cell_start[row + first];
-                u32 e = cell_start[row + last + 1];
-                for (u32 j = s; j < e; ++j) f((int)j);
-            }
-        }
+    int x0, x1, x2;
+    int nxc = axis_cells3(g, 0, hx, x0, x1, x2);
+    c.nyc = axis_cells3(g, 1, hy, c.y0, c.y1, c.y2);
+    int nzc = axis_cells3(g, 2, hz, c.z0, c.z1, c.z2);
+    c.xa0 = x0; c.xb0 = x0; c.xa1 = 0; c.xb1 = -1; c.nruns = 1;
+    if (nxc >= 2) {
+        if (x1 == c.xb0 + 1) c.xb0 = x1;
+        else { c.xa1 = x1; c.xb1 = x1; c.nruns = 2; }
     }
+    if (nxc == 3) {
+        if (c.nruns == 1 && x2 == c.xb0 + 1) c.xb0 = x2;
+        else if (c.nruns == 2 && x2 == c.xb1 + 1) c.xb1 = x2;
+        else { c.xa1 = x2; c.xb1 = x2; c.nruns = 2; }
+    }
+    c.q = 0;
+    c.nq = nzc * c.nyc * c.nruns;
+    c.j = 0; c.e = 0;
+}
+
+// The next candidate index, or false when the walk is done.
+__device__ __forceinline__ bool cursor_next(NbrCursor& c, const Grid& g, const u32* __restrict__ cell_start, u32& out) {
+    while (c.j >= c.e) {
+        if (c.q >= c.nq) return false;
+        int run = c.q % c.nruns;
+        int t = c.q / c.nruns;
+        int ky = t % c.nyc;
+        int kz = t / c.nyc;
+        ++c.q;
+        int cy = ky == 0 ? c.y0 : (ky == 1 ? c.y1 : c.y2);
+        int cz = kz == 0 ? c.z0 : (kz == 1 ? c.z1 : c.z2);
+        int row = (cz * g.dims[1] + cy) * g.dims[0];
+        int a = run == 0 ? c.xa0 : c.xa1;
+        int b = run == 0 ? c.xb0 : c.xb1;
+        c.j = __ldg(&cell_start[row + a]);
+        c.e = __ldg(&cell_start[row + b + 1]);
+    }
+    out = c.j++;
+    return true;
+}
+
+// Calls f(j) for every live particle in the cells around the cell of
+// (x, y, z), in CellGrid::for_neighbours' order.
+template <class F>
+__device__ __forceinline__ void for_neighbours(const Grid& g, const u32* __restrict__ cell_start,
+                                               float x, float y, float z, F f) {
+    NbrCursor c;
+    cursor_init(c, g, x, y, z);
+    u32 j;
+    while (cursor_next(c, g, cell_start, j)) f((int)j);
 }
 
 __device__ __forceinline__ double warp_sum_d(double v) {

@@ -1,16 +1,147 @@
 // HFC: accelerations, energy and density rates of gas particles, and the
 // velocity-gradient measures (∇·v, |∇×v|, |S|) the switches use next step;
-// mirrors aerosph-sph cpu/hfc.rs term by term. One thread per particle of
-// the cell-sorted order, so neighbours of consecutive threads are the same
-// few contiguous ranges and their loads hit L1/L2.
+// mirrors aerosph-sph cpu/hfc.rs term by term, over the neighbours in the
+// same order.
+//
+// One thread per particle of the cell-sorted order. Only ~1 candidate in
+// 6 of the 27 cells is inside the support, so a loop that tests and then
+// evaluates runs the whole pair body for nearly every candidate (some lane
+// of the warp always passes). Instead each lane first walks its
+// candidates with the cheap distance test and stores up to HFC_BATCH
+// accepted indices in shared memory, then evaluates the pair body over
+// that batch; lanes of a warp hold batches of about the same size, so the
+// body runs ~neighbours times, not ~candidates times.
 
-extern "C" __global__ void __launch_bounds__(128)
+#define HFC_BLOCK 128
+#define HFC_BATCH 32
+
+// h of a neighbour through the read-only cache (HFC does not write h).
+__device__ __forceinline__ float h_ro(const P& p, const Phys& ph, int j) {
+    return p.h ? __ldg(&p.h[j]) : ph.h_const;
+}
+
+// What the pair terms read of particle i.
+struct HfcSelf {
+    float xi, yi, zi, vi0, vi1, vi2, hi, rhoi;
+    float inv_hi, inv_rhoi;
+    float ppi, pfi, ci, ui, alphai, fi, nui, mui, pperti, rpi;
+};
+
+// Particle i's sums over its neighbours.
+struct HfcAcc {
+    float a0, a1, a2, drho, du;
+    float g00, g01, g02, g10, g11, g12, g20, g21, g22;
+};
+
+// Distance test of a candidate, as the CPU's (r < 2 h_ij, r > 0).
+__device__ __forceinline__ bool hfc_accept(const P& p, const Grid& g, const Phys& ph,
+                                           const HfcSelf& S, int j) {
+    float hij = 0.5f * (S.hi + h_ro(p, ph, j));
+    float d0 = min_image(g, 0, S.xi - __ldg(&p.x[j]));
+    float d1 = min_image(g, 1, S.yi - __ldg(&p.y[j]));
+    float d2 = min_image(g, 2, S.zi - __ldg(&p.z[j]));
+    float r2 = d0 * d0 + d1 * d1 + d2 * d2;
+    return r2 < 4.0f * hij * hij && r2 != 0.0f;
+}
+
+// One accepted neighbour's terms (cpu/hfc.rs, term by term). Wall
+// velocities are plain loads: acc/drho/du are written by this kernel for
+// gas particles (never for fixed ones, whose slots are read here).
+__device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& ph,
+                                         const HfcSelf& S, HfcAcc& A, int j) {
+    float hij = 0.5f * (S.hi + h_ro(p, ph, j));
+    float d0 = min_image(g, 0, S.xi - __ldg(&p.x[j]));
+    float d1 = min_image(g, 1, S.yi - __ldg(&p.y[j]));
+    float d2 = min_image(g, 2, S.zi - __ldg(&p.z[j]));
+    float r2 = d0 * d0 + d1 * d1 + d2 * d2;
+    float r = sqrtf(r2);
+    // With one h for all, h_ij = h_i exactly, and so is 1/h_ij.
+    float fw = kernel_grad_inv(r, p.h ? 1.0f / hij : S.inv_hi);
+    float gw0 = d0 * fw, gw1 = d1 * fw, gw2 = d2 * fw;
+    float mj = __ldg(&p.mass[j]);
+    float rhoj = __ldg(&p.rho[j]);
+    // p'/ρ² and m/ρ of j as cpu/hfc.rs precomputes them (pterm, vol).
+    float inv_rhoj = 1.0f / rhoj;
+    float vol = mj * inv_rhoj;
+    u8 kj = __ldg(&p.kind[j]);
+    bool is_wall = kj == T_FIXED;
+    float vj0, vj1, vj2;
+    if (is_wall) { vj0 = p.ax[j]; vj1 = p.ay[j]; vj2 = p.az[j]; }
+    else { vj0 = __ldg(&p.vx[j]); vj1 = __ldg(&p.vy[j]); vj2 = __ldg(&p.vz[j]); }
+    float vij0 = S.vi0 - vj0, vij1 = S.vi1 - vj1, vij2 = S.vi2 - vj2;
+    float vdotr = vij0 * d0 + vij1 * d1 + vij2 * d2;
+    float vdotg = vij0 * gw0 + vij1 * gw1 + vij2 * gw2;
+
+    float pperj = __ldg(&p.p_pert[j]);
+    float coef = S.ppi + pperj * inv_rhoj * inv_rhoj;
+    float inv_r2e = 1.0f / (r2 + 0.01f * hij * hij);
+    A.du += mj * S.pfi * vdotg;
+    A.drho += mj * vdotg;
+
+    float alphaj = __ldg(&p.alpha[j]);
+    if (vdotr < 0.0f && (S.alphai > 0.0f || alphaj > 0.0f)) {
+        float alpha = is_wall ? S.alphai : 0.5f * (S.alphai + alphaj);
+        float fbb = is_wall ? S.fi : 0.5f * (S.fi + __ldg(&p.fb[j]));
+        float mu = hij * vdotr * inv_r2e;
+        float cij = 0.5f * (S.ci + __ldg(&p.sound[j]));
+        float inv_rhoij = 1.0f / (0.5f * (S.rhoi + rhoj));
+        float pi_ij = fbb * (-alpha * cij * mu + ph.beta_ratio * alpha * mu * mu) * inv_rhoij;
+        coef += pi_ij;
+        A.du += 0.5f * mj * pi_ij * vdotg;
+    }
+    A.a0 -= mj * coef * gw0;
+    A.a1 -= mj * coef * gw1;
+    A.a2 -= mj * coef * gw2;
+
+    if (!is_wall) {
+        if (ph.alpha_u > 0.0f) {
+            float inv_rhoij = 1.0f / (0.5f * (S.rhoi + rhoj));
+            float vsig = sqrtf(fabsf(S.pperti - pperj) * inv_rhoij);
+            A.du += mj * ph.alpha_u * vsig * (S.ui - __ldg(&p.u[j])) * inv_rhoij * fw * r;
+        }
+        if (ph.delta > 0.0f) {
+            float cij = 0.5f * (S.ci + __ldg(&p.sound[j]));
+            A.drho += -2.0f * ph.delta * hij * cij * (__ldg(&p.rho_pert[j]) - S.rpi) * fw * vol;
+        }
+    }
+
+    bool slip_wall = is_wall && (__ldg(&p.flags[j]) & FLAG_SLIP_WALL);
+    float vv0, vv1, vv2;
+    if (is_wall) { vv0 = p.drho[j]; vv1 = p.du[j]; vv2 = __ldg(&p.fb[j]); }
+    else { vv0 = vj0; vv1 = vj1; vv2 = vj2; }
+    float vvij0 = S.vi0 - vv0, vvij1 = S.vi1 - vv1, vvij2 = S.vi2 - vv2;
+    if (ph.viscous && !slip_wall) {
+        float muj = is_wall ? S.mui : rhoj * __ldg(&p.nu[j]);
+        float k = vol * (S.mui + muj) * S.inv_rhoi * fw * r2 * inv_r2e;
+        A.a0 += k * vvij0;
+        A.a1 += k * vvij1;
+        A.a2 += k * vvij2;
+        float heat = 0.0f;
+        heat += k * vvij0 * vvij0;
+        heat += k * vvij1 * vvij1;
+        heat += k * vvij2 * vvij2;
+        A.du -= 0.5f * heat;
+    }
+
+    float vg0 = slip_wall ? vij0 : vvij0;
+    float vg1 = slip_wall ? vij1 : vvij1;
+    float vg2 = slip_wall ? vij2 : vvij2;
+    A.g00 -= vol * vg0 * gw0; A.g01 -= vol * vg0 * gw1; A.g02 -= vol * vg0 * gw2;
+    A.g10 -= vol * vg1 * gw0; A.g11 -= vol * vg1 * gw1; A.g12 -= vol * vg1 * gw2;
+    A.g20 -= vol * vg2 * gw0; A.g21 -= vol * vg2 * gw1; A.g22 -= vol * vg2 * gw2;
+}
+
+extern "C" __global__ void __launch_bounds__(HFC_BLOCK)
 hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
-    int i = blockIdx.x * blockDim.x + threadIdx.x;
+    // [slot][thread]: consecutive lanes' slots are in consecutive banks,
+    // so batch writes and reads are conflict-free.
+    __shared__ u32 batch[HFC_BATCH][HFC_BLOCK];
+    const int tid = threadIdx.x;
+    int i = blockIdx.x * blockDim.x + tid;
     int n_live = (int)cell_start[g.n_cells];
-    if (i >= n || i >= n_live) return;
-    u8 ki = p.kind[i];
-    if (ki != T_GAS) {
+    bool live = i < n && i < n_live;
+    u8 ki = live ? p.kind[i] : (u8)T_DEAD;
+    if (live && ki != T_GAS) {
         // Zero rates; a fixed particle's acc/drho/du slots hold its wall
         // velocities and are left alone.
         if (ki != T_FIXED) {
@@ -18,128 +149,65 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
             p.drho[i] = 0.0f; p.du[i] = 0.0f;
         }
         p.div_v[i] = 0.0f; p.shear[i] = 0.0f; p.vort[i] = 0.0f;
-        return;
     }
-    const float xi = p.x[i], yi = p.y[i], zi = p.z[i];
-    const float vi0 = p.vx[i], vi1 = p.vy[i], vi2 = p.vz[i];
-    const float hi = h_of(p, ph, i);
-    const float rhoi = p.rho[i];
-    const float ppi = p.p_pert[i] / (rhoi * rhoi);
-    const float pfull = (float)((1.4 - 1.0) * (double)rhoi * (double)p.u[i]);
-    const float pfi = pfull / (rhoi * rhoi);
-    const float ci = p.sound[i];
-    const float ui = p.u[i];
-    const float alphai = p.alpha[i];
-    const float fi = p.fb[i];
-    const float nui = p.nu[i];
-    const float mui = rhoi * nui;
-    const float pperti = p.p_pert[i];
-    const float rpi = p.rho_pert[i];
-    float a0 = 0.0f, a1 = 0.0f, a2 = 0.0f;
-    float drho = 0.0f, du = 0.0f;
-    float g00 = 0.0f, g01 = 0.0f, g02 = 0.0f;
-    float g10 = 0.0f, g11 = 0.0f, g12 = 0.0f;
-    float g20 = 0.0f, g21 = 0.0f, g22 = 0.0f;
-    for_neighbours(g, cell_start, xi, yi, zi, [&](int j) {
-        if (j == i) return;
-        float hij = 0.5f * (hi + h_of(p, ph, j));
-        float d0 = min_image(g, 0, xi - p.x[j]);
-        float d1 = min_image(g, 1, yi - p.y[j]);
-        float d2 = min_image(g, 2, zi - p.z[j]);
-        float r2 = d0 * d0 + d1 * d1 + d2 * d2;
-        if (r2 >= 4.0f * hij * hij || r2 == 0.0f) return;
-        float r = sqrtf(r2);
-        float fw = kernel_grad_inv(r, 1.0f / hij);
-        float gw0 = d0 * fw, gw1 = d1 * fw, gw2 = d2 * fw;
-        float mj = p.mass[j];
-        float rhoj = p.rho[j];
-        u8 kj = p.kind[j];
-        bool is_wall = kj == T_FIXED;
-        float vj0, vj1, vj2;
-        if (is_wall) { vj0 = p.ax[j]; vj1 = p.ay[j]; vj2 = p.az[j]; }
-        else { vj0 = p.vx[j]; vj1 = p.vy[j]; vj2 = p.vz[j]; }
-        float vij0 = vi0 - vj0, vij1 = vi1 - vj1, vij2 = vi2 - vj2;
-        float vdotr = vij0 * d0 + vij1 * d1 + vij2 * d2;
-        float vdotg = vij0 * gw0 + vij1 * gw1 + vij2 * gw2;
-
-        float pperj = p.p_pert[j];
-        float coef = ppi + pperj / (rhoj * rhoj);
-        du += mj * pfi * vdotg;
-        drho += mj * vdotg;
-
-        float alphaj = p.alpha[j];
-        if (vdotr < 0.0f && (alphai > 0.0f || alphaj > 0.0f)) {
-            float alpha = is_wall ? alphai : 0.5f * (alphai + alphaj);
-            float fbb = is_wall ? fi : 0.5f * (fi + p.fb[j]);
-            float mu = hij * vdotr / (r2 + 0.01f * hij * hij);
-            float cij = 0.5f * (ci + p.sound[j]);
-            float rhoij = 0.5f * (rhoi + rhoj);
-            float pi_ij = fbb * (-alpha * cij * mu + ph.beta_ratio * alpha * mu * mu) / rhoij;
-            coef += pi_ij;
-            du += 0.5f * mj * pi_ij * vdotg;
+    const bool gas = live && ki == T_GAS;
+    // Lanes without work stay in the loop below (it is steered by warp
+    // votes), reading particle 0 harmlessly.
+    if (!__any_sync(0xffffffffu, gas)) return;
+    if (!gas) i = 0;
+    HfcSelf S;
+    S.xi = p.x[i]; S.yi = p.y[i]; S.zi = p.z[i];
+    S.vi0 = p.vx[i]; S.vi1 = p.vy[i]; S.vi2 = p.vz[i];
+    S.hi = h_of(p, ph, i);
+    S.rhoi = p.rho[i];
+    S.inv_hi = 1.0f / S.hi;
+    S.inv_rhoi = 1.0f / S.rhoi;
+    S.ppi = p.p_pert[i] * S.inv_rhoi * S.inv_rhoi;
+    const float pfull = (float)((1.4 - 1.0) * (double)S.rhoi * (double)p.u[i]);
+    S.pfi = pfull / (S.rhoi * S.rhoi);
+    S.ci = p.sound[i];
+    S.ui = p.u[i];
+    S.alphai = p.alpha[i];
+    S.fi = p.fb[i];
+    S.nui = p.nu[i];
+    S.mui = S.rhoi * S.nui;
+    S.pperti = p.p_pert[i];
+    S.rpi = p.rho_pert[i];
+    HfcAcc A = {};
+    NbrCursor cur;
+    cursor_init(cur, g, S.xi, S.yi, S.zi);
+    bool more = gas;
+    while (__any_sync(0xffffffffu, more)) {
+        int cnt = 0;
+        while (more && cnt < HFC_BATCH) {
+            u32 j;
+            if (!cursor_next(cur, g, cell_start, j)) { more = false; break; }
+            if ((int)j != i && hfc_accept(p, g, ph, S, (int)j)) batch[cnt++][tid] = j;
         }
-        a0 -= mj * coef * gw0;
-        a1 -= mj * coef * gw1;
-        a2 -= mj * coef * gw2;
-
-        if (!is_wall) {
-            float rhoij = 0.5f * (rhoi + rhoj);
-            if (ph.alpha_u > 0.0f) {
-                float vsig = sqrtf(fabsf(pperti - pperj) / rhoij);
-                du += mj * ph.alpha_u * vsig * (ui - p.u[j]) / rhoij * fw * r;
-            }
-            if (ph.delta > 0.0f) {
-                float cij = 0.5f * (ci + p.sound[j]);
-                drho += -2.0f * ph.delta * hij * cij * (p.rho_pert[j] - rpi) * fw * mj / rhoj;
-            }
-        }
-
-        bool slip_wall = is_wall && (p.flags[j] & FLAG_SLIP_WALL);
-        float vv0, vv1, vv2;
-        if (is_wall) { vv0 = p.drho[j]; vv1 = p.du[j]; vv2 = p.fb[j]; }
-        else { vv0 = vj0; vv1 = vj1; vv2 = vj2; }
-        float vvij0 = vi0 - vv0, vvij1 = vi1 - vv1, vvij2 = vi2 - vv2;
-        if (ph.viscous && !slip_wall) {
-            float muj = is_wall ? mui : rhoj * p.nu[j];
-            float k = mj * (mui + muj) / (rhoi * rhoj) * fw * r2 / (r2 + 0.01f * hij * hij);
-            a0 += k * vvij0;
-            a1 += k * vvij1;
-            a2 += k * vvij2;
-            float heat = 0.0f;
-            heat += k * vvij0 * vvij0;
-            heat += k * vvij1 * vvij1;
-            heat += k * vvij2 * vvij2;
-            du -= 0.5f * heat;
-        }
-
-        float vg0 = slip_wall ? vij0 : vvij0;
-        float vg1 = slip_wall ? vij1 : vvij1;
-        float vg2 = slip_wall ? vij2 : vvij2;
-        float vol = mj / rhoj;
-        g00 -= vol * vg0 * gw0; g01 -= vol * vg0 * gw1; g02 -= vol * vg0 * gw2;
-        g10 -= vol * vg1 * gw0; g11 -= vol * vg1 * gw1; g12 -= vol * vg1 * gw2;
-        g20 -= vol * vg2 * gw0; g21 -= vol * vg2 * gw1; g22 -= vol * vg2 * gw2;
-    });
-    if (ph.with_ref) a2 -= ph.g * rpi / rhoi;
+        for (int b = 0; b < cnt; ++b) hfc_pair(p, g, ph, S, A, (int)batch[b][tid]);
+    }
+    if (!gas) return;
+    float a2 = A.a2;
+    if (ph.with_ref) a2 -= ph.g * S.rpi / S.rhoi;
     else a2 -= ph.g;
-    float div = g00 + g11 + g22;
-    float wx = g21 - g12;
-    float wy = g02 - g20;
-    float wz = g10 - g01;
+    float div = A.g00 + A.g11 + A.g22;
+    float wx = A.g21 - A.g12;
+    float wy = A.g02 - A.g20;
+    float wz = A.g10 - A.g01;
     float ss = 0.0f;
     float s;
-    s = g00; ss += s * s;
-    s = 0.5f * (g01 + g10); ss += s * s;
-    s = 0.5f * (g02 + g20); ss += s * s;
-    s = 0.5f * (g10 + g01); ss += s * s;
-    s = g11; ss += s * s;
-    s = 0.5f * (g12 + g21); ss += s * s;
-    s = 0.5f * (g20 + g02); ss += s * s;
-    s = 0.5f * (g21 + g12); ss += s * s;
-    s = g22; ss += s * s;
-    p.ax[i] = a0; p.ay[i] = a1; p.az[i] = a2;
-    p.drho[i] = ph.continuity ? drho : 0.0f;
-    p.du[i] = du;
+    s = A.g00; ss += s * s;
+    s = 0.5f * (A.g01 + A.g10); ss += s * s;
+    s = 0.5f * (A.g02 + A.g20); ss += s * s;
+    s = 0.5f * (A.g10 + A.g01); ss += s * s;
+    s = A.g11; ss += s * s;
+    s = 0.5f * (A.g12 + A.g21); ss += s * s;
+    s = 0.5f * (A.g20 + A.g02); ss += s * s;
+    s = 0.5f * (A.g21 + A.g12); ss += s * s;
+    s = A.g22; ss += s * s;
+    p.ax[i] = A.a0; p.ay[i] = A.a1; p.az[i] = a2;
+    p.drho[i] = ph.continuity ? A.drho : 0.0f;
+    p.du[i] = A.du;
     p.div_v[i] = div;
     p.shear[i] = sqrtf(2.0f * ss);
     p.vort[i] = sqrtf(wx * wx + wy * wy + wz * wz);

@@ -45,14 +45,19 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
         })
         .collect();
     // p'/ρ² and m/ρ of every particle, so the pair loop needs no divisions
-    // by the neighbour's density.
+    // by the neighbour's density. Both from 1/ρ, as the CUDA kernel forms
+    // them per pair (it has no memory to spare for them), so that the two
+    // backends round alike.
     let pterm: Vec<f32> = (0..n)
         .into_par_iter()
-        .map(|j| st.p_pert[j] / (st.rho[j] * st.rho[j]))
+        .map(|j| {
+            let inv = 1.0 / st.rho[j];
+            st.p_pert[j] * inv * inv
+        })
         .collect();
     let vol: Vec<f32> = (0..n)
         .into_par_iter()
-        .map(|j| st.mass[j] / st.rho[j])
+        .map(|j| st.mass[j] * (1.0 / st.rho[j]))
         .collect();
     let mu: Vec<f32> = (0..n)
         .into_par_iter()
@@ -120,8 +125,9 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
                     let fb = if is_wall { fi } else { 0.5 * (fi + balsara[j]) };
                     let mu = hij * vdotr * inv_r2e;
                     let cij = 0.5 * (ci + st.sound[j]);
-                    let rhoij = 0.5 * (rhoi + rhoj);
-                    let pi_ij = fb * (-alpha * cij * mu + av.beta_ratio * alpha * mu * mu) / rhoij;
+                    let inv_rhoij = 1.0 / (0.5 * (rhoi + rhoj));
+                    let pi_ij =
+                        fb * (-alpha * cij * mu + av.beta_ratio * alpha * mu * mu) * inv_rhoij;
                     coef += pi_ij;
                     du += 0.5 * mj * pi_ij * vdotg;
                 }
@@ -130,12 +136,12 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig) {
                 }
 
                 if !is_wall {
-                    let rhoij = 0.5 * (rhoi + rhoj);
                     // Price (2008) conductivity on the perturbation pressure,
                     // so a hydrostatic column does not conduct.
                     if alpha_u > 0.0 {
-                        let vsig = ((st.p_pert[i] - st.p_pert[j]).abs() / rhoij).sqrt();
-                        du += mj * alpha_u * vsig * (ui - st.u[j]) / rhoij * fw * r;
+                        let inv_rhoij = 1.0 / (0.5 * (rhoi + rhoj));
+                        let vsig = ((st.p_pert[i] - st.p_pert[j]).abs() * inv_rhoij).sqrt();
+                        du += mj * alpha_u * vsig * (ui - st.u[j]) * inv_rhoij * fw * r;
                     }
                     if delta > 0.0 {
                         let cij = 0.5 * (ci + st.sound[j]);
