@@ -91,3 +91,39 @@ fn orifice_flow_is_choked_and_below_the_isentropic_limit() {
         "flow into vacuum must go supersonic"
     );
 }
+
+#[test]
+fn build_gives_each_cases_starting_simulation() {
+    // The smallest accepted size of each case; the tunnel cases carry their
+    // inflow book (BC's inserts), the closed ones none.
+    for (name, res, tunnel) in [
+        ("sod", 40, false),
+        ("couette", 8, false),
+        ("hydrostatic", 8, false),
+        ("orifice", 8, false),
+        ("uniform-wind", 6, true),
+        ("cube", 3, true),
+    ] {
+        let opts = CaseOptions {
+            resolution: Some(res),
+            t_end: None,
+        };
+        let sim = cases::build(name, &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(sim.state.validate().is_ok(), "{name}");
+        assert_eq!(sim.inflow.is_some(), tunnel, "{name}");
+        assert_eq!(sim.time, 0.0);
+        let prepared = cases::prepare(name, &opts).unwrap();
+        assert_eq!(prepared.resolution(), res);
+        assert_eq!(
+            prepared.sim().state,
+            sim.state,
+            "{name}: two construction paths"
+        );
+    }
+    assert!(cases::build("nope", &CaseOptions::default()).is_err());
+    let too_coarse = CaseOptions {
+        resolution: Some(2),
+        t_end: None,
+    };
+    assert!(cases::build("orifice", &too_coarse).is_err());
+}

@@ -128,28 +128,54 @@ pub fn measure(s: &State, resolution: u32, t: f64) -> (f64, Profile) {
     (worst, profile)
 }
 
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    let res = opts.resolution_or(40, 8, 400)?;
+/// The case's starting point at the options' resolution and end time: the
+/// one construction path of [`run`] and of `cases::build`.
+pub struct Setup {
+    pub sim: Simulation,
+    pub resolution: u32,
+    pub t_end: f64,
+}
+
+pub fn prepare(opts: &CaseOptions) -> Result<Setup, SolverError> {
+    let resolution = opts.resolution_or(40, 8, 400)?;
     let t_end = opts.t_end_or(1.0)?;
-    let mut sim = build(res)?;
-    let summary = sim.run(backend, t_end, &mut NullObserver)?;
-    let (worst, profile) = measure(&sim.state, res, t_end);
-    let mut params = Map::new();
-    params.insert("gap_m".into(), json!(GAP));
-    params.insert("wall_speed_m_s".into(), json!(U0));
-    params.insert("kinematic_viscosity_m2_s".into(), json!(NU));
-    params.insert("t_end".into(), json!(t_end));
-    params.insert("y_bottom_m".into(), json!(0.0));
-    params.insert("resolution".into(), json!(res));
-    params.insert("viscous_time".into(), json!(NU * t_end / (GAP * GAP)));
-    let mut metrics = Map::new();
-    metrics.insert("max_error_over_u0".into(), json!(worst));
-    metrics.insert("max_mach".into(), json!(summary.last.max_mach));
-    Ok(CaseOutput {
-        case: "couette".into(),
-        run: summary,
-        params,
-        metrics,
-        profile,
+    Ok(Setup {
+        sim: build(resolution)?,
+        resolution,
+        t_end,
     })
+}
+
+impl Setup {
+    pub fn run(self, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+        let Setup {
+            mut sim,
+            resolution: res,
+            t_end,
+        } = self;
+        let summary = sim.run(backend, t_end, &mut NullObserver)?;
+        let (worst, profile) = measure(&sim.state, res, t_end);
+        let mut params = Map::new();
+        params.insert("gap_m".into(), json!(GAP));
+        params.insert("wall_speed_m_s".into(), json!(U0));
+        params.insert("kinematic_viscosity_m2_s".into(), json!(NU));
+        params.insert("t_end".into(), json!(t_end));
+        params.insert("y_bottom_m".into(), json!(0.0));
+        params.insert("resolution".into(), json!(res));
+        params.insert("viscous_time".into(), json!(NU * t_end / (GAP * GAP)));
+        let mut metrics = Map::new();
+        metrics.insert("max_error_over_u0".into(), json!(worst));
+        metrics.insert("max_mach".into(), json!(summary.last.max_mach));
+        Ok(CaseOutput {
+            case: "couette".into(),
+            run: summary,
+            params,
+            metrics,
+            profile,
+        })
+    }
+}
+
+pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+    prepare(opts)?.run(backend)
 }

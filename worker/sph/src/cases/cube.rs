@@ -33,8 +33,9 @@ use crate::diagnostics::StepDiagnostics;
 use crate::error::SolverError;
 use crate::inflow::WindProfile;
 use crate::observer::{Control, Observer, Snapshot};
+use crate::sim::Simulation;
 use crate::state::GAS;
-use crate::wind::{self, GroundWall, WindCaseParams};
+use crate::wind::{self, GroundWall, TunnelInfo, WindCaseParams};
 use aerosph_geometry::domain::{DEFAULT_GROUND_LAYERS, Domain, DomainSpec, Resolution};
 use aerosph_geometry::layout::{self, Layout, LayoutParams};
 use aerosph_geometry::samples;
@@ -171,70 +172,112 @@ impl Observer for WakeAverager {
     }
 }
 
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+/// The case's starting point at the options' spacings per edge and end
+/// time: the one construction path of [`run`] and of `cases::build`.
+pub struct Setup {
+    pub sim: Simulation,
+    pub info: TunnelInfo,
+    pub params: WindCaseParams,
+    pub resolution: u32,
+    pub t_end: f64,
+    pub domain_min_m: [f64; 3],
+    pub domain_max_m: [f64; 3],
+    pub fixed_cube: u64,
+}
+
+pub fn prepare(opts: &CaseOptions) -> Result<Setup, SolverError> {
     let per_edge = opts.resolution_or(4, 3, 40)?;
-    let h = EDGE_M;
-    let t_end = opts.t_end_or(10.0 * h / SPEED_M_S)?;
+    let t_end = opts.t_end_or(10.0 * EDGE_M / SPEED_M_S)?;
     let layout = cube_layout(per_edge)?;
-    let dx = layout.spacing;
     let params = WindCaseParams {
         profile: WindProfile::Uniform,
         ground: GroundWall::NoSlip,
         duration_s: t_end,
         snapshot_interval_s: Some((t_end / 40.0).min(0.1)),
-        ..WindCaseParams::new(SPEED_M_S, h, dx)
+        ..WindCaseParams::new(SPEED_M_S, EDGE_M, layout.spacing)
     };
-    let (mut sim, info) = wind::build_with_info(&layout, &params)?;
-    let est = wind::estimate(&info, &params);
-    let rear_x = 0.5 * h;
-    let wake_len = info.outflow_start_x - rear_x;
-    let mut obs = WakeAverager::new(rear_x, wake_len, dx, 0.5 * t_end);
-    let summary = sim.run(backend, t_end, &mut obs)?;
-    let xr = obs.reattachment();
-    let wake = obs.profile();
-    let mut profile = Profile::new(&["x_behind_over_h", "mean_u_m_s"]);
-    for &(x, u) in &wake {
-        profile.rows.push(vec![x / h, u]);
-    }
-    let min_u = wake.iter().map(|w| w.1).fold(f64::INFINITY, f64::min);
-    let mut p = Map::new();
-    p.insert("t_end".into(), json!(t_end));
-    p.insert("resolution".into(), json!(per_edge));
-    p.insert("edge_m".into(), json!(h));
-    p.insert("speed_m_s".into(), json!(SPEED_M_S));
-    p.insert("spacing_m".into(), json!(dx));
-    p.insert("domain_min_m".into(), json!(layout.domain.min));
-    p.insert("domain_max_m".into(), json!(layout.domain.max));
-    p.insert("flow_throughs".into(), json!(est.flow_throughs));
-    p.insert("averaging_from_s".into(), json!(0.5 * t_end));
-    p.insert(
-        "reynolds_air".into(),
-        json!(SPEED_M_S * h / wind::AIR_KINEMATIC_VISCOSITY),
-    );
-    let mut metrics = Map::new();
-    metrics.insert("recirculation_length_m".into(), json!(xr));
-    metrics.insert(
-        "recirculation_length_over_h".into(),
-        json!(xr.map(|x| x / h)),
-    );
-    metrics.insert("reference_xr_over_h".into(), json!(REFERENCE_XR_OVER_H));
-    metrics.insert("min_mean_u_behind_m_s".into(), json!(min_u));
-    let half = obs.recovery(0.5, SPEED_M_S);
-    metrics.insert(
-        "half_recovery_length_over_h".into(),
-        json!(half.map(|x| x / h)),
-    );
-    metrics.insert("snapshots_averaged".into(), json!(obs.snapshots));
-    metrics.insert("max_mach".into(), json!(obs.max_mach));
-    metrics.insert("inflow_starved_rows".into(), json!(summary.inflow_starved));
-    metrics.insert("fixed_cube".into(), json!(layout.counts.fixed_solid));
-    Ok(CaseOutput {
-        case: "cube".into(),
-        run: summary,
-        params: p,
-        metrics,
-        profile,
+    let (sim, info) = wind::build_with_info(&layout, &params)?;
+    Ok(Setup {
+        sim,
+        info,
+        params,
+        resolution: per_edge,
+        t_end,
+        domain_min_m: layout.domain.min,
+        domain_max_m: layout.domain.max,
+        fixed_cube: layout.counts.fixed_solid,
     })
+}
+
+impl Setup {
+    pub fn run(self, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+        let Setup {
+            mut sim,
+            info,
+            params,
+            resolution: per_edge,
+            t_end,
+            domain_min_m,
+            domain_max_m,
+            fixed_cube,
+        } = self;
+        let h = EDGE_M;
+        let dx = info.spacing_m;
+        let est = wind::estimate(&info, &params);
+        let rear_x = 0.5 * h;
+        let wake_len = info.outflow_start_x - rear_x;
+        let mut obs = WakeAverager::new(rear_x, wake_len, dx, 0.5 * t_end);
+        let summary = sim.run(backend, t_end, &mut obs)?;
+        let xr = obs.reattachment();
+        let wake = obs.profile();
+        let mut profile = Profile::new(&["x_behind_over_h", "mean_u_m_s"]);
+        for &(x, u) in &wake {
+            profile.rows.push(vec![x / h, u]);
+        }
+        let min_u = wake.iter().map(|w| w.1).fold(f64::INFINITY, f64::min);
+        let mut p = Map::new();
+        p.insert("t_end".into(), json!(t_end));
+        p.insert("resolution".into(), json!(per_edge));
+        p.insert("edge_m".into(), json!(h));
+        p.insert("speed_m_s".into(), json!(SPEED_M_S));
+        p.insert("spacing_m".into(), json!(dx));
+        p.insert("domain_min_m".into(), json!(domain_min_m));
+        p.insert("domain_max_m".into(), json!(domain_max_m));
+        p.insert("flow_throughs".into(), json!(est.flow_throughs));
+        p.insert("averaging_from_s".into(), json!(0.5 * t_end));
+        p.insert(
+            "reynolds_air".into(),
+            json!(SPEED_M_S * h / wind::AIR_KINEMATIC_VISCOSITY),
+        );
+        let mut metrics = Map::new();
+        metrics.insert("recirculation_length_m".into(), json!(xr));
+        metrics.insert(
+            "recirculation_length_over_h".into(),
+            json!(xr.map(|x| x / h)),
+        );
+        metrics.insert("reference_xr_over_h".into(), json!(REFERENCE_XR_OVER_H));
+        metrics.insert("min_mean_u_behind_m_s".into(), json!(min_u));
+        let half = obs.recovery(0.5, SPEED_M_S);
+        metrics.insert(
+            "half_recovery_length_over_h".into(),
+            json!(half.map(|x| x / h)),
+        );
+        metrics.insert("snapshots_averaged".into(), json!(obs.snapshots));
+        metrics.insert("max_mach".into(), json!(obs.max_mach));
+        metrics.insert("inflow_starved_rows".into(), json!(summary.inflow_starved));
+        metrics.insert("fixed_cube".into(), json!(fixed_cube));
+        Ok(CaseOutput {
+            case: "cube".into(),
+            run: summary,
+            params: p,
+            metrics,
+            profile,
+        })
+    }
+}
+
+pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+    prepare(opts)?.run(backend)
 }
 
 #[cfg(test)]

@@ -137,37 +137,66 @@ pub fn measure(s: &State, levels: u32, atm: &Atmosphere) -> (f64, Profile) {
     (worst, profile)
 }
 
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    let levels = opts.resolution_or(50, 8, 400)?;
+/// The case's starting point at the options' resolution and end time: the
+/// one construction path of [`run`] and of `cases::build`.
+pub struct Setup {
+    pub sim: Simulation,
+    pub resolution: u32,
+    pub t_end: f64,
+    pub atmosphere: Atmosphere,
+}
+
+pub fn prepare(opts: &CaseOptions) -> Result<Setup, SolverError> {
+    let resolution = opts.resolution_or(50, 8, 400)?;
     let t_end = opts.t_end_or(60.0)?;
     let atm = atmosphere();
-    let mut sim = build(levels, atm)?;
-    let mut obs = MaxSpeed::default();
-    let summary = sim.run(backend, t_end, &mut obs)?;
-    let (worst, profile) = measure(&sim.state, levels, &atm);
-    let mut params = Map::new();
-    params.insert("t_end".into(), json!(t_end));
-    params.insert(
-        "ground_temperature_k".into(),
-        json!(atm.ground_temperature_k),
-    );
-    params.insert("ground_pressure_pa".into(), json!(atm.ground_pressure_pa));
-    params.insert("lapse_rate_k_per_m".into(), json!(atm.lapse_rate_k_per_m));
-    params.insert("gravity_m_s2".into(), json!(atm.gravity_m_s2));
-    params.insert("height_m".into(), json!(HEIGHT_M));
-    params.insert("resolution".into(), json!(levels));
-    let mut metrics = Map::new();
-    metrics.insert("max_speed_m_s".into(), json!(obs.max_speed));
-    metrics.insert("max_density_error_rel".into(), json!(worst));
-    metrics.insert(
-        "mass_drift_rel".into(),
-        json!((summary.last.gas_mass - summary.first.gas_mass) / summary.first.gas_mass),
-    );
-    Ok(CaseOutput {
-        case: "hydrostatic".into(),
-        run: summary,
-        params,
-        metrics,
-        profile,
+    Ok(Setup {
+        sim: build(resolution, atm)?,
+        resolution,
+        t_end,
+        atmosphere: atm,
     })
+}
+
+impl Setup {
+    pub fn run(self, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+        let Setup {
+            mut sim,
+            resolution: levels,
+            t_end,
+            atmosphere: atm,
+        } = self;
+        let mut obs = MaxSpeed::default();
+        let summary = sim.run(backend, t_end, &mut obs)?;
+        let (worst, profile) = measure(&sim.state, levels, &atm);
+        let mut params = Map::new();
+        params.insert("t_end".into(), json!(t_end));
+        params.insert(
+            "ground_temperature_k".into(),
+            json!(atm.ground_temperature_k),
+        );
+        params.insert("ground_pressure_pa".into(), json!(atm.ground_pressure_pa));
+        params.insert("lapse_rate_k_per_m".into(), json!(atm.lapse_rate_k_per_m));
+        params.insert("gravity_m_s2".into(), json!(atm.gravity_m_s2));
+        params.insert("height_m".into(), json!(HEIGHT_M));
+        params.insert("resolution".into(), json!(levels));
+        let mut metrics = Map::new();
+        metrics.insert("max_speed_m_s".into(), json!(obs.max_speed));
+        metrics.insert("max_density_error_rel".into(), json!(worst));
+        metrics.insert(
+            "mass_drift_rel".into(),
+            json!((summary.last.gas_mass - summary.first.gas_mass) / summary.first.gas_mass),
+        );
+        Ok(CaseOutput {
+            case: "hydrostatic".into(),
+            run: summary,
+            params,
+            metrics,
+            profile,
+        })
+    }
+}
+
+pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+    prepare(opts)?.run(backend)
 }

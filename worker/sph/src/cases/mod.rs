@@ -17,7 +17,7 @@ use serde_json::{Map, Value, json};
 
 use crate::backend::Backend;
 use crate::error::SolverError;
-use crate::sim::RunSummary;
+use crate::sim::{RunSummary, Simulation};
 
 /// Names accepted by [`run`].
 pub const NAMES: &[&str] = &[
@@ -128,24 +128,122 @@ impl CaseOutput {
     }
 }
 
+/// A case's starting point, ready to run: the simulation exactly as the
+/// case's `run` starts it (resolution and defaults resolved, inflow book,
+/// config, snapshot interval), with what the case needs to measure it
+/// afterwards. The simulation may be inspected or changed before
+/// [`Prepared::run`] (a stage-by-stage comparison uploads it as it is).
+pub enum Prepared {
+    Sod(sod::Setup),
+    Couette(couette::Setup),
+    Hydrostatic(hydrostatic::Setup),
+    Orifice(orifice::Setup),
+    UniformWind(uniform_wind::Setup),
+    Cube(cube::Setup),
+}
+
+impl Prepared {
+    pub fn sim(&self) -> &Simulation {
+        match self {
+            Prepared::Sod(s) => &s.sim,
+            Prepared::Couette(s) => &s.sim,
+            Prepared::Hydrostatic(s) => &s.sim,
+            Prepared::Orifice(s) => &s.sim,
+            Prepared::UniformWind(s) => &s.sim,
+            Prepared::Cube(s) => &s.sim,
+        }
+    }
+
+    pub fn sim_mut(&mut self) -> &mut Simulation {
+        match self {
+            Prepared::Sod(s) => &mut s.sim,
+            Prepared::Couette(s) => &mut s.sim,
+            Prepared::Hydrostatic(s) => &mut s.sim,
+            Prepared::Orifice(s) => &mut s.sim,
+            Prepared::UniformWind(s) => &mut s.sim,
+            Prepared::Cube(s) => &mut s.sim,
+        }
+    }
+
+    pub fn into_sim(self) -> Simulation {
+        match self {
+            Prepared::Sod(s) => s.sim,
+            Prepared::Couette(s) => s.sim,
+            Prepared::Hydrostatic(s) => s.sim,
+            Prepared::Orifice(s) => s.sim,
+            Prepared::UniformWind(s) => s.sim,
+            Prepared::Cube(s) => s.sim,
+        }
+    }
+
+    /// The resolution the case resolved (its own unit, see each case).
+    pub fn resolution(&self) -> u32 {
+        match self {
+            Prepared::Sod(s) => s.resolution,
+            Prepared::Couette(s) => s.resolution,
+            Prepared::Hydrostatic(s) => s.resolution,
+            Prepared::Orifice(s) => s.resolution,
+            Prepared::UniformWind(s) => s.resolution,
+            Prepared::Cube(s) => s.resolution,
+        }
+    }
+
+    /// The simulated end time the case resolved, s.
+    pub fn t_end(&self) -> f64 {
+        match self {
+            Prepared::Sod(s) => s.t_end,
+            Prepared::Couette(s) => s.t_end,
+            Prepared::Hydrostatic(s) => s.t_end,
+            Prepared::Orifice(s) => s.t_end,
+            Prepared::UniformWind(s) => s.t_end,
+            Prepared::Cube(s) => s.t_end,
+        }
+    }
+
+    /// Runs the case from its starting point and measures it.
+    pub fn run(self, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+        match self {
+            Prepared::Sod(s) => s.run(backend),
+            Prepared::Couette(s) => s.run(backend),
+            Prepared::Hydrostatic(s) => s.run(backend),
+            Prepared::Orifice(s) => s.run(backend),
+            Prepared::UniformWind(s) => s.run(backend),
+            Prepared::Cube(s) => s.run(backend),
+        }
+    }
+}
+
+/// The named case's starting point (see [`Prepared`]).
+pub fn prepare(name: &str, opts: &CaseOptions) -> Result<Prepared, SolverError> {
+    Ok(match name {
+        "sod" => Prepared::Sod(sod::prepare(opts)?),
+        "couette" => Prepared::Couette(couette::prepare(opts)?),
+        "hydrostatic" => Prepared::Hydrostatic(hydrostatic::prepare(opts)?),
+        "orifice" => Prepared::Orifice(orifice::prepare(opts)?),
+        "uniform-wind" => Prepared::UniformWind(uniform_wind::prepare(opts)?),
+        "cube" => Prepared::Cube(cube::prepare(opts)?),
+        other => {
+            return Err(SolverError::invalid(
+                "case",
+                format!("unknown case `{other}`; known: {}", NAMES.join(", ")),
+            ));
+        }
+    })
+}
+
+/// The exact starting simulation of the named case's [`run`] at these
+/// options.
+pub fn build(name: &str, opts: &CaseOptions) -> Result<Simulation, SolverError> {
+    Ok(prepare(name, opts)?.into_sim())
+}
+
 /// Runs the named case.
 pub fn run(
     name: &str,
     opts: &CaseOptions,
     backend: &mut dyn Backend,
 ) -> Result<CaseOutput, SolverError> {
-    match name {
-        "sod" => sod::run(opts, backend),
-        "couette" => couette::run(opts, backend),
-        "hydrostatic" => hydrostatic::run(opts, backend),
-        "orifice" => orifice::run(opts, backend),
-        "cube" => cube::run(opts, backend),
-        "uniform-wind" => uniform_wind::run(opts, backend),
-        other => Err(SolverError::invalid(
-            "case",
-            format!("unknown case `{other}`; known: {}", NAMES.join(", ")),
-        )),
-    }
+    prepare(name, opts)?.run(backend)
 }
 
 /// Mean of values per bin of `width` starting at `start` (empty bins skipped):

@@ -150,63 +150,94 @@ pub fn choked_mass_flow(a: f64, p0: f64, t0: f64) -> f64 {
         * (2.0 / (GAMMA + 1.0)).powf((GAMMA + 1.0) / (2.0 * (GAMMA - 1.0)))
 }
 
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    let res = opts.resolution_or(14, 8, 200)?;
+/// The case's starting point at the options' resolution and end time
+/// (snapshots every t_end/40 for the mass-flow fit): the one construction
+/// path of [`run`] and of `cases::build`.
+pub struct Setup {
+    pub sim: Simulation,
+    pub geometry: Geometry,
+    pub resolution: u32,
+    pub t_end: f64,
+}
+
+pub fn prepare(opts: &CaseOptions) -> Result<Setup, SolverError> {
+    let resolution = opts.resolution_or(14, 8, 200)?;
     let t_end = opts.t_end_or(3.0e-3)?;
-    let (mut sim, geo) = build(res)?;
+    let (mut sim, geometry) = build(resolution)?;
     sim.snapshot_interval = Some(t_end / 40.0);
-    let mut samples: Vec<(f64, f64, f64, f64)> = Vec::new();
-    let m0 = vessel_state(&sim.state);
-    samples.push((0.0, m0.0, m0.1, m0.2));
-    let mut rec = Recorder::new(|snap: &Snapshot| {
-        let v = vessel_state(snap.state);
-        samples.push((snap.time, v.0, v.1, v.2));
-    });
-    let summary = sim.run(backend, t_end, &mut rec)?;
-    drop(rec);
-    // Least-squares slope of the vessel mass over the quasi-steady window.
-    let window: Vec<&(f64, f64, f64, f64)> =
-        samples.iter().filter(|s| s.0 >= 0.4 * t_end).collect();
-    if window.len() < 3 {
-        return Err(SolverError::invalid(
-            "t_end",
-            "too short to measure a mass flow",
-        ));
-    }
-    let nw = window.len() as f64;
-    let tm = window.iter().map(|s| s.0).sum::<f64>() / nw;
-    let mm = window.iter().map(|s| s.1).sum::<f64>() / nw;
-    let num: f64 = window.iter().map(|s| (s.0 - tm) * (s.1 - mm)).sum();
-    let den: f64 = window.iter().map(|s| (s.0 - tm).powi(2)).sum();
-    let mdot = -num / den;
-    let mid = window[window.len() / 2];
-    let area = std::f64::consts::PI * (geo.hole_radius as f64).powi(2);
-    let ideal = choked_mass_flow(area, mid.2, mid.3);
-    let mut profile = Profile::new(&["t", "vessel_mass_kg", "vessel_p_pa", "vessel_t_k"]);
-    for s in &samples {
-        profile.rows.push(vec![s.0, s.1, s.2, s.3]);
-    }
-    let mut params = Map::new();
-    params.insert("t_end".into(), json!(t_end));
-    params.insert("resolution".into(), json!(res));
-    params.insert("vessel_side_m".into(), json!(VESSEL_M));
-    params.insert("hole_diameter_m".into(), json!(2.0 * geo.hole_radius));
-    params.insert("wall_thickness_m".into(), json!(geo.wall));
-    params.insert("p0_pa".into(), json!(P0_PA));
-    params.insert("t0_k".into(), json!(T0_K));
-    params.insert("downstream".into(), json!("vacuum"));
-    let mut metrics = Map::new();
-    metrics.insert("mass_flow_kg_s".into(), json!(mdot));
-    metrics.insert("choked_mass_flow_kg_s".into(), json!(ideal));
-    metrics.insert("discharge_coefficient".into(), json!(mdot / ideal));
-    metrics.insert("vessel_p_pa_at_measurement".into(), json!(mid.2));
-    metrics.insert("vessel_t_k_at_measurement".into(), json!(mid.3));
-    metrics.insert("max_mach".into(), json!(summary.last.max_mach));
-    Ok(CaseOutput {
-        case: "orifice".into(),
-        run: summary,
-        params,
-        metrics,
-        profile,
+    Ok(Setup {
+        sim,
+        geometry,
+        resolution,
+        t_end,
     })
+}
+
+impl Setup {
+    pub fn run(self, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+        let Setup {
+            mut sim,
+            geometry: geo,
+            resolution: res,
+            t_end,
+        } = self;
+        let mut samples: Vec<(f64, f64, f64, f64)> = Vec::new();
+        let m0 = vessel_state(&sim.state);
+        samples.push((0.0, m0.0, m0.1, m0.2));
+        let mut rec = Recorder::new(|snap: &Snapshot| {
+            let v = vessel_state(snap.state);
+            samples.push((snap.time, v.0, v.1, v.2));
+        });
+        let summary = sim.run(backend, t_end, &mut rec)?;
+        drop(rec);
+        // Least-squares slope of the vessel mass over the quasi-steady window.
+        let window: Vec<&(f64, f64, f64, f64)> =
+            samples.iter().filter(|s| s.0 >= 0.4 * t_end).collect();
+        if window.len() < 3 {
+            return Err(SolverError::invalid(
+                "t_end",
+                "too short to measure a mass flow",
+            ));
+        }
+        let nw = window.len() as f64;
+        let tm = window.iter().map(|s| s.0).sum::<f64>() / nw;
+        let mm = window.iter().map(|s| s.1).sum::<f64>() / nw;
+        let num: f64 = window.iter().map(|s| (s.0 - tm) * (s.1 - mm)).sum();
+        let den: f64 = window.iter().map(|s| (s.0 - tm).powi(2)).sum();
+        let mdot = -num / den;
+        let mid = window[window.len() / 2];
+        let area = std::f64::consts::PI * (geo.hole_radius as f64).powi(2);
+        let ideal = choked_mass_flow(area, mid.2, mid.3);
+        let mut profile = Profile::new(&["t", "vessel_mass_kg", "vessel_p_pa", "vessel_t_k"]);
+        for s in &samples {
+            profile.rows.push(vec![s.0, s.1, s.2, s.3]);
+        }
+        let mut params = Map::new();
+        params.insert("t_end".into(), json!(t_end));
+        params.insert("resolution".into(), json!(res));
+        params.insert("vessel_side_m".into(), json!(VESSEL_M));
+        params.insert("hole_diameter_m".into(), json!(2.0 * geo.hole_radius));
+        params.insert("wall_thickness_m".into(), json!(geo.wall));
+        params.insert("p0_pa".into(), json!(P0_PA));
+        params.insert("t0_k".into(), json!(T0_K));
+        params.insert("downstream".into(), json!("vacuum"));
+        let mut metrics = Map::new();
+        metrics.insert("mass_flow_kg_s".into(), json!(mdot));
+        metrics.insert("choked_mass_flow_kg_s".into(), json!(ideal));
+        metrics.insert("discharge_coefficient".into(), json!(mdot / ideal));
+        metrics.insert("vessel_p_pa_at_measurement".into(), json!(mid.2));
+        metrics.insert("vessel_t_k_at_measurement".into(), json!(mid.3));
+        metrics.insert("max_mach".into(), json!(summary.last.max_mach));
+        Ok(CaseOutput {
+            case: "orifice".into(),
+            run: summary,
+            params,
+            metrics,
+            profile,
+        })
+    }
+}
+
+pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+    prepare(opts)?.run(backend)
 }

@@ -174,8 +174,16 @@ pub fn measure(s: &State, resolution: u32, t: f64) -> SodErrors {
     }
 }
 
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    let res = opts.resolution_or(200, 40, 2000)?;
+/// The case's starting point at the options' resolution and end time: the
+/// one construction path of [`run`] and of `cases::build`.
+pub struct Setup {
+    pub sim: Simulation,
+    pub resolution: u32,
+    pub t_end: f64,
+}
+
+pub fn prepare(opts: &CaseOptions) -> Result<Setup, SolverError> {
+    let resolution = opts.resolution_or(200, 40, 2000)?;
     let t_end = opts.t_end_or(0.2)?;
     if t_end > 0.25 {
         return Err(SolverError::invalid(
@@ -183,30 +191,49 @@ pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, 
             format!("{t_end} > 0.25: the waves would reach the ends of the tube"),
         ));
     }
-    let mut sim = build(res)?;
-    let summary = sim.run(backend, t_end, &mut NullObserver)?;
-    let e = measure(&sim.state, res, t_end);
-    let mut params = Map::new();
-    params.insert("t_end".into(), json!(t_end));
-    params.insert("x_interface".into(), json!(0.0));
-    params.insert("resolution".into(), json!(res));
-    params.insert("gamma".into(), json!(GAMMA));
-    params.insert("h_factor".into(), json!(H_FACTOR));
-    let mut metrics = Map::new();
-    metrics.insert("l1_rho".into(), json!(e.l1_rho));
-    metrics.insert("l1_vx".into(), json!(e.l1_vx));
-    metrics.insert("l1_p".into(), json!(e.l1_p));
-    metrics.insert(
-        "energy_drift_rel".into(),
-        json!(
-            (summary.last.total_energy - summary.first.total_energy) / summary.first.total_energy
-        ),
-    );
-    Ok(CaseOutput {
-        case: "sod".into(),
-        run: summary,
-        params,
-        metrics,
-        profile: e.profile,
+    Ok(Setup {
+        sim: build(resolution)?,
+        resolution,
+        t_end,
     })
+}
+
+impl Setup {
+    pub fn run(self, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+        let Setup {
+            mut sim,
+            resolution: res,
+            t_end,
+        } = self;
+        let summary = sim.run(backend, t_end, &mut NullObserver)?;
+        let e = measure(&sim.state, res, t_end);
+        let mut params = Map::new();
+        params.insert("t_end".into(), json!(t_end));
+        params.insert("x_interface".into(), json!(0.0));
+        params.insert("resolution".into(), json!(res));
+        params.insert("gamma".into(), json!(GAMMA));
+        params.insert("h_factor".into(), json!(H_FACTOR));
+        let mut metrics = Map::new();
+        metrics.insert("l1_rho".into(), json!(e.l1_rho));
+        metrics.insert("l1_vx".into(), json!(e.l1_vx));
+        metrics.insert("l1_p".into(), json!(e.l1_p));
+        metrics.insert(
+            "energy_drift_rel".into(),
+            json!(
+                (summary.last.total_energy - summary.first.total_energy)
+                    / summary.first.total_energy
+            ),
+        );
+        Ok(CaseOutput {
+            case: "sod".into(),
+            run: summary,
+            params,
+            metrics,
+            profile: e.profile,
+        })
+    }
+}
+
+pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+    prepare(opts)?.run(backend)
 }

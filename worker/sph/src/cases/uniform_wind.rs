@@ -251,86 +251,134 @@ impl Observer for TunnelObserver {
     }
 }
 
+/// The case's starting point: the empty tunnel with `cells` across, run
+/// to `t_end` (the one construction path of [`run`], [`simulate`] and
+/// `cases::build`).
+pub struct Setup {
+    pub sim: crate::sim::Simulation,
+    pub info: TunnelInfo,
+    pub params: WindCaseParams,
+    pub resolution: u32,
+    pub t_end: f64,
+}
+
+pub fn prepare_at(cells: u32, t_end: f64) -> Result<Setup, SolverError> {
+    let dx = WIDTH_M / cells as f64;
+    let layout = empty_layout(LENGTH_M, WIDTH_M, HEIGHT_M, dx);
+    let params = params(dx, t_end);
+    let (sim, info) = wind::build_with_info(&layout, &params)?;
+    Ok(Setup {
+        sim,
+        info,
+        params,
+        resolution: cells,
+        t_end,
+    })
+}
+
+pub fn prepare(opts: &CaseOptions) -> Result<Setup, SolverError> {
+    let cells = opts.resolution_or(8, 6, 200)?;
+    let t_end = opts.t_end_or(3.0 * LENGTH_M / SPEED_M_S)?;
+    prepare_at(cells, t_end)
+}
+
+impl Setup {
+    /// Runs the tunnel, recording counts every step and the flow at every
+    /// snapshot (and at t = 0).
+    pub fn simulate(
+        self,
+        backend: &mut dyn Backend,
+    ) -> Result<(TunnelObserver, crate::sim::RunSummary, WindCaseParams), SolverError> {
+        let Setup {
+            mut sim,
+            info,
+            params,
+            t_end,
+            ..
+        } = self;
+        let mut obs = TunnelObserver::new(info, SPEED_M_S);
+        obs.record(0.0, &sim.state);
+        let summary = sim.run(backend, t_end, &mut obs)?;
+        Ok((obs, summary, params))
+    }
+
+    pub fn run(self, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
+        let (cells, t_end) = (self.resolution, self.t_end);
+        let (obs, summary, p) = self.simulate(backend)?;
+        let info = obs.info;
+        let est = wind::estimate(&info, &p);
+        let last = obs.last.unwrap_or(FlowStats {
+            mean_u: f64::NAN,
+            rms_dev: f64::NAN,
+            interior_gas: 0,
+        });
+        let mut params = Map::new();
+        params.insert("resolution".into(), json!(cells));
+        params.insert("t_end".into(), json!(t_end));
+        params.insert("spacing_m".into(), json!(info.spacing_m));
+        params.insert("h_m".into(), json!(info.h_m));
+        params.insert("tunnel_m".into(), json!([LENGTH_M, WIDTH_M, HEIGHT_M]));
+        params.insert("inflow_speed_m_s".into(), json!(SPEED_M_S));
+        params.insert("flow_throughs".into(), json!(est.flow_throughs));
+        params.insert("ground_temperature_k".into(), json!(p.ground_temperature_k));
+        params.insert("ground_pressure_pa".into(), json!(p.ground_pressure_pa));
+        params.insert("lapse_rate_k_per_m".into(), json!(p.lapse_rate_k_per_m));
+        params.insert("gravity_m_s2".into(), json!(p.gravity_m_s2));
+        params.insert("smagorinsky".into(), json!(p.smagorinsky));
+        params.insert("tunnel".into(), json!(info));
+        let mut metrics = Map::new();
+        metrics.insert("mean_u_m_s".into(), json!(last.mean_u));
+        metrics.insert(
+            "rms_dev_final_over_u".into(),
+            json!(last.rms_dev / SPEED_M_S),
+        );
+        metrics.insert(
+            "rms_dev_max_over_u".into(),
+            json!(obs.rms_dev_max / SPEED_M_S),
+        );
+        metrics.insert("interior_gas".into(), json!(last.interior_gas));
+        metrics.insert("mass_drift_max_rel".into(), json!(obs.mass_drift_max));
+        metrics.insert(
+            "mass_drift_final_rel".into(),
+            json!(obs.mass0.map_or(f64::NAN, |m0| (obs.mass_last - m0) / m0)),
+        );
+        metrics.insert("live_count_min".into(), json!(obs.live_min));
+        metrics.insert("live_count_max".into(), json!(obs.live_max));
+        metrics.insert(
+            "live_count_range".into(),
+            json!(obs.live_max - obs.live_min),
+        );
+        metrics.insert("inflow_layer_sites".into(), json!(info.inflow_layer_sites));
+        metrics.insert(
+            "total_count_range".into(),
+            json!(obs.total_max - obs.total_min),
+        );
+        metrics.insert("inflow_starved_rows".into(), json!(summary.inflow_starved));
+        metrics.insert("max_mach".into(), json!(obs.max_mach));
+        metrics.insert("max_speed_m_s".into(), json!(obs.max_speed));
+        metrics.insert("dt_min_s".into(), json!(summary.min_dt));
+        metrics.insert("dt_estimate_s".into(), json!(est.dt_s));
+        Ok(CaseOutput {
+            case: "uniform-wind".into(),
+            run: summary,
+            params,
+            metrics,
+            profile: obs.profile,
+        })
+    }
+}
+
 /// Runs the empty tunnel with `cells` across, to `t_end`.
 pub fn simulate(
     cells: u32,
     t_end: f64,
     backend: &mut dyn Backend,
 ) -> Result<(TunnelObserver, crate::sim::RunSummary, WindCaseParams), SolverError> {
-    let dx = WIDTH_M / cells as f64;
-    let layout = empty_layout(LENGTH_M, WIDTH_M, HEIGHT_M, dx);
-    let p = params(dx, t_end);
-    let (mut sim, info) = wind::build_with_info(&layout, &p)?;
-    let mut obs = TunnelObserver::new(info, SPEED_M_S);
-    obs.record(0.0, &sim.state);
-    let summary = sim.run(backend, t_end, &mut obs)?;
-    Ok((obs, summary, p))
+    prepare_at(cells, t_end)?.simulate(backend)
 }
 
 pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    let cells = opts.resolution_or(8, 6, 200)?;
-    let t_end = opts.t_end_or(3.0 * LENGTH_M / SPEED_M_S)?;
-    let (obs, summary, p) = simulate(cells, t_end, backend)?;
-    let info = obs.info;
-    let est = wind::estimate(&info, &p);
-    let last = obs.last.unwrap_or(FlowStats {
-        mean_u: f64::NAN,
-        rms_dev: f64::NAN,
-        interior_gas: 0,
-    });
-    let mut params = Map::new();
-    params.insert("resolution".into(), json!(cells));
-    params.insert("t_end".into(), json!(t_end));
-    params.insert("spacing_m".into(), json!(info.spacing_m));
-    params.insert("h_m".into(), json!(info.h_m));
-    params.insert("tunnel_m".into(), json!([LENGTH_M, WIDTH_M, HEIGHT_M]));
-    params.insert("inflow_speed_m_s".into(), json!(SPEED_M_S));
-    params.insert("flow_throughs".into(), json!(est.flow_throughs));
-    params.insert("ground_temperature_k".into(), json!(p.ground_temperature_k));
-    params.insert("ground_pressure_pa".into(), json!(p.ground_pressure_pa));
-    params.insert("lapse_rate_k_per_m".into(), json!(p.lapse_rate_k_per_m));
-    params.insert("gravity_m_s2".into(), json!(p.gravity_m_s2));
-    params.insert("smagorinsky".into(), json!(p.smagorinsky));
-    params.insert("tunnel".into(), json!(info));
-    let mut metrics = Map::new();
-    metrics.insert("mean_u_m_s".into(), json!(last.mean_u));
-    metrics.insert(
-        "rms_dev_final_over_u".into(),
-        json!(last.rms_dev / SPEED_M_S),
-    );
-    metrics.insert(
-        "rms_dev_max_over_u".into(),
-        json!(obs.rms_dev_max / SPEED_M_S),
-    );
-    metrics.insert("interior_gas".into(), json!(last.interior_gas));
-    metrics.insert("mass_drift_max_rel".into(), json!(obs.mass_drift_max));
-    metrics.insert(
-        "mass_drift_final_rel".into(),
-        json!(obs.mass0.map_or(f64::NAN, |m0| (obs.mass_last - m0) / m0)),
-    );
-    metrics.insert("live_count_min".into(), json!(obs.live_min));
-    metrics.insert("live_count_max".into(), json!(obs.live_max));
-    metrics.insert(
-        "live_count_range".into(),
-        json!(obs.live_max - obs.live_min),
-    );
-    metrics.insert("inflow_layer_sites".into(), json!(info.inflow_layer_sites));
-    metrics.insert(
-        "total_count_range".into(),
-        json!(obs.total_max - obs.total_min),
-    );
-    metrics.insert("inflow_starved_rows".into(), json!(summary.inflow_starved));
-    metrics.insert("max_mach".into(), json!(obs.max_mach));
-    metrics.insert("max_speed_m_s".into(), json!(obs.max_speed));
-    metrics.insert("dt_min_s".into(), json!(summary.min_dt));
-    metrics.insert("dt_estimate_s".into(), json!(est.dt_s));
-    Ok(CaseOutput {
-        case: "uniform-wind".into(),
-        run: summary,
-        params,
-        metrics,
-        profile: obs.profile,
-    })
+    prepare(opts)?.run(backend)
 }
 
 #[cfg(test)]
