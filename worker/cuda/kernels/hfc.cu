@@ -12,8 +12,12 @@
 // that batch; lanes of a warp hold batches of about the same size, so the
 // body runs ~neighbours times, not ~candidates times.
 
+// Threads per block: must match the launch in src/backend.rs.
 #define HFC_BLOCK 128
+// Accepted neighbours held per lane before the pair body runs over them.
+#ifndef HFC_BATCH
 #define HFC_BATCH 32
+#endif
 
 // h of a neighbour through the read-only cache (HFC does not write h).
 __device__ __forceinline__ float h_ro(const P& p, const Phys& ph, int j) {
@@ -136,6 +140,8 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     // [slot][thread]: consecutive lanes' slots are in consecutive banks,
     // so batch writes and reads are conflict-free.
     __shared__ u32 batch[HFC_BATCH][HFC_BLOCK];
+    // Each lane's candidate ranges, laid out the same way.
+    __shared__ u32 rs[MAX_RANGES][HFC_BLOCK], re[MAX_RANGES][HFC_BLOCK];
     const int tid = threadIdx.x;
     int i = blockIdx.x * blockDim.x + tid;
     int n_live = (int)cell_start[g.n_cells];
@@ -174,15 +180,21 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     S.pperti = p.p_pert[i];
     S.rpi = p.rho_pert[i];
     HfcAcc A = {};
-    NbrCursor cur;
-    cursor_init(cur, g, S.xi, S.yi, S.zi);
+    int nr = gas ? cell_ranges(g, cell_start, S.xi, S.yi, S.zi, &rs[0][tid], &re[0][tid], HFC_BLOCK) : 0;
+    int q = 0;
+    u32 j = 0, e = 0;
     bool more = gas;
     while (__any_sync(0xffffffffu, more)) {
         int cnt = 0;
         while (more && cnt < HFC_BATCH) {
-            u32 j;
-            if (!cursor_next(cur, g, cell_start, j)) { more = false; break; }
+            if (j >= e) {
+                if (q >= nr) { more = false; break; }
+                j = rs[q][tid];
+                e = re[q][tid];
+                ++q;
+            }
             if ((int)j != i && hfc_accept(p, g, ph, S, (int)j)) batch[cnt++][tid] = j;
+            ++j;
         }
         for (int b = 0; b < cnt; ++b) hfc_pair(p, g, ph, S, A, (int)batch[b][tid]);
     }

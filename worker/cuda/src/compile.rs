@@ -54,7 +54,7 @@ pub fn nvrtc_version() -> Result<(i32, i32), CompileError> {
 /// to float32 rounding, and the force kernel is memory/latency bound, so
 /// approximate intrinsics would buy little.
 fn options(arch: &str) -> Vec<String> {
-    vec![
+    let mut opts = vec![
         format!("--gpu-architecture={arch}"),
         "--std=c++17".into(),
         "--fmad=true".into(),
@@ -62,7 +62,40 @@ fn options(arch: &str) -> Vec<String> {
         "--prec-sqrt=true".into(),
         "--ftz=false".into(),
         "--extra-device-vectorization".into(),
-    ]
+    ];
+    opts.extend(tuning_defines().into_iter().map(|d| format!("-D{d}")));
+    opts
+}
+
+/// Kernel tuning knobs from `$AEROSPH_CUDA_DEFINES`, e.g.
+/// `HFC_BATCH=16 NBR_TRIM=0`: macros the kernels read with a default
+/// (`#ifndef`), so that a benchmark can compare variants in one GPU session
+/// without rebuilding the binary. Only `NAME=integer` or `NAME` entries are
+/// taken (anything else is ignored with a warning: it must not reach the
+/// compiler's command line). They enter the PTX cache key like every option.
+pub fn tuning_defines() -> Vec<String> {
+    let Ok(v) = std::env::var("AEROSPH_CUDA_DEFINES") else {
+        return Vec::new();
+    };
+    parse_defines(&v)
+}
+
+fn parse_defines(v: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for d in v.split_whitespace() {
+        let (name, value) = d.split_once('=').unwrap_or((d, ""));
+        let name_ok = name.chars().next().is_some_and(|c| c.is_ascii_uppercase())
+            && name
+                .chars()
+                .all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_');
+        let value_ok = value.is_empty() || value.parse::<i64>().is_ok();
+        if name_ok && value_ok {
+            out.push(d.to_string());
+        } else {
+            tracing::warn!(entry = d, "AEROSPH_CUDA_DEFINES: ignored (want NAME or NAME=integer)");
+        }
+    }
+    out
 }
 
 /// Where compiled PTX is kept: `$AEROSPH_CUDA_CACHE`, else
@@ -178,4 +211,19 @@ pub fn compile_all(
             }),
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_defines;
+
+    #[test]
+    fn tuning_defines_take_only_names_and_integers() {
+        assert_eq!(
+            parse_defines(" HFC_BATCH=16  NBR_TRIM=0 FLAG "),
+            ["HFC_BATCH=16", "NBR_TRIM=0", "FLAG"]
+        );
+        // Shell or compiler syntax never reaches NVRTC.
+        assert!(parse_defines("X=1;rm --use_fast_math lower=1 A=b A=1.5").is_empty());
+    }
 }
