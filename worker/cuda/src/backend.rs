@@ -282,8 +282,12 @@ impl Backend for CudaBackend {
         if self.download.is_none() {
             self.download = Some(Downloader::new(&self.gpu)?);
         }
+        let reference = |z: f32| match &run.config.physics.reference {
+            Some(a) => a.pressure(z as f64),
+            None => run.config.physics.background_pressure_pa as f64,
+        };
         if let Some(d) = &mut self.download {
-            d.begin(&self.gpu, &run.st)?;
+            d.begin(&self.gpu, &run.st, reference)?;
         }
         Ok(())
     }

@@ -43,7 +43,10 @@
 //! overhead; the PCIe time of the copy itself stays on the critical path.
 //!
 //! Device memory: none beyond the state. Host: (29 + h) × 4 + 2 bytes per
-//! particle of page-locked memory while the backend lives.
+//! particle of page-locked memory while the backend lives. Where that much
+//! cannot be page-locked, `begin` says so once (a warning) and from then on
+//! downloads synchronously inside `begin` (same contract, no overlap), so a
+//! run never fails for want of staging.
 
 use std::cell::Cell;
 use std::sync::Arc;
@@ -208,6 +211,10 @@ pub struct Downloader {
     bytes: Option<PinnedHostSlice<u8>>,
     book: Book,
     stats: DownloadStats,
+    /// The state a synchronous fallback `begin` took, until `finish`.
+    fallback: Option<State>,
+    /// Page-locked staging could not be allocated: use the fallback.
+    no_staging: bool,
 }
 
 fn event(gpu: &Gpu, flags: sys::CUevent_flags, what: &str) -> Result<CudaEvent, CudaError> {
@@ -253,6 +260,8 @@ impl Downloader {
             bytes: None,
             book: Book::default(),
             stats: DownloadStats::default(),
+            fallback: None,
+            no_staging: false,
         })
     }
 
@@ -281,6 +290,7 @@ impl Downloader {
     /// Forgets a pending download (a new upload); waits for its copy so
     /// the old arrays can be freed.
     pub fn discard(&mut self) -> Result<(), CudaError> {
+        self.fallback = None;
         if self.book.finish().is_some() {
             self.quiesce()?;
         }
@@ -308,10 +318,36 @@ impl Downloader {
         Ok(())
     }
 
-    /// Queues the copy of `st` as it is at this point of the main stream.
-    pub fn begin(&mut self, gpu: &Gpu, st: &DeviceState) -> Result<(), CudaError> {
+    /// Queues the copy of `st` as it is at this point of the main stream
+    /// (`reference` is p₀(z), for the synchronous fallback only).
+    pub fn begin(
+        &mut self,
+        gpu: &Gpu,
+        st: &DeviceState,
+        reference: impl Fn(f32) -> f64,
+    ) -> Result<(), CudaError> {
         let shape = Shape::of(st);
-        self.ensure_capacity(gpu, shape)?;
+        if !self.no_staging
+            && let Err(e) = self.ensure_capacity(gpu, shape)
+        {
+            tracing::warn!(
+                error = %e,
+                bytes = shape.floats() * 4 + shape.bytes(),
+                "no page-locked staging for snapshots; downloading them synchronously"
+            );
+            self.no_staging = true;
+        }
+        if self.no_staging {
+            // Replaces a pending asynchronous copy, as a begin does.
+            if self.book.finish().is_some() {
+                self.quiesce()?;
+            }
+            let mut host = self.fallback.take().unwrap_or_default();
+            st.download(gpu, &mut host, reference)?;
+            self.fallback = Some(host);
+            return Ok(());
+        }
+        self.fallback = None;
         let n = shape.n;
         let (Some(floats), Some(bytes)) = (self.floats.as_mut(), self.bytes.as_mut()) else {
             return Err(CudaError::Invalid("download staging missing".into()));
@@ -381,6 +417,10 @@ impl Downloader {
         st: &mut State,
         reference: impl Fn(f32) -> f64,
     ) -> Result<(), CudaError> {
+        if let Some(mut host) = self.fallback.take() {
+            std::mem::swap(st, &mut host);
+            return Ok(());
+        }
         let Some(shape) = self.book.finish() else {
             return Err(CudaError::Invalid(
                 "finish_download with no download begun".into(),
