@@ -399,8 +399,11 @@ mod tests {
             .0
     }
 
+    /// Each delivered snapshot: step, time, particles.
+    type Snaps = Vec<(u64, f64, State)>;
+
     struct Taken {
-        snapshots: Vec<(u64, f64, State)>,
+        snapshots: Snaps,
         steps: Vec<StepDiagnostics>,
         summary: RunSummary,
         final_state: State,
@@ -411,7 +414,7 @@ mod tests {
         interval: f64,
         t_end: f64,
         stop_after: Option<u64>,
-    ) -> Result<Taken, (SolverError, Vec<(u64, f64, State)>)> {
+    ) -> Result<Taken, (SolverError, Snaps)> {
         let mut sim = tunnel();
         sim.snapshot_interval = Some(interval);
         let mut snaps = Vec::new();
@@ -468,7 +471,7 @@ mod tests {
                 (time - want).abs() < 1e-9 * t_end,
                 "snapshot {k} at {time}, not {want}"
             );
-            assert!(*step > 0 && st.len() > 0);
+            assert!(*step > 0 && !st.is_empty());
         }
         same_snapshots(&sync.snapshots, &asy.snapshots);
         assert_eq!(sync.summary.steps, asy.summary.steps);
