@@ -20,7 +20,11 @@
 //!    lives in `ax ay az drho du` and the gathers rotate through every
 //!    array), DC, HFC and US write everything else and wait for `done`.
 //!    The wait is on the device (`cuStreamWaitEvent`): the host keeps
-//!    queueing the step.
+//!    queueing the step. BC reads its insert count back before it fences
+//!    for the inserts, so with constant h the host first blocks for the
+//!    copy in `finish` (counted there, not as stage time); with per-particle
+//!    h and inserts, SP's h_max read-back waits behind the inserts and the
+//!    host blocks in SP instead.
 //! 3. `finish`: the host waits for `done`, then translates the staging into
 //!    `State` with the same [`unpack`](crate::state::unpack) as the
 //!    synchronous download, so the two are bit-identical.
