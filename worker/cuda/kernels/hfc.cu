@@ -18,6 +18,10 @@
 #ifndef HFC_BATCH
 #define HFC_BATCH 32
 #endif
+// Blocks per SM the compiler must fit (caps registers); 1: no cap.
+#ifndef HFC_MIN_BLOCKS
+#define HFC_MIN_BLOCKS 1
+#endif
 
 // h of a neighbour through the read-only cache (HFC does not write h).
 __device__ __forceinline__ float h_ro(const P& p, const Phys& ph, int j) {
@@ -135,7 +139,7 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
     A.g20 -= vol * vg2 * gw0; A.g21 -= vol * vg2 * gw1; A.g22 -= vol * vg2 * gw2;
 }
 
-extern "C" __global__ void __launch_bounds__(HFC_BLOCK)
+extern "C" __global__ void __launch_bounds__(HFC_BLOCK, HFC_MIN_BLOCKS)
 hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     // [slot][thread]: consecutive lanes' slots are in consecutive banks,
     // so batch writes and reads are conflict-free.
