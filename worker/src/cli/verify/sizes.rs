@@ -20,7 +20,7 @@ pub const SIZES: &[VerifySize] = &[
         case: "sod",
         resolution: 200,
         t_end: None,
-        why: "the default: L1 falls as N^-0.9 and the bars hold only from ~180 per unit length",
+        why: "the default: L1(rho) = 0.0079 at 200 falls as N^-0.9, so its bar 0.01 holds only from ~160",
     },
     VerifySize {
         case: "couette",
@@ -75,4 +75,28 @@ pub fn why(case: &str) -> &'static str {
         .iter()
         .find(|s| s.case == case)
         .map_or("the case's defaults", |s| s.why)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aerosph_sph::cases;
+
+    #[test]
+    fn every_case_has_a_verify_size_its_builder_accepts() {
+        for name in cases::NAMES {
+            assert!(SIZES.iter().any(|s| s.case == *name), "{name}");
+            let p = cases::prepare(name, &options(name, None, false)).unwrap();
+            let size = SIZES.iter().find(|s| s.case == *name).unwrap();
+            assert_eq!(p.resolution(), size.resolution, "{name}");
+            if let Some(t) = size.t_end {
+                assert_eq!(p.t_end(), t, "{name}");
+            }
+            // An explicit resolution overrides; the case defaults are the
+            // case's own.
+            let p = cases::prepare(name, &options(name, Some(size.resolution + 1), false)).unwrap();
+            assert_eq!(p.resolution(), size.resolution + 1);
+        }
+        assert_eq!(options("sod", None, true), CaseOptions::default());
+    }
 }
