@@ -23,10 +23,13 @@ pub enum Point {
     /// whatever was uploaded), and the rate arrays and wall velocities are
     /// not defined (a backend may keep the sort's scratch in them).
     Sp,
-    /// After DC: the carried state plus DC's outputs (p′, ρ′, c of every
-    /// live particle; the walls' ρ, u and velocities).
+    /// After DC: the carried state plus DC's outputs (p′ of every live
+    /// particle, ρ′ and c of the moving ones; the walls' ρ, u and
+    /// velocities).
     Dc,
-    /// After HFC, US or several steps: everything, rates included.
+    /// After HFC, US or several steps: also HFC's outputs, acc, du, dρ/dt,
+    /// ∇·v and |S| of every live particle (zero for all but gas, by the
+    /// contract). |∇×v| is left out: the HFC contract does not name it.
     Rates,
 }
 
@@ -209,14 +212,14 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
     );
     field(
         "rho_pert",
-        &all,
+        &moving,
         &|i| a.rho_pert[i] as f64,
         &|j| b.rho_pert[j] as f64,
         P_FLOOR * rho_max,
     );
     field(
         "sound",
-        &all,
+        &moving,
         &|i| a.sound[i] as f64,
         &|j| b.sound[j] as f64,
         0.0,
@@ -253,7 +256,7 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
     for c in 0..3 {
         field(
             XYZ[3][c],
-            &gas,
+            &all,
             &|i| a.acc[i][c] as f64,
             &|j| b.acc[j][c] as f64,
             ts.acc,
@@ -262,14 +265,14 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
     let p_over_rho = p_max / rho_max.max(1e-300);
     field(
         "du",
-        &gas,
+        &all,
         &|i| a.du[i] as f64,
         &|j| b.du[j] as f64,
         ts.du.max(p_over_rho * rate_floor),
     );
     field(
         "drho",
-        &gas,
+        &all,
         &|i| a.drho[i] as f64,
         &|j| b.drho[j] as f64,
         ts.drho.max(rho_max * rate_floor),
@@ -277,23 +280,16 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
     let grad_floor = (std::f64::consts::SQRT_2 * ts.grad_v).max(rate_floor);
     field(
         "div_v",
-        &gas,
+        &all,
         &|i| a.div_v[i] as f64,
         &|j| b.div_v[j] as f64,
         grad_floor,
     );
     field(
         "shear_rate",
-        &gas,
+        &all,
         &|i| a.shear_rate[i] as f64,
         &|j| b.shear_rate[j] as f64,
-        grad_floor,
-    );
-    field(
-        "vorticity",
-        &gas,
-        &|i| a.vorticity[i] as f64,
-        &|j| b.vorticity[j] as f64,
         grad_floor,
     );
     Ok(Compared {
