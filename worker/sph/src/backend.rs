@@ -31,7 +31,8 @@
 //!   buoyancy g(ρ−ρ₀)/ρ, Monaghan AV, Morris laminar + Smagorinsky
 //!   viscosity), `du` (compression work, AV/viscous heating, Price
 //!   conductivity), `drho` (continuity + δ-SPH, Continuity mode), `div_v`,
-//!   `shear_rate`. Other types get zero rates.
+//!   `shear_rate` and `vorticity` (|∇×v|, read by the next step's Balsara
+//!   factor). Other types get zero rates.
 //! - **us**: closing half kick with the previous dt (not on the first
 //!   step after upload), diagnostics at that synchronised state, the new dt
 //!   from CFL/force/viscous limits, the viscosity switch update, opening

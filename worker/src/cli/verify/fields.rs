@@ -28,8 +28,8 @@ pub enum Point {
     /// velocities).
     Dc,
     /// After HFC, US or several steps: also HFC's outputs, acc, du, dρ/dt,
-    /// ∇·v and |S| of every live particle (zero for all but gas, by the
-    /// contract). |∇×v| is left out: the HFC contract does not name it.
+    /// ∇·v, |S| and |∇×v| of every live particle (zero for all but gas,
+    /// by the contract).
     Rates,
 }
 
@@ -290,6 +290,13 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
         &all,
         &|i| a.shear_rate[i] as f64,
         &|j| b.shear_rate[j] as f64,
+        grad_floor,
+    );
+    field(
+        "vorticity",
+        &all,
+        &|i| a.vorticity[i] as f64,
+        &|j| b.vorticity[j] as f64,
         grad_floor,
     );
     Ok(Compared {
