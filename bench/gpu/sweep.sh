@@ -4,16 +4,27 @@
 # see worker/cuda/src/compile.rs), benchmarked at one size. Run from the
 # repository root on the GPU machine:
 #   OUT=/dir PARTICLES=4000000 bench/gpu/sweep.sh BIN "" "NBR_TRIM=0" "HFC_BATCH=16"
-# ("" is the defaults.) Prints one line per variant.
+# ("" is the defaults.) Prints one line per variant, then the fastest as
+# `best [macros]` (the line a later run can take its AEROSPH_CUDA_DEFINES from).
 set -uo pipefail
 BIN=$1; shift
 OUT=${OUT:-bench/results/local}
 mkdir -p "$OUT"
 export AEROSPH_CUDA_CACHE=${AEROSPH_CUDA_CACHE:-/tmp/aerosph-ptx}
 k=0
+best_rate=0
+best=""
 for v in "$@"; do
   k=$((k + 1))
   AEROSPH_CUDA_DEFINES="$v" timeout "${SWEEP_TIMEOUT:-120}" "$BIN" bench --backend cuda --case "${CASE:-stadium}" \
     --particles "${PARTICLES:-4000000}" --steps "${STEPS:-20}" --out "$OUT/sweep-$k.json" > "$OUT/sweep-$k.log" 2>&1
-  echo "variant $k [${v:-defaults}] exit $?: $(grep -E '^cuda ' "$OUT/sweep-$k.log" | head -1)"
+  rc=$?
+  row=$(grep -E '^cuda ' "$OUT/sweep-$k.log" | head -1)
+  echo "variant $k [${v:-defaults}] exit $rc: $row"
+  rate=$(echo "$row" | awk '{print $3}')
+  if [ "$rc" = 0 ] && [ -n "$rate" ] && awk -v a="$rate" -v b="$best_rate" 'BEGIN{exit !(a > b)}'; then
+    best_rate=$rate
+    best=$v
+  fi
 done
+echo "best [$best] $best_rate"

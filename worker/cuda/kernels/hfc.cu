@@ -14,7 +14,8 @@
 
 // Threads per block: must match the launch in src/backend.rs.
 #define HFC_BLOCK 128
-// Accepted neighbours held per lane before the pair body runs over them.
+// Accepted neighbours held per lane before the pair body runs over them;
+// 0: no batching, the body runs inline after each accepted test.
 #ifndef HFC_BATCH
 #define HFC_BATCH 32
 #endif
@@ -143,7 +144,9 @@ extern "C" __global__ void __launch_bounds__(HFC_BLOCK, HFC_MIN_BLOCKS)
 hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     // [slot][thread]: consecutive lanes' slots are in consecutive banks,
     // so batch writes and reads are conflict-free.
+#if HFC_BATCH > 0
     __shared__ u32 batch[HFC_BATCH][HFC_BLOCK];
+#endif
     // Each lane's candidate ranges, laid out the same way.
     __shared__ u32 rs[MAX_RANGES][HFC_BLOCK], re[MAX_RANGES][HFC_BLOCK];
     const int tid = threadIdx.x;
@@ -185,6 +188,15 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     S.rpi = p.rho_pert[i];
     HfcAcc A = {};
     int nr = gas ? cell_ranges(g, cell_start, S.xi, S.yi, S.zi, &rs[0][tid], &re[0][tid], HFC_BLOCK) : 0;
+#if HFC_BATCH == 0
+    // Inline: the pair body right after its test. Lanes of one cell walk
+    // the same candidates in step, so their neighbour loads coincide.
+    for (int q = 0; q < nr; ++q) {
+        for (u32 j = rs[q][tid], e = re[q][tid]; j < e; ++j) {
+            if ((int)j != i && hfc_accept(p, g, ph, S, (int)j)) hfc_pair(p, g, ph, S, A, (int)j);
+        }
+    }
+#else
     int q = 0;
     u32 j = 0, e = 0;
     bool more = gas;
@@ -202,6 +214,7 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
         }
         for (int b = 0; b < cnt; ++b) hfc_pair(p, g, ph, S, A, (int)batch[b][tid]);
     }
+#endif
     if (!gas) return;
     float a2 = A.a2;
     if (ph.with_ref) a2 -= ph.g * S.rpi / S.rhoi;
