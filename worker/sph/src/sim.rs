@@ -456,6 +456,32 @@ mod tests {
     }
 
     #[test]
+    fn a_run_does_not_depend_on_the_thread_count() {
+        // The tunnel spans two reduction chunks, so the f64 diagnostics
+        // are merged from parts; rayon's adaptive splitting once made
+        // their last bits differ from run to run.
+        let t_end = time_after(30);
+        let run_on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap_or_else(|e| panic!("{e}"));
+            pool.install(|| run_with(&mut CpuBackend::new(), t_end / 3.0, t_end, None))
+                .unwrap_or_else(|(e, _)| panic!("{e}"))
+        };
+        let (one, four) = (run_on(1), run_on(4));
+        assert!(tunnel().state.len() > crate::cpu::REDUCE_CHUNK);
+        let no_wall = |v: &[StepDiagnostics]| -> Vec<StepDiagnostics> {
+            v.iter()
+                .map(|d| StepDiagnostics { wall_s: 0.0, ..*d })
+                .collect()
+        };
+        assert_eq!(no_wall(&one.steps), no_wall(&four.steps));
+        assert!(one.final_state == four.final_state, "final states differ");
+        same_snapshots(&one.snapshots, &four.snapshots);
+    }
+
+    #[test]
     fn async_snapshots_match_synchronous_downloads_bit_for_bit() {
         let t_end = time_after(40);
         let interval = t_end / 5.0;

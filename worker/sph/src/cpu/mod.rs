@@ -8,6 +8,9 @@ mod dc;
 mod hfc;
 mod us;
 
+/// Particles per partial of US's diagnostics reduction (see us.rs).
+pub(crate) use us::REDUCE_CHUNK;
+
 use crate::backend::{Backend, InflowInsert, UsReport};
 use crate::config::SimConfig;
 use crate::error::SolverError;

@@ -8,6 +8,9 @@ use crate::config::{DensityMode, SimConfig};
 use crate::diagnostics::Diagnostics;
 use crate::state::{DEAD, FIXED, GAS, INFLOW, OUTFLOW, State, TypeCounts};
 
+/// Particles per partial of the diagnostics reduction.
+pub(crate) const REDUCE_CHUNK: usize = 1024;
+
 #[derive(Clone, Copy)]
 struct Reduce {
     mass: f64,
@@ -118,61 +121,70 @@ pub(super) fn run(s: &mut State, cfg: &SimConfig, dt_prev: Option<f64>, dt_cap: 
 
     // Diagnostics at the synchronised state and the step limits.
     let st = &*s;
-    let red = (0..n)
+    // Fixed chunks merged in chunk order: the f64 sums (and the ties of
+    // the index maxima) come out the same whatever rayon's splitting, so a
+    // run is reproducible bit for bit on any thread count.
+    let add = |acc: &mut Reduce, i: usize| {
+        let k = st.kind[i];
+        acc.counts.add(k);
+        if k == FIXED || k == DEAD {
+            return;
+        }
+        let m = st.mass[i] as f64;
+        let v = st.vel[i];
+        let v2 = (v[0] as f64).powi(2) + (v[1] as f64).powi(2) + (v[2] as f64).powi(2);
+        acc.mass += m;
+        for c in 0..3 {
+            acc.mom[c] += m * v[c] as f64;
+        }
+        acc.ke += 0.5 * m * v2;
+        acc.ie += m * st.u[i] as f64;
+        acc.pe += m * g * st.pos[i][2] as f64;
+        if k != GAS {
+            return;
+        }
+        acc.gas_mass += m;
+        let speed = v2.sqrt();
+        if speed > acc.max_speed {
+            acc.max_speed = speed;
+            acc.max_speed_index = i;
+        }
+        let c = st.sound[i] as f64;
+        if c > 0.0 {
+            acc.max_mach = acc.max_mach.max(speed / c);
+        }
+        let h = st.h[i] as f64;
+        let sig = c * (1.0 + 1.2 * st.alpha[i] as f64) + speed;
+        let mut dt = if sig > 0.0 {
+            ts.cfl as f64 * h / sig
+        } else {
+            f64::INFINITY
+        };
+        let a = st.acc[i];
+        let amag = ((a[0] as f64).powi(2) + (a[1] as f64).powi(2) + (a[2] as f64).powi(2)).sqrt();
+        if amag > 0.0 {
+            dt = dt.min(ts.force as f64 * (h / amag).sqrt());
+        }
+        let nu = (nu_lam + cs_delta2 * st.shear_rate[i]) as f64;
+        if nu > 0.0 {
+            dt = dt.min(ts.viscous as f64 * h * h / nu);
+        }
+        if dt < acc.dt {
+            acc.dt = dt;
+            acc.dt_index = i;
+        }
+    };
+    let parts: Vec<Reduce> = (0..n.div_ceil(REDUCE_CHUNK))
         .into_par_iter()
-        .fold(Reduce::identity, |mut acc, i| {
-            let k = st.kind[i];
-            acc.counts.add(k);
-            if k == FIXED || k == DEAD {
-                return acc;
-            }
-            let m = st.mass[i] as f64;
-            let v = st.vel[i];
-            let v2 = (v[0] as f64).powi(2) + (v[1] as f64).powi(2) + (v[2] as f64).powi(2);
-            acc.mass += m;
-            for c in 0..3 {
-                acc.mom[c] += m * v[c] as f64;
-            }
-            acc.ke += 0.5 * m * v2;
-            acc.ie += m * st.u[i] as f64;
-            acc.pe += m * g * st.pos[i][2] as f64;
-            if k != GAS {
-                return acc;
-            }
-            acc.gas_mass += m;
-            let speed = v2.sqrt();
-            if speed > acc.max_speed {
-                acc.max_speed = speed;
-                acc.max_speed_index = i;
-            }
-            let c = st.sound[i] as f64;
-            if c > 0.0 {
-                acc.max_mach = acc.max_mach.max(speed / c);
-            }
-            let h = st.h[i] as f64;
-            let sig = c * (1.0 + 1.2 * st.alpha[i] as f64) + speed;
-            let mut dt = if sig > 0.0 {
-                ts.cfl as f64 * h / sig
-            } else {
-                f64::INFINITY
-            };
-            let a = st.acc[i];
-            let amag =
-                ((a[0] as f64).powi(2) + (a[1] as f64).powi(2) + (a[2] as f64).powi(2)).sqrt();
-            if amag > 0.0 {
-                dt = dt.min(ts.force as f64 * (h / amag).sqrt());
-            }
-            let nu = (nu_lam + cs_delta2 * st.shear_rate[i]) as f64;
-            if nu > 0.0 {
-                dt = dt.min(ts.viscous as f64 * h * h / nu);
-            }
-            if dt < acc.dt {
-                acc.dt = dt;
-                acc.dt_index = i;
+        .map(|c| {
+            let mut acc = Reduce::identity();
+            for i in c * REDUCE_CHUNK..((c + 1) * REDUCE_CHUNK).min(n) {
+                add(&mut acc, i);
             }
             acc
         })
-        .reduce(Reduce::identity, Reduce::merge);
+        .collect();
+    let red = parts.into_iter().fold(Reduce::identity(), Reduce::merge);
 
     let mut dt = red.dt.min(ts.dt_max_s).min(dt_cap);
     if !dt.is_finite() {
