@@ -229,9 +229,9 @@ struct NbrCursor {
     int x0, x1, x2;
     float ey0, ey1, ey2, ez0, ez1, ez2, ex0, ex1, ex2;
     int r0a, r0b, r1a, r1b;     // runs as slot ranges of x0..x2
-    int nyc, nruns;
-    int q, nq;      // next range, number of ranges
-    u32 j, e;       // next candidate, end of the current range
+    int nyc, nzc, nruns;
+    int run, ky, kz;    // the next range: x run of row (ky, kz)
+    u32 j, e;           // next candidate, end of the current range
     float r2max;
 };
 
@@ -244,7 +244,7 @@ __device__ __forceinline__ void cursor_init(NbrCursor& c, const Grid& g, float x
     int hz = floor_div_coord(g, 2, z);
     int nxc = axis_cells_d(g, 0, x, hx, c.x0, c.x1, c.x2, c.ex0, c.ex1, c.ex2);
     c.nyc = axis_cells_d(g, 1, y, hy, c.y0, c.y1, c.y2, c.ey0, c.ey1, c.ey2);
-    int nzc = axis_cells_d(g, 2, z, hz, c.z0, c.z1, c.z2, c.ez0, c.ez1, c.ez2);
+    c.nzc = axis_cells_d(g, 2, z, hz, c.z0, c.z1, c.z2, c.ez0, c.ez1, c.ez2);
     c.r0a = 0; c.r0b = 0; c.r1a = 0; c.r1b = -1; c.nruns = 1;
     if (nxc >= 2) {
         if (c.x1 == c.x0 + 1) c.r0b = 1;
@@ -255,8 +255,7 @@ __device__ __forceinline__ void cursor_init(NbrCursor& c, const Grid& g, float x
         else if (c.nruns == 2 && c.x2 == c.x1 + 1) c.r1b = 2;
         else { c.r1a = 2; c.r1b = 2; c.nruns = 2; }
     }
-    c.q = 0;
-    c.nq = nzc * c.nyc * c.nruns;
+    c.run = 0; c.ky = 0; c.kz = 0;
     c.j = 0; c.e = 0;
     // The support bound: cells are at least 2 h_max wide on every axis.
     // A 1e-3 margin covers the rounding of the face distances.
@@ -264,14 +263,10 @@ __device__ __forceinline__ void cursor_init(NbrCursor& c, const Grid& g, float x
     c.r2max = NBR_TRIM ? s * s : 3.0e38f;
 }
 
-// Range q of the walk as [s, e) of the sorted order; false if trimmed
-// away (or empty).
+// The x run `run` of row (ky, kz) as [s, e) of the sorted order; false
+// if trimmed away (or empty).
 __device__ __forceinline__ bool cursor_range(const NbrCursor& c, const Grid& g, const u32* __restrict__ cell_start,
-                                             int q, u32& s, u32& e) {
-    int run = q % c.nruns;
-    int t = q / c.nruns;
-    int ky = t % c.nyc;
-    int kz = t / c.nyc;
+                                             int run, int ky, int kz, u32& s, u32& e) {
     float eyz = slot_f(ky, c.ey0, c.ey1, c.ey2) + slot_f(kz, c.ez0, c.ez1, c.ez2);
     int a = run == 0 ? c.r0a : c.r1a;
     int b = run == 0 ? c.r0b : c.r1b;
@@ -289,8 +284,14 @@ __device__ __forceinline__ bool cursor_range(const NbrCursor& c, const Grid& g, 
 // The next candidate index, or false when the walk is done.
 __device__ __forceinline__ bool cursor_next(NbrCursor& c, const Grid& g, const u32* __restrict__ cell_start, u32& out) {
     while (c.j >= c.e) {
-        if (c.q >= c.nq) return false;
-        if (!cursor_range(c, g, cell_start, c.q++, c.j, c.e)) c.e = 0;
+        if (c.kz >= c.nzc) return false;
+        if (!cursor_range(c, g, cell_start, c.run, c.ky, c.kz, c.j, c.e)) c.e = 0;
+        // Counters rather than q / n and q % n: an integer division by a
+        // variable costs ~20 instructions, on every range of every walk.
+        if (++c.run == c.nruns) {
+            c.run = 0;
+            if (++c.ky == c.nyc) { c.ky = 0; ++c.kz; }
+        }
     }
     out = c.j++;
     return true;
@@ -307,12 +308,16 @@ __device__ __forceinline__ int cell_ranges(const Grid& g, const u32* __restrict_
     NbrCursor c;
     cursor_init(c, g, x, y, z);
     int m = 0;
-    for (int q = 0; q < c.nq; ++q) {
-        u32 s, e;
-        if (cursor_range(c, g, cell_start, q, s, e)) {
-            rs[m * stride] = s;
-            re[m * stride] = e;
-            ++m;
+    for (int kz = 0; kz < c.nzc; ++kz) {
+        for (int ky = 0; ky < c.nyc; ++ky) {
+            for (int run = 0; run < c.nruns; ++run) {
+                u32 s, e;
+                if (cursor_range(c, g, cell_start, run, ky, kz, s, e)) {
+                    rs[m * stride] = s;
+                    re[m * stride] = e;
+                    ++m;
+                }
+            }
         }
     }
     return m;

@@ -92,7 +92,10 @@ fn parse_defines(v: &str) -> Vec<String> {
         if name_ok && value_ok {
             out.push(d.to_string());
         } else {
-            tracing::warn!(entry = d, "AEROSPH_CUDA_DEFINES: ignored (want NAME or NAME=integer)");
+            tracing::warn!(
+                entry = d,
+                "AEROSPH_CUDA_DEFINES: ignored (want NAME or NAME=integer)"
+            );
         }
     }
     out

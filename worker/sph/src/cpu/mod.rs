@@ -9,6 +9,7 @@ mod hfc;
 mod us;
 
 /// Particles per partial of US's diagnostics reduction (see us.rs).
+#[cfg(test)]
 pub(crate) use us::REDUCE_CHUNK;
 
 use crate::backend::{Backend, InflowInsert, UsReport};

@@ -1,0 +1,129 @@
+// Host check of the neighbour walk in kernels/common.cuh (NbrCursor,
+// cursor_next, cell_ranges), compiled as plain C++ by tests/host_walk.rs:
+// on random grids (periodic or not, 1 to 7 cells per axis, particles on
+// cell faces and outside the box), the walk must accept exactly the
+// neighbours of a brute-force 3x3x3 walk in CellGrid's order, in the same
+// order; with NBR_TRIM=0 it must also visit exactly its candidates.
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <vector>
+
+#define __device__
+#define __forceinline__ inline
+template <class T> static inline T __ldg(const T* p) { return *p; }
+static inline double __shfl_down_sync(unsigned, double v, int) { return v; }
+static inline unsigned __shfl_down_sync(unsigned, unsigned v, int) { return v; }
+
+#include "../../kernels/common.cuh"
+
+static unsigned long long rng = 0x9e3779b97f4a7c15ull;
+static double uni() {
+    rng ^= rng << 13; rng ^= rng >> 7; rng ^= rng << 17;
+    return (double)(rng >> 11) / 9007199254740992.0;
+}
+
+// CellGrid::configure's neighbour offsets per axis, written independently.
+static std::vector<int> axis_list(const Grid& g, int a, int home) {
+    int n = g.dims[a];
+    std::vector<int> offs;
+    if (n == 1) offs = {0};
+    else if (n == 2 && g.periodic[a]) offs = {0, 1};
+    else offs = {-1, 0, 1};
+    std::vector<int> out;
+    for (int o : offs) {
+        int t = home + o;
+        if (g.periodic[a]) t = ((t % n) + n) % n;
+        else if (t < 0 || t >= n) continue;
+        out.push_back(t);
+    }
+    return out;
+}
+
+int main() {
+    int failures = 0;
+    long long ref_cand = 0, walked = 0, pairs = 0, particles = 0;
+    const int dim_choices[] = {1, 2, 3, 4, 7};
+    for (int cfg = 0; cfg < 300; ++cfg) {
+        Grid g;
+        float support = (float)(0.5 + uni());
+        for (int a = 0; a < 3; ++a) {
+            g.dims[a] = dim_choices[(int)(uni() * 5) % 5];
+            g.periodic[a] = uni() < 0.4 && g.dims[a] >= 2;
+            g.origin[a] = (float)(uni() * 200.0 - 100.0);
+            g.cell[a] = g.periodic[a] ? support * (float)(1.0 + 0.5 * uni()) : support;
+            g.length[a] = g.cell[a] * g.dims[a];
+        }
+        g.n_cells = g.dims[0] * g.dims[1] * g.dims[2];
+        int n = 20 + (int)(uni() * 400);
+        std::vector<float> px(n), py(n), pz(n);
+        for (int i = 0; i < n; ++i) {
+            float* c[3] = {&px[i], &py[i], &pz[i]};
+            for (int a = 0; a < 3; ++a) {
+                double t = uni();
+                double x = g.origin[a] + t * g.length[a];
+                double r = uni();
+                // Some on cell faces, some outside a non-periodic box.
+                if (r < 0.1) x = g.origin[a] + (int)(t * g.dims[a]) * g.cell[a];
+                else if (r < 0.15 && !g.periodic[a]) x = g.origin[a] - 0.3 * support * uni();
+                else if (r < 0.2 && !g.periodic[a]) x = g.origin[a] + g.length[a] + 0.3 * support * uni();
+                *c[a] = (float)x;
+            }
+        }
+        // Counting sort by cell, as SP.
+        std::vector<u32> count(g.n_cells + 1, 0), cell(n);
+        for (int i = 0; i < n; ++i) { cell[i] = cell_of(g, px[i], py[i], pz[i]); count[cell[i]]++; }
+        std::vector<u32> start(g.n_cells + 1, 0);
+        for (int c = 0; c < g.n_cells; ++c) start[c + 1] = start[c] + count[c];
+        std::vector<u32> fill(start.begin(), start.end() - 1);
+        std::vector<float> x(n), y(n), z(n);
+        for (int i = 0; i < n; ++i) { u32 k = fill[cell[i]]++; x[k] = px[i]; y[k] = py[i]; z[k] = pz[i]; }
+        auto accepted = [&](int i, int j) {
+            float d0 = min_image(g, 0, x[i] - x[j]);
+            float d1 = min_image(g, 1, y[i] - y[j]);
+            float d2 = min_image(g, 2, z[i] - z[j]);
+            return d0 * d0 + d1 * d1 + d2 * d2 < support * support;
+        };
+        for (int i = 0; i < n; ++i) {
+            ++particles;
+            int hx = floor_div_coord(g, 0, x[i]), hy = floor_div_coord(g, 1, y[i]), hz = floor_div_coord(g, 2, z[i]);
+            std::vector<int> cand, want;
+            for (int cz : axis_list(g, 2, hz))
+                for (int cy : axis_list(g, 1, hy))
+                    for (int cx : axis_list(g, 0, hx)) {
+                        int c = (cz * g.dims[1] + cy) * g.dims[0] + cx;
+                        for (u32 j = start[c]; j < start[c + 1]; ++j) cand.push_back((int)j);
+                    }
+            for (int j : cand) if (accepted(i, j)) want.push_back(j);
+            ref_cand += (long long)cand.size();
+            pairs += (long long)want.size();
+
+            std::vector<int> seen, got;
+            NbrCursor c;
+            cursor_init(c, g, x[i], y[i], z[i]);
+            u32 j;
+            while (cursor_next(c, g, start.data(), j)) {
+                seen.push_back((int)j);
+                if (accepted(i, (int)j)) got.push_back((int)j);
+            }
+            walked += (long long)seen.size();
+
+            u32 rs[MAX_RANGES], re[MAX_RANGES];
+            int m = cell_ranges(g, start.data(), x[i], y[i], z[i], rs, re, 1);
+            std::vector<int> got2;
+            for (int q = 0; q < m; ++q)
+                for (u32 k = rs[q]; k < re[q]; ++k) if (accepted(i, (int)k)) got2.push_back((int)k);
+
+            bool ok = got == want && got2 == want && seen.size() <= cand.size();
+            if (!NBR_TRIM) ok = ok && seen == cand;
+            if (!ok && failures++ < 10) {
+                fprintf(stderr, "config %d particle %d (%g %g %g): want %zu neighbours, cursor %zu, ranges %zu; candidates %zu walked %zu; dims %d %d %d periodic %d %d %d\n",
+                        cfg, i, x[i], y[i], z[i], want.size(), got.size(), got2.size(), cand.size(), seen.size(),
+                        g.dims[0], g.dims[1], g.dims[2], g.periodic[0], g.periodic[1], g.periodic[2]);
+            }
+        }
+    }
+    printf("NBR_TRIM=%d: %lld particles, %lld neighbours, %lld candidates in the 27 cells, %lld walked, %d failures\n",
+           NBR_TRIM, particles, pairs, ref_cand, walked, failures);
+    return failures == 0 ? 0 : 1;
+}

@@ -1,0 +1,63 @@
+//! The neighbour walk of `kernels/common.cuh` (shared by DC and HFC) on the
+//! host: `tests/host/walk.cpp` includes the header as plain C++ and checks
+//! it against a brute-force walk in the CPU backend's cell order, with and
+//! without the trimming of far cells. No GPU needed, only a C++ compiler
+//! (`$CXX`, else `c++`); where there is none the test says so and skips.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn compiler() -> Option<String> {
+    let cxx = std::env::var("CXX").unwrap_or_else(|_| "c++".into());
+    let ok = Command::new(&cxx)
+        .arg("--version")
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    ok.then_some(cxx)
+}
+
+fn build_and_run(cxx: &str, src: &Path, out_dir: &Path, trim: u32) -> String {
+    let bin = out_dir.join(format!("walk-trim{trim}"));
+    let build = Command::new(cxx)
+        .args(["-std=c++17", "-O1", "-Wall", "-Werror"])
+        .arg(format!("-DNBR_TRIM={trim}"))
+        .arg("-o")
+        .arg(&bin)
+        .arg(src)
+        .output()
+        .unwrap_or_else(|e| panic!("running {cxx}: {e}"));
+    assert!(
+        build.status.success(),
+        "{cxx} failed on {}:\n{}",
+        src.display(),
+        String::from_utf8_lossy(&build.stderr)
+    );
+    let run = Command::new(&bin)
+        .output()
+        .unwrap_or_else(|e| panic!("running {}: {e}", bin.display()));
+    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
+    assert!(
+        run.status.success(),
+        "neighbour walk with NBR_TRIM={trim} disagrees with the brute-force walk:\n{stdout}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    stdout
+}
+
+#[test]
+fn the_device_neighbour_walk_finds_the_cpu_neighbours_in_order() {
+    let Some(cxx) = compiler() else {
+        eprintln!("SKIPPED: no C++ compiler ($CXX or c++) to build tests/host/walk.cpp");
+        return;
+    };
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/host/walk.cpp");
+    let out_dir = std::env::temp_dir().join(format!("aerosph-walk-{}", std::process::id()));
+    std::fs::create_dir_all(&out_dir).unwrap_or_else(|e| panic!("{}: {e}", out_dir.display()));
+    for trim in [0, 1] {
+        let line = build_and_run(&cxx, &src, &out_dir, trim);
+        eprint!("{line}");
+        assert!(line.contains(" 0 failures"), "{line}");
+    }
+    let _ = std::fs::remove_dir_all(&out_dir);
+}
