@@ -5,7 +5,8 @@
 # repository root on the GPU machine:
 #   OUT=/dir PARTICLES=4000000 bench/gpu/sweep.sh BIN "" "NBR_TRIM=0" "HFC_BATCH=16"
 # ("" is the defaults.) Prints one line per variant, then the fastest as
-# `best [macros]` (the line a later run can take its AEROSPH_CUDA_DEFINES from).
+# `best [macros]` (the line a later run can take its AEROSPH_CUDA_DEFINES from);
+# the same lines go to $OUT/sweep.txt, so keep $OUT where the results come back.
 set -uo pipefail
 BIN=$1; shift
 OUT=${OUT:-bench/results/local}
@@ -20,11 +21,11 @@ for v in "$@"; do
     --particles "${PARTICLES:-4000000}" --steps "${STEPS:-20}" --out "$OUT/sweep-$k.json" > "$OUT/sweep-$k.log" 2>&1
   rc=$?
   row=$(grep -E '^cuda ' "$OUT/sweep-$k.log" | head -1)
-  echo "variant $k [${v:-defaults}] exit $rc: $row"
+  echo "variant $k [${v:-defaults}] exit $rc: $row" | tee -a "$OUT/sweep.txt"
   rate=$(echo "$row" | awk '{print $3}')
   if [ "$rc" = 0 ] && [ -n "$rate" ] && awk -v a="$rate" -v b="$best_rate" 'BEGIN{exit !(a > b)}'; then
     best_rate=$rate
     best=$v
   fi
 done
-echo "best [$best] $best_rate"
+echo "best [$best] $best_rate" | tee -a "$OUT/sweep.txt"
