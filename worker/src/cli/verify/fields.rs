@@ -159,38 +159,22 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
         e.rel = e.max_abs / h_mean;
         fields.push(e);
     }
-    let mut field =
-        |name: &'static str,
-         filter: &dyn Fn(usize) -> bool,
-         get_a: &dyn Fn(usize) -> f64,
-         get_b: &dyn Fn(usize) -> f64,
-         floor: f64| fields.push(measure(name, filter, get_a, get_b, floor));
+    // One accessor for both states, so a field can never be read from
+    // different arrays on the two sides.
+    let mut field = |name: &'static str,
+                     filter: &dyn Fn(usize) -> bool,
+                     get: &dyn Fn(&State, usize) -> f64,
+                     floor: f64| {
+        fields.push(measure(name, filter, &|i| get(a, i), &|j| get(b, j), floor))
+    };
     for c in 0..3 {
-        field(
-            XYZ[1][c],
-            &moving,
-            &|i| a.vel[i][c] as f64,
-            &|j| b.vel[j][c] as f64,
-            vel_floor,
-        );
+        field(XYZ[1][c], &moving, &|s, i| s.vel[i][c] as f64, vel_floor);
     }
-    field("h", &all, &|i| a.h[i] as f64, &|j| b.h[j] as f64, 0.0);
-    field(
-        "mass",
-        &all,
-        &|i| a.mass[i] as f64,
-        &|j| b.mass[j] as f64,
-        0.0,
-    );
-    field("rho", &all, &|i| a.rho[i] as f64, &|j| b.rho[j] as f64, 0.0);
-    field("u", &all, &|i| a.u[i] as f64, &|j| b.u[j] as f64, 0.0);
-    field(
-        "alpha",
-        &gas,
-        &|i| a.alpha[i] as f64,
-        &|j| b.alpha[j] as f64,
-        0.0,
-    );
+    field("h", &all, &|s, i| s.h[i] as f64, 0.0);
+    field("mass", &all, &|s, i| s.mass[i] as f64, 0.0);
+    field("rho", &all, &|s, i| s.rho[i] as f64, 0.0);
+    field("u", &all, &|s, i| s.u[i] as f64, 0.0);
+    field("alpha", &gas, &|s, i| s.alpha[i] as f64, 0.0);
     if !dc {
         return Ok(Compared {
             fields,
@@ -203,40 +187,20 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
     // DC's outputs. p′ and ρ′ are differences of ~equal f32-resolved
     // numbers (p ≈ 1e5 Pa in air): judged against 5e-3 of p and ρ, where
     // one ulp of p or ρ is ~1e-5 of the scale.
-    field(
-        "p_pert",
-        &all,
-        &|i| a.p_pert[i] as f64,
-        &|j| b.p_pert[j] as f64,
-        P_FLOOR * p_max,
-    );
+    field("p_pert", &all, &|s, i| s.p_pert[i] as f64, P_FLOOR * p_max);
     field(
         "rho_pert",
         &moving,
-        &|i| a.rho_pert[i] as f64,
-        &|j| b.rho_pert[j] as f64,
+        &|s, i| s.rho_pert[i] as f64,
         P_FLOOR * rho_max,
     );
-    field(
-        "sound",
-        &moving,
-        &|i| a.sound[i] as f64,
-        &|j| b.sound[j] as f64,
-        0.0,
-    );
+    field("sound", &moving, &|s, i| s.sound[i] as f64, 0.0);
     for c in 0..3 {
-        field(
-            XYZ[2][c],
-            &wall,
-            &|i| a.wall_vel[i][c] as f64,
-            &|j| b.wall_vel[j][c] as f64,
-            vel_floor,
-        );
+        field(XYZ[2][c], &wall, &|s, i| s.wall_vel[i][c] as f64, vel_floor);
         field(
             WALL_VISC[c],
             &wall,
-            &|i| a.wall_vel_visc[i][c] as f64,
-            &|j| b.wall_vel_visc[j][c] as f64,
+            &|s, i| s.wall_vel_visc[i][c] as f64,
             vel_floor,
         );
     }
@@ -254,51 +218,30 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
     // velocity floor over h gives (their inputs' own tolerance).
     let rate_floor = vel_floor / h_mean;
     for c in 0..3 {
-        field(
-            XYZ[3][c],
-            &all,
-            &|i| a.acc[i][c] as f64,
-            &|j| b.acc[j][c] as f64,
-            ts.acc,
-        );
+        field(XYZ[3][c], &all, &|s, i| s.acc[i][c] as f64, ts.acc);
     }
     let p_over_rho = p_max / rho_max.max(1e-300);
     field(
         "du",
         &all,
-        &|i| a.du[i] as f64,
-        &|j| b.du[j] as f64,
+        &|s, i| s.du[i] as f64,
         ts.du.max(p_over_rho * rate_floor),
     );
     field(
         "drho",
         &all,
-        &|i| a.drho[i] as f64,
-        &|j| b.drho[j] as f64,
+        &|s, i| s.drho[i] as f64,
         ts.drho.max(rho_max * rate_floor),
     );
     let grad_floor = (std::f64::consts::SQRT_2 * ts.grad_v).max(rate_floor);
-    field(
-        "div_v",
-        &all,
-        &|i| a.div_v[i] as f64,
-        &|j| b.div_v[j] as f64,
-        grad_floor,
-    );
+    field("div_v", &all, &|s, i| s.div_v[i] as f64, grad_floor);
     field(
         "shear_rate",
         &all,
-        &|i| a.shear_rate[i] as f64,
-        &|j| b.shear_rate[j] as f64,
+        &|s, i| s.shear_rate[i] as f64,
         grad_floor,
     );
-    field(
-        "vorticity",
-        &all,
-        &|i| a.vorticity[i] as f64,
-        &|j| b.vorticity[j] as f64,
-        grad_floor,
-    );
+    field("vorticity", &all, &|s, i| s.vorticity[i] as f64, grad_floor);
     Ok(Compared {
         fields,
         matched: pairs.len(),
