@@ -10,7 +10,11 @@
 set -uo pipefail
 BIN=$1; shift
 OUT=${OUT:-bench/results/local}
-mkdir -p "$OUT"
+# Per-variant logs stay out of $OUT (the device tool returns few files):
+# $OUT gets sweep.txt (one line per variant, then the best) and
+# sweep.jsonl (each variant's bench report on one line).
+LOGS=${SWEEP_LOGS:-/tmp/aerosph-sweep}
+mkdir -p "$OUT" "$LOGS"
 export AEROSPH_CUDA_CACHE=${AEROSPH_CUDA_CACHE:-/tmp/aerosph-ptx}
 k=0
 best_rate=0
@@ -18,9 +22,12 @@ best=""
 for v in "$@"; do
   k=$((k + 1))
   AEROSPH_CUDA_DEFINES="$v" timeout "${SWEEP_TIMEOUT:-120}" "$BIN" bench --backend cuda --case "${CASE:-stadium}" \
-    --particles "${PARTICLES:-4000000}" --steps "${STEPS:-20}" --out "$OUT/sweep-$k.json" > "$OUT/sweep-$k.log" 2>&1
+    --particles "${PARTICLES:-4000000}" --steps "${STEPS:-20}" --out "$LOGS/sweep-$k.json" > "$LOGS/sweep-$k.log" 2>&1
   rc=$?
-  row=$(grep -E '^cuda ' "$OUT/sweep-$k.log" | head -1)
+  row=$(grep -E '^cuda ' "$LOGS/sweep-$k.log" | head -1)
+  if [ -f "$LOGS/sweep-$k.json" ]; then
+    { printf '{"defines":"%s","report":' "$v"; tr -d '\n' < "$LOGS/sweep-$k.json"; echo '}'; } >> "$OUT/sweep.jsonl"
+  fi
   echo "variant $k [${v:-defaults}] exit $rc: $row" | tee -a "$OUT/sweep.txt"
   rate=$(echo "$row" | awk '{print $3}')
   if [ "$rc" = 0 ] && [ -n "$rate" ] && awk -v a="$rate" -v b="$best_rate" 'BEGIN{exit !(a > b)}'; then
