@@ -7,7 +7,9 @@
 //! per particle (allocations of the backend, and the driver's view of free
 //! memory before and after), and each stage's floor — the larger of its
 //! counted bytes over the measured copy bandwidth and its counted
-//! operations over the FP32 rate — with the achieved fraction of it.
+//! operations over the FP32 rate — with the achieved fraction of it. Then
+//! what a snapshot costs the step loop: a synchronous download against a
+//! step with an asynchronous one begun before it and finished after.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -50,6 +52,11 @@ pub struct Args {
     /// Steps of the CPU run.
     #[arg(long, default_value_t = 5)]
     pub cpu_steps: u64,
+    /// After the timed steps, time what a snapshot costs the step loop
+    /// (synchronous download, a plain step, a step with an asynchronous
+    /// snapshot around it), median of this many of each (0: skip).
+    #[arg(long, default_value_t = 3)]
+    pub snapshot_reps: usize,
     /// Write the results as JSON here.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -235,6 +242,56 @@ struct Measured {
     neighbours: f64,
     steps: u64,
     sim_s_per_step: f64,
+    snapshot: Option<SnapshotCost>,
+}
+
+/// Wall milliseconds: what a snapshot costs the step loop.
+#[derive(Debug, Clone, Copy)]
+struct SnapshotCost {
+    /// `download`: the loop waits for all of it.
+    sync_ms: f64,
+    /// One step (bc … us, which waits for the device) with no snapshot.
+    step_ms: f64,
+    /// `begin_download`, one step, `finish_download`: the step plus
+    /// whatever of the copy did not overlap it.
+    step_with_async_ms: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn snapshot_cost(be: &mut dyn Backend, reps: usize) -> Result<SnapshotCost, SolverError> {
+    let mut host = aerosph_sph::state::State::default();
+    // No inflow inserts: these steps only carry the timing.
+    let step = |be: &mut dyn Backend| -> Result<(), SolverError> {
+        be.bc(&[])?;
+        be.sp()?;
+        be.dc()?;
+        be.hfc()?;
+        be.us(1.0e9)?;
+        Ok(())
+    };
+    let (mut sync, mut plain, mut overlapped) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..reps {
+        let t = Instant::now();
+        be.download(&mut host)?;
+        sync.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        step(be)?;
+        plain.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        be.begin_download()?;
+        step(be)?;
+        be.finish_download(&mut host)?;
+        overlapped.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok(SnapshotCost {
+        sync_ms: median(sync),
+        step_ms: median(plain),
+        step_with_async_ms: median(overlapped),
+    })
 }
 
 fn time_one(
@@ -243,6 +300,7 @@ fn time_one(
     target: u64,
     steps: u64,
     warmup: u64,
+    snapshot_reps: usize,
 ) -> anyhow::Result<Measured> {
     let t_build = Instant::now();
     let mut sim = cases::build(case, target)?;
@@ -264,7 +322,7 @@ fn time_one(
         dt_sum: 0.0,
     };
     let t_end = 1.0e6;
-    let (stage_ms, bytes_pp, driver_pp, wall) = match backend_name {
+    let (stage_ms, bytes_pp, driver_pp, wall, snapshot) = match backend_name {
         "cuda" => {
             let mut be = CudaBackend::new(None).context("starting the CUDA backend")?;
             be.enable_profiling(warmup)?;
@@ -276,11 +334,15 @@ fn time_one(
             sim.run(&mut be, t_end, &mut clock)?;
             let st = be.take_stage_ms();
             let k = st.steps.max(1) as f64;
+            let snap = (snapshot_reps > 0)
+                .then(|| snapshot_cost(&mut be, snapshot_reps))
+                .transpose()?;
             (
                 [st.bc / k, st.sp / k, st.dc / k, st.hfc / k, st.us / k],
                 dev_bytes as f64 / n as f64,
                 free0.saturating_sub(free1) as f64 / n as f64,
                 clock.end_wall - clock.warm_wall,
+                snap,
             )
         }
         "cpu" => {
@@ -288,11 +350,15 @@ fn time_one(
             let summary = sim.run(&mut be, t_end, &mut clock)?;
             let k = summary.steps.max(1) as f64;
             let s = &summary.stages;
+            let snap = (snapshot_reps > 0)
+                .then(|| snapshot_cost(&mut be, snapshot_reps))
+                .transpose()?;
             (
                 [s.bc, s.sp, s.dc, s.hfc, s.us].map(|x| 1e3 * x / k),
                 0.0,
                 0.0,
                 clock.end_wall - clock.warm_wall,
+                snap,
             )
         }
         other => bail!("unknown backend `{other}` (cpu or cuda)"),
@@ -313,6 +379,7 @@ fn time_one(
         neighbours: neigh,
         steps: timed,
         sim_s_per_step: clock.dt_sum / timed as f64,
+        snapshot,
     })
 }
 
@@ -342,6 +409,11 @@ fn to_json(backend: &str, m: &Measured, bw: f64) -> Value {
         "gpu_bytes_per_particle_driver": m.driver_bytes_per_particle,
         "candidates_per_particle": m.candidates,
         "neighbours_per_particle": m.neighbours,
+        "snapshot_ms": m.snapshot.map(|c| json!({
+            "synchronous_download": c.sync_ms,
+            "step": c.step_ms,
+            "step_with_asynchronous_snapshot": c.step_with_async_ms,
+        })),
     })
 }
 
@@ -388,12 +460,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     // One size failing (memory, a blow-up) must not hide the others.
     for (backend, target, steps, warmup) in jobs {
-        match time_one(&backend, &args.case, target, steps, warmup) {
+        match time_one(
+            &backend,
+            &args.case,
+            target,
+            steps,
+            warmup,
+            args.snapshot_reps,
+        ) {
             Ok(m) => {
                 println!(
                     "result {backend} {} particles: {:.3e} particle-steps/s, {:.3} ms/step, {:.1} B/particle",
                     m.particles, m.rate, m.ms_per_step, m.bytes_per_particle
                 );
+                if let Some(c) = m.snapshot {
+                    println!(
+                        "snapshot {backend} {} particles: synchronous download {:.2} ms; step {:.2} ms, \
+                         with an asynchronous snapshot {:.2} ms ({:+.2} ms)",
+                        m.particles,
+                        c.sync_ms,
+                        c.step_ms,
+                        c.step_with_async_ms,
+                        c.step_with_async_ms - c.step_ms
+                    );
+                }
                 results.push(to_json(&backend, &m, bw));
                 rows.push((backend, m));
             }
