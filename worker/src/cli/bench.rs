@@ -557,3 +557,53 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_small_cpu_bench_reports_rates_stages_and_snapshot_costs() {
+        let dir = std::env::temp_dir().join(format!("aerosph-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+        let out = dir.join("bench.json");
+        run(Args {
+            backend: "cpu".into(),
+            case: "uniform-wind".into(),
+            particles: vec![3000],
+            steps: 3,
+            warmup: 1,
+            cpu_particles: 0,
+            cpu_steps: 1,
+            snapshot_reps: 1,
+            out: Some(out.clone()),
+        })
+        .unwrap_or_else(|e| panic!("{e:#}"));
+        let text = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
+        let doc: Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
+        let r = &doc["results"][0];
+        assert_eq!(r["timed_steps"], 3);
+        let particles = r["particles"].as_f64().unwrap_or(0.0);
+        assert!(particles > 1000.0, "{r}");
+        assert!(
+            r["particle_steps_per_s"].as_f64().unwrap_or(0.0) > 0.0,
+            "{r}"
+        );
+        assert!(r["stage_ms"]["hfc"].as_f64().unwrap_or(0.0) > 0.0, "{r}");
+        // Every gas particle has neighbours, and fewer than its candidates.
+        let (c, nb) = (
+            r["candidates_per_particle"].as_f64().unwrap_or(0.0),
+            r["neighbours_per_particle"].as_f64().unwrap_or(0.0),
+        );
+        assert!(nb > 10.0 && c > nb, "{r}");
+        let snap = &r["snapshot_ms"];
+        for k in [
+            "synchronous_download",
+            "step",
+            "step_with_asynchronous_snapshot",
+        ] {
+            assert!(snap[k].as_f64().unwrap_or(-1.0) > 0.0, "{k}: {snap}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
