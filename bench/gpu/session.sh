@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# The whole of one GPU session's measurements in one command, in the order
+# that matters if the machine is lost half-way, every result under $OUT in
+# at most 8 files (the device tool's limit):
+#   1. gpu.txt      card, driver, cores, binary version
+#   2. sweep.txt    kernel variants at 4 M on the stadium (+ a baseline
+#      sweep.jsonl  binary's rate on the same card, if BASE is given)
+#   3. bench.json   the table at ~1/4/16/32 M with the fastest variant,
+#      bench.log    the CPU's rate and snapshot costs in the same run
+#   4. verify.log   CPU/CUDA cross-check of every case (+ verify.json)
+#   5. orifice.json the orifice case on the GPU (its stage times)
+# The default timeouts add up to 570 s, under the device tool's 600 s per
+# command (VARIANTS is space-separated; each variant may not contain spaces).
+# Run from the repository root on the GPU machine:
+#   OUT=$OUT BASE=target-carry/aerosph-worker-base bench/gpu/session.sh target-carry/aerosph-worker
+set -uo pipefail
+BIN=${1:-target-carry/aerosph-worker}
+OUT=${OUT:-bench/results/local}
+mkdir -p "$OUT"
+export AEROSPH_CUDA_CACHE=${AEROSPH_CUDA_CACHE:-/tmp/aerosph-ptx}
+{
+  date -u +"date %Y-%m-%dT%H:%M:%SZ"
+  nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.max.sm --format=csv,noheader
+  nproc | sed 's/^/cpu cores /'
+  "$BIN" --version
+} 2>&1 | tee "$OUT/gpu.txt"
+if [ -n "${BASE:-}" ]; then
+  timeout 40 "$BASE" bench --backend cuda --case stadium --particles 4000000 --steps 20 > /tmp/aerosph-base.log 2>&1
+  echo "baseline $BASE exit $?: $(grep -E '^cuda ' /tmp/aerosph-base.log | head -1)" | tee -a "$OUT/sweep.txt"
+fi
+# shellcheck disable=SC2086
+OUT=$OUT SWEEP_TIMEOUT=${SWEEP_TIMEOUT:-40} bench/gpu/sweep.sh "$BIN" "" ${VARIANTS:-HFC_BATCH=0 NBR_TRIM=0}
+best=$(grep '^best \[' "$OUT/sweep.txt" | tail -1 | sed 's/^best \[\(.*\)\].*/\1/')
+export AEROSPH_CUDA_DEFINES="$best"
+echo "table and verify with AEROSPH_CUDA_DEFINES=[$best]" | tee -a "$OUT/sweep.txt"
+timeout "${BENCH_TIMEOUT:-150}" "$BIN" bench --backend cuda --case stadium \
+  --particles "${SIZES:-1000000,4000000,16000000,33554432}" --steps "${STEPS:-20}" \
+  --cpu-particles 1000000 --cpu-steps 3 --out "$OUT/bench.json" > "$OUT/bench.log" 2>&1
+echo "bench exit $?" >> "$OUT/bench.log"
+timeout "${VERIFY_TIMEOUT:-200}" "$BIN" verify --backends cpu,cuda --steps 10 --out "$OUT/verify.json" > "$OUT/verify.log" 2>&1
+echo "verify exit $?" >> "$OUT/verify.log"
+timeout "${ORIFICE_TIMEOUT:-60}" "$BIN" case orifice --backend cuda --out /tmp/aerosph-orifice > /dev/null 2>&1
+echo "orifice exit $?"
+cp /tmp/aerosph-orifice/summary.json "$OUT/orifice.json" 2>/dev/null
+echo "=== sweep ==="; cat "$OUT/sweep.txt"
+echo "=== verify (tail) ==="; grep -v " INFO " "$OUT/verify.log" | grep -v '^\s*$' | tail -n 30
+echo "=== bench ==="; grep -v " INFO " "$OUT/bench.log" | tail -n 24
