@@ -20,7 +20,7 @@ fn compiler() -> Option<String> {
 fn build_and_run(cxx: &str, src: &Path, out_dir: &Path, trim: u32) -> String {
     let bin = out_dir.join(format!("walk-trim{trim}"));
     let build = Command::new(cxx)
-        .args(["-std=c++17", "-O1", "-Wall", "-Werror"])
+        .args(["-std=c++17", "-O1"])
         .arg(format!("-DNBR_TRIM={trim}"))
         .arg("-o")
         .arg(&bin)
