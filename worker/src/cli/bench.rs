@@ -115,10 +115,36 @@ impl Observer for Clock {
     fn on_snapshot(&mut self, _: &Snapshot) {}
 }
 
-/// Neighbour statistics of a state (for the operation count): mean
-/// candidates (particles in the 27 cells) and mean neighbours (inside the
-/// support) per gas particle, sampled.
-fn neighbour_stats(sim: &Simulation) -> Result<(f64, f64), SolverError> {
+/// Neighbour statistics of a state (for the operation count), per gas
+/// particle, sampled: candidates in the 27 cells, the candidates the CUDA
+/// walk visits (cells farther than the support left out, as `NBR_TRIM` in
+/// kernels/common.cuh does), and neighbours inside the support.
+#[derive(Debug, Clone, Copy)]
+struct NeighbourStats {
+    cells27: f64,
+    walked: f64,
+    neighbours: f64,
+}
+
+/// Squared distance from `x` to the cell at offset −1 and +1 along axis
+/// `a` (0 where the kernel does not trim: one or two periodic cells, or a
+/// coordinate clamped into an edge cell), as `face_dist2` in common.cuh.
+fn face_dist2(grid: &CellGrid, a: usize, x: f32) -> (f32, f32) {
+    let n = grid.dims[a];
+    if n <= 2 {
+        return (0.0, 0.0);
+    }
+    let t = (x - grid.origin[a]) / grid.cell[a];
+    let k = t.floor();
+    if !grid.periodic[a] && (k < 0.0 || k > (n - 1) as f32) {
+        return (0.0, 0.0);
+    }
+    let f = t - k;
+    let (lo, hi) = (f * grid.cell[a], (1.0 - f) * grid.cell[a]);
+    (lo * lo, hi * hi)
+}
+
+fn neighbour_stats(sim: &Simulation) -> Result<NeighbourStats, SolverError> {
     let s = &sim.state;
     let h_max =
         s.h.iter()
@@ -133,14 +159,36 @@ fn neighbour_stats(sim: &Simulation) -> Result<(f64, f64), SolverError> {
     let h: Vec<f32> = perm.iter().map(|&k| s.h[k as usize]).collect();
     let live = grid.live_count();
     let stride = (live / 20_000).max(1);
-    let (mut cand, mut neigh, mut samples) = (0u64, 0u64, 0u64);
+    let r = grid.cell.iter().fold(f32::INFINITY, |m, &c| m.min(c)) * 1.001;
+    let coords = |c: u32| -> [usize; 3] {
+        let c = c as usize;
+        let (nx, ny) = (grid.dims[0], grid.dims[1]);
+        [c % nx, (c / nx) % ny, c / (nx * ny)]
+    };
+    let (mut cand, mut walked, mut neigh, mut samples) = (0u64, 0u64, 0u64, 0u64);
     for i in (0..live).step_by(stride) {
         if kind[i] != GAS {
             continue;
         }
         samples += 1;
+        let home = coords(grid.cell_of[i]);
+        let faces: [(f32, f32); 3] = std::array::from_fn(|a| face_dist2(&grid, a, pos[i][a]));
         grid.for_neighbours(i, |j| {
             cand += 1;
+            let cj = coords(grid.cell_of[j]);
+            let mut d2 = 0.0f32;
+            for a in 0..3 {
+                let n = grid.dims[a];
+                // Offset −1 or +1 (mod n on periodic axes), as the walk sees it.
+                if cj[a] == (home[a] + n - 1) % n && cj[a] != home[a] {
+                    d2 += faces[a].0;
+                } else if cj[a] != home[a] {
+                    d2 += faces[a].1;
+                }
+            }
+            if d2 < r * r {
+                walked += 1;
+            }
             let d = grid.delta(&pos[i], &pos[j]);
             let hij = 0.5 * (h[i] + h[j]);
             if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < 4.0 * hij * hij {
@@ -149,7 +197,11 @@ fn neighbour_stats(sim: &Simulation) -> Result<(f64, f64), SolverError> {
         });
     }
     let n = samples.max(1) as f64;
-    Ok((cand as f64 / n, neigh as f64 / n))
+    Ok(NeighbourStats {
+        cells27: cand as f64 / n,
+        walked: walked as f64 / n,
+        neighbours: neigh as f64 / n,
+    })
 }
 
 /// Counted work of one step, per particle.
@@ -238,7 +290,10 @@ struct Measured {
     bytes_per_particle: f64,
     driver_bytes_per_particle: f64,
     counts: [StageCount; 5],
+    /// Candidates the CUDA walk visits per gas particle (the floor's count).
     candidates: f64,
+    /// Candidates in the 27 cells (what the CPU walks).
+    candidates_27: f64,
     neighbours: f64,
     steps: u64,
     sim_s_per_step: f64,
@@ -311,7 +366,7 @@ fn time_one(
         build_s = t_build.elapsed().as_secs_f64(),
         "bench case built"
     );
-    let (cand, neigh) = neighbour_stats(&sim)?;
+    let nb = neighbour_stats(&sim)?;
     let fixed = sim.state.kind.iter().filter(|&&k| k == FIXED).count() as f64 / n.max(1) as f64;
     let mut clock = Clock {
         warmup,
@@ -374,9 +429,10 @@ fn time_one(
         stage_ms,
         bytes_per_particle: bytes_pp,
         driver_bytes_per_particle: driver_pp,
-        counts: counts(cand, neigh, fixed),
-        candidates: cand,
-        neighbours: neigh,
+        counts: counts(nb.walked, nb.neighbours, fixed),
+        candidates: nb.walked,
+        candidates_27: nb.cells27,
+        neighbours: nb.neighbours,
         steps: timed,
         sim_s_per_step: clock.dt_sum / timed as f64,
         snapshot,
@@ -408,6 +464,7 @@ fn to_json(backend: &str, m: &Measured, bw: f64) -> Value {
         "gpu_bytes_per_particle": m.bytes_per_particle,
         "gpu_bytes_per_particle_driver": m.driver_bytes_per_particle,
         "candidates_per_particle": m.candidates,
+        "candidates_27_cells_per_particle": m.candidates_27,
         "neighbours_per_particle": m.neighbours,
         "snapshot_ms": m.snapshot.map(|c| json!({
             "synchronous_download": c.sync_ms,
@@ -503,7 +560,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     println!();
     println!(
-        "{:<5} {:>10} {:>12} {:>9} {:>7} {:>7} {:>7} {:>7} {:>7} {:>8} {:>6} {:>6}",
+        "{:<5} {:>10} {:>12} {:>9} {:>7} {:>7} {:>7} {:>7} {:>7} {:>8} {:>6} {:>6} {:>6}",
         "back",
         "particles",
         "p-steps/s",
@@ -514,12 +571,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "hfc",
         "us",
         "B/part",
-        "cand",
+        "c27",
+        "walk",
         "neigh"
     );
     for (b, m) in &rows {
         println!(
-            "{:<5} {:>10} {:>12.3e} {:>9.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>8.1} {:>6.0} {:>6.0}",
+            "{:<5} {:>10} {:>12.3e} {:>9.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>8.1} {:>6.0} {:>6.0} {:>6.0}",
             b,
             m.particles,
             m.rate,
@@ -530,6 +588,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             m.stage_ms[3],
             m.stage_ms[4],
             m.bytes_per_particle,
+            m.candidates_27,
             m.candidates,
             m.neighbours
         );
@@ -590,12 +649,16 @@ mod tests {
             "{r}"
         );
         assert!(r["stage_ms"]["hfc"].as_f64().unwrap_or(0.0) > 0.0, "{r}");
-        // Every gas particle has neighbours, and fewer than its candidates.
-        let (c, nb) = (
+        // Every gas particle has neighbours, fewer than the candidates the
+        // trimmed walk visits, which are fewer than the 27 cells hold.
+        let (c27, c, nb) = (
+            r["candidates_27_cells_per_particle"]
+                .as_f64()
+                .unwrap_or(0.0),
             r["candidates_per_particle"].as_f64().unwrap_or(0.0),
             r["neighbours_per_particle"].as_f64().unwrap_or(0.0),
         );
-        assert!(nb > 10.0 && c > nb, "{r}");
+        assert!(nb > 10.0 && c > nb && c27 > c, "{r}");
         let snap = &r["snapshot_ms"];
         for k in [
             "synchronous_download",
