@@ -21,7 +21,7 @@ use aerosph_sph::diagnostics::Diagnostics;
 use aerosph_sph::error::SolverError;
 use aerosph_sph::grid::CellGrid;
 use aerosph_sph::kernel::SUPPORT;
-use aerosph_sph::state::{DEAD, State, TypeCounts};
+use aerosph_sph::state::{State, TypeCounts};
 use cudarc::driver::{CudaEvent, CudaSlice, LaunchConfig, PushKernelArg, sys};
 use std::path::Path;
 
@@ -203,13 +203,6 @@ impl CudaBackend {
     }
 }
 
-fn live_h_max(st: &State) -> f32 {
-    st.h.iter()
-        .zip(&st.kind)
-        .filter(|(_, k)| **k != DEAD)
-        .fold(0.0f32, |m, (h, _)| m.max(*h))
-}
-
 impl Backend for CudaBackend {
     fn name(&self) -> &str {
         "cuda"
@@ -234,7 +227,7 @@ impl Backend for CudaBackend {
         }
         let phys = PhysArg::from_config(config, st.h_const);
         let mut cpu_grid = CellGrid::default();
-        cpu_grid.configure(&config.domain, SUPPORT * live_h_max(state))?;
+        cpu_grid.configure(&config.domain, SUPPORT * state.live_h_max())?;
         let sort = CellSort::new(gpu, st.n, GridArg::from_cell_grid(&cpu_grid))?;
         let s = &gpu.stream;
         let alloc = |len: usize, what: &str| {

@@ -230,6 +230,16 @@ impl State {
         self.wall_vel_visc.push(p.vel);
     }
 
+    /// The largest smoothing length over the live (non-dead) particles: SP
+    /// sizes its cells from it (0 if none is live).
+    pub fn live_h_max(&self) -> f32 {
+        self.h
+            .iter()
+            .zip(&self.kind)
+            .filter(|(_, k)| **k != DEAD)
+            .fold(0.0f32, |m, (h, _)| m.max(*h))
+    }
+
     pub fn counts(&self) -> TypeCounts {
         let mut c = TypeCounts::default();
         for &k in &self.kind {

@@ -21,7 +21,7 @@ use aerosph_sph::grid::CellGrid;
 use aerosph_sph::kernel::SUPPORT;
 use aerosph_sph::observer::{Control, Observer, Snapshot};
 use aerosph_sph::sim::Simulation;
-use aerosph_sph::state::{DEAD, FIXED, GAS};
+use aerosph_sph::state::{FIXED, GAS};
 use aerosph_sph::{CpuBackend, SolverError};
 use anyhow::{Context, bail};
 use serde_json::{Value, json};
@@ -146,13 +146,8 @@ fn face_dist2(grid: &CellGrid, a: usize, x: f32) -> (f32, f32) {
 
 fn neighbour_stats(sim: &Simulation) -> Result<NeighbourStats, SolverError> {
     let s = &sim.state;
-    let h_max =
-        s.h.iter()
-            .zip(&s.kind)
-            .filter(|(_, k)| **k != DEAD)
-            .fold(0.0f32, |m, (h, _)| m.max(*h));
     let mut grid = CellGrid::default();
-    grid.configure(&sim.config.domain, SUPPORT * h_max)?;
+    grid.configure(&sim.config.domain, SUPPORT * s.live_h_max())?;
     let perm = grid.sort(&s.pos, &s.kind);
     let pos: Vec<[f32; 3]> = perm.iter().map(|&k| s.pos[k as usize]).collect();
     let kind: Vec<u8> = perm.iter().map(|&k| s.kind[k as usize]).collect();

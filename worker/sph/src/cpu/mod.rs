@@ -17,7 +17,7 @@ use crate::config::SimConfig;
 use crate::error::SolverError;
 use crate::grid::CellGrid;
 use crate::kernel::SUPPORT;
-use crate::state::{DEAD, State};
+use crate::state::State;
 
 #[derive(Debug, Default)]
 pub struct CpuBackend {
@@ -96,13 +96,8 @@ impl Backend for CpuBackend {
 
     fn sp(&mut self) -> Result<(), SolverError> {
         let domain = self.config()?.domain;
-        let s = &self.state;
-        let h_max =
-            s.h.iter()
-                .zip(&s.kind)
-                .filter(|(_, k)| **k != DEAD)
-                .fold(0.0f32, |m, (h, _)| m.max(*h));
-        self.grid.configure(&domain, SUPPORT * h_max)?;
+        self.grid
+            .configure(&domain, SUPPORT * self.state.live_h_max())?;
         let perm = self.grid.sort(&self.state.pos, &self.state.kind);
         self.state.permute(&perm);
         Ok(())

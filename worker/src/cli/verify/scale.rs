@@ -26,7 +26,7 @@
 use aerosph_sph::config::{DensityMode, SimConfig};
 use aerosph_sph::grid::CellGrid;
 use aerosph_sph::kernel;
-use aerosph_sph::state::{DEAD, FIXED, GAS, State, flags};
+use aerosph_sph::state::{FIXED, GAS, State, flags};
 
 const EPS_F32: f64 = 6e-8;
 
@@ -44,13 +44,8 @@ pub struct TermScales {
 /// cell-sorted here).
 pub fn term_scales(state: &State, config: &SimConfig) -> anyhow::Result<TermScales> {
     let mut s = state.clone();
-    let h_max =
-        s.h.iter()
-            .zip(&s.kind)
-            .filter(|(_, k)| **k != DEAD)
-            .fold(0.0f32, |m, (h, _)| m.max(*h));
     let mut grid = CellGrid::default();
-    grid.configure(&config.domain, kernel::SUPPORT * h_max)?;
+    grid.configure(&config.domain, kernel::SUPPORT * s.live_h_max())?;
     let perm = grid.sort(&s.pos, &s.kind);
     s.permute(&perm);
     let n = grid.live_count();
