@@ -71,6 +71,78 @@ pub struct RunSummary {
     pub max_dt: f64,
 }
 
+/// What a run's loop keeps of its steps for the summary; shared by
+/// [`Simulation::run`] and the slab driver (`decomp::run`).
+pub(crate) struct StepTally {
+    first: Option<Diagnostics>,
+    last: Diagnostics,
+    pub(crate) steps: u64,
+    min_dt: f64,
+    max_dt: f64,
+}
+
+impl StepTally {
+    pub(crate) fn new() -> StepTally {
+        StepTally {
+            first: None,
+            last: Diagnostics::default(),
+            steps: 0,
+            min_dt: f64::INFINITY,
+            max_dt: 0.0,
+        }
+    }
+
+    /// One step taken: its diagnostics and dt. A step cut short to land on
+    /// a snapshot (`dt` well under `cap`, unless it is the last) does not
+    /// count towards the smallest dt.
+    pub(crate) fn record(&mut self, diag: Diagnostics, dt: f64, cap: f64, left: f64) {
+        if self.first.is_none() {
+            self.first = Some(diag);
+        }
+        self.last = diag;
+        if dt < cap * (1.0 - 1e-9) || dt >= left {
+            self.min_dt = self.min_dt.min(dt);
+        }
+        self.max_dt = self.max_dt.max(dt);
+        self.steps += 1;
+    }
+
+    /// The summary of a run of `particles` that ended at `time`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn summary(
+        self,
+        backend: String,
+        particles: usize,
+        time: f64,
+        wall_s: f64,
+        stopped_by_observer: bool,
+        stages: StageTimings,
+        inflow_starved: u64,
+    ) -> RunSummary {
+        let per_wall = |x: f64| if wall_s > 0.0 { x / wall_s } else { 0.0 };
+        RunSummary {
+            backend,
+            particles,
+            steps: self.steps,
+            time,
+            wall_s,
+            particle_steps_per_s: per_wall(particles as f64 * self.steps as f64),
+            sim_s_per_wall_s: per_wall(time),
+            stopped_by_observer,
+            first: self.first.unwrap_or(self.last),
+            last: self.last,
+            stages,
+            inflow_starved,
+            min_dt: if self.min_dt.is_finite() {
+                self.min_dt
+            } else {
+                self.max_dt
+            },
+            max_dt: self.max_dt,
+        }
+    }
+}
+
 pub struct Simulation {
     pub config: SimConfig,
     /// The host copy of the particles: the initial state before `run`, the
@@ -178,12 +250,8 @@ impl Simulation {
         let start = Instant::now();
         let mut stages = StageTimings::default();
         let mut dead_available = self.state.counts().dead as usize;
-        let mut first: Option<Diagnostics> = None;
-        let mut last = Diagnostics::default();
+        let mut tally = StepTally::new();
         let mut stopped = false;
-        let mut steps_run = 0u64;
-        let mut min_dt = f64::INFINITY;
-        let mut max_dt = 0.0f64;
         let mut next_snapshot = self.snapshot_interval.map(|iv| self.time + iv);
         let eps = 1e-12 * t_end.max(1.0);
         let mut pending: Option<PendingSnapshot> = None;
@@ -226,15 +294,8 @@ impl Simulation {
                     site: self.site(self.step, self.time, rep.dt_limiter),
                 });
             }
-            if first.is_none() {
-                first = Some(rep.diag);
-            }
-            last = rep.diag;
+            tally.record(rep.diag, rep.dt, cap, t_end - self.time);
             dead_available = rep.diag.counts.dead as usize;
-            if rep.dt < cap * (1.0 - 1e-9) || rep.dt >= t_end - self.time {
-                min_dt = min_dt.min(rep.dt);
-            }
-            max_dt = max_dt.max(rep.dt);
             if let Some(book) = &mut self.inflow {
                 book.advance(rep.dt);
             }
@@ -249,7 +310,6 @@ impl Simulation {
             };
             self.time += rep.dt;
             self.step += 1;
-            steps_run += 1;
             if let Some(ns) = next_snapshot
                 && self.time >= ns - eps
             {
@@ -281,32 +341,15 @@ impl Simulation {
         // is also the final state below.
         self.deliver(backend, observer, &mut pending, &mut stages)?;
         backend.download(&mut self.state)?;
-        let wall_s = start.elapsed().as_secs_f64();
-        let n = self.state.len();
-        Ok(RunSummary {
-            backend: backend.name().to_string(),
-            particles: n,
-            steps: steps_run,
-            time: self.time,
-            wall_s,
-            particle_steps_per_s: if wall_s > 0.0 {
-                n as f64 * steps_run as f64 / wall_s
-            } else {
-                0.0
-            },
-            sim_s_per_wall_s: if wall_s > 0.0 {
-                self.time / wall_s
-            } else {
-                0.0
-            },
-            stopped_by_observer: stopped,
-            first: first.unwrap_or(last),
-            last,
+        Ok(tally.summary(
+            backend.name().to_string(),
+            self.state.len(),
+            self.time,
+            start.elapsed().as_secs_f64(),
+            stopped,
             stages,
-            inflow_starved: self.inflow.as_ref().map_or(0, |b| b.starved),
-            min_dt: if min_dt.is_finite() { min_dt } else { max_dt },
-            max_dt,
-        })
+            self.inflow.as_ref().map_or(0, |b| b.starved),
+        ))
     }
 }
 

@@ -129,7 +129,7 @@ pub fn measure(s: &State, resolution: u32, t: f64) -> (f64, Profile) {
 }
 
 /// The case's starting point at the options' resolution and end time: the
-/// one construction path of [`run`] and of `cases::build`.
+/// one construction path of `cases::run` and of `cases::build`.
 pub struct Setup {
     pub sim: Simulation,
     pub resolution: u32,
@@ -174,8 +174,4 @@ impl Setup {
             profile,
         })
     }
-}
-
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    prepare(opts)?.run(backend)
 }

@@ -173,7 +173,7 @@ impl Observer for WakeAverager {
 }
 
 /// The case's starting point at the options' spacings per edge and end
-/// time: the one construction path of [`run`] and of `cases::build`.
+/// time: the one construction path of `cases::run` and of `cases::build`.
 pub struct Setup {
     pub sim: Simulation,
     pub info: TunnelInfo,
@@ -276,10 +276,6 @@ impl Setup {
     }
 }
 
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    prepare(opts)?.run(backend)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -297,7 +293,7 @@ mod tests {
             resolution: Some(3),
             t_end: None,
         };
-        let out = run(&opts, &mut CpuBackend::new()).unwrap();
+        let out = prepare(&opts).unwrap().run(&mut CpuBackend::new()).unwrap();
         let m = |k: &str| out.metrics[k].as_f64().unwrap();
         // Free stream Ma 0.03; flow over the cube reaches ~1.6 U; the
         // impulsive start's acoustic waves add ρcU-sized pressure only.

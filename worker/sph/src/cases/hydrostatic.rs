@@ -138,7 +138,7 @@ pub fn measure(s: &State, levels: u32, atm: &Atmosphere) -> (f64, Profile) {
 }
 
 /// The case's starting point at the options' resolution and end time: the
-/// one construction path of [`run`] and of `cases::build`.
+/// one construction path of `cases::run` and of `cases::build`.
 pub struct Setup {
     pub sim: Simulation,
     pub resolution: u32,
@@ -195,8 +195,4 @@ impl Setup {
             profile,
         })
     }
-}
-
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    prepare(opts)?.run(backend)
 }

@@ -19,7 +19,7 @@ use crate::backend::Backend;
 use crate::error::SolverError;
 use crate::sim::{RunSummary, Simulation};
 
-/// Names accepted by [`run`].
+/// Names accepted by [`run`] and [`prepare`].
 pub const NAMES: &[&str] = &[
     "sod",
     "couette",

@@ -152,7 +152,7 @@ pub fn choked_mass_flow(a: f64, p0: f64, t0: f64) -> f64 {
 
 /// The case's starting point at the options' resolution and end time
 /// (snapshots every t_end/40 for the mass-flow fit): the one construction
-/// path of [`run`] and of `cases::build`.
+/// path of `cases::run` and of `cases::build`.
 pub struct Setup {
     pub sim: Simulation,
     pub geometry: Geometry,
@@ -236,8 +236,4 @@ impl Setup {
             profile,
         })
     }
-}
-
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    prepare(opts)?.run(backend)
 }

@@ -175,7 +175,7 @@ pub fn measure(s: &State, resolution: u32, t: f64) -> SodErrors {
 }
 
 /// The case's starting point at the options' resolution and end time: the
-/// one construction path of [`run`] and of `cases::build`.
+/// one construction path of `cases::run` and of `cases::build`.
 pub struct Setup {
     pub sim: Simulation,
     pub resolution: u32,
@@ -232,8 +232,4 @@ impl Setup {
             profile: e.profile,
         })
     }
-}
-
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    prepare(opts)?.run(backend)
 }

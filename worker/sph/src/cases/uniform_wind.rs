@@ -252,7 +252,7 @@ impl Observer for TunnelObserver {
 }
 
 /// The case's starting point: the empty tunnel with `cells` across, run
-/// to `t_end` (the one construction path of [`run`], [`simulate`] and
+/// to `t_end` (the one construction path of `cases::run`, [`simulate`] and
 /// `cases::build`).
 pub struct Setup {
     pub sim: crate::sim::Simulation,
@@ -375,10 +375,6 @@ pub fn simulate(
     backend: &mut dyn Backend,
 ) -> Result<(TunnelObserver, crate::sim::RunSummary, WindCaseParams), SolverError> {
     prepare_at(cells, t_end)?.simulate(backend)
-}
-
-pub fn run(opts: &CaseOptions, backend: &mut dyn Backend) -> Result<CaseOutput, SolverError> {
-    prepare(opts)?.run(backend)
 }
 
 #[cfg(test)]

@@ -20,7 +20,7 @@ use crate::config::DensityMode;
 use crate::diagnostics::{Diagnostics, StepDiagnostics};
 use crate::error::{BlowUpSite, SolverError, require_positive};
 use crate::observer::{Control, Observer, Snapshot};
-use crate::sim::{RunSummary, Simulation, StageTimings};
+use crate::sim::{RunSummary, Simulation, StageTimings, StepTally};
 use crate::state::{DEAD, GAS, State};
 
 /// Where the slab boundaries start.
@@ -355,12 +355,8 @@ pub fn run<B: Backend>(
 
     let mut stages = StageTimings::default();
     let mut dead_available = slabs.pool.len();
-    let mut first: Option<Diagnostics> = None;
-    let mut last = Diagnostics::default();
+    let mut tally = StepTally::new();
     let mut stopped = false;
-    let mut steps_run = 0u64;
-    let mut min_dt = f64::INFINITY;
-    let mut max_dt = 0.0f64;
     let mut next_snapshot = sim.snapshot_interval.map(|iv| sim.time + iv);
     let eps = 1e-12 * t_end.max(1.0);
     let mut dt_prev: Option<f64> = None;
@@ -550,15 +546,8 @@ pub fn run<B: Backend>(
                 site: site(&sim.state, sim.step, sim.time, id),
             });
         }
-        if first.is_none() {
-            first = Some(diag);
-        }
-        last = diag;
+        tally.record(diag, dt, cap, t_end - sim.time);
         dead_available = diag.counts.dead as usize;
-        if dt < cap * (1.0 - 1e-9) || dt >= t_end - sim.time {
-            min_dt = min_dt.min(dt);
-        }
-        max_dt = max_dt.max(dt);
         if let Some(book) = &mut sim.inflow {
             book.advance(dt);
         }
@@ -567,7 +556,6 @@ pub fn run<B: Backend>(
         // Migration across boundaries, then the balance check.
         let tx = Instant::now();
         migrated += slabs.migrate();
-        steps_run += 1;
         since_check += 1;
         if params.rebalance_every > 0 && since_check >= params.rebalance_every && nslabs > 1 {
             since_check = 0;
@@ -623,28 +611,17 @@ pub fn run<B: Backend>(
     let tx = Instant::now();
     sim.state = slabs.gather();
     exchange_s += tx.elapsed().as_secs_f64();
-    let wall_s = start.elapsed().as_secs_f64();
     let name = backends.first().map_or("none", |b| b.name());
-    let run = RunSummary {
-        backend: format!("{name} x{nslabs} slabs"),
-        particles: n_total,
-        steps: steps_run,
-        time: sim.time,
-        wall_s,
-        particle_steps_per_s: if wall_s > 0.0 {
-            n_total as f64 * steps_run as f64 / wall_s
-        } else {
-            0.0
-        },
-        sim_s_per_wall_s: if wall_s > 0.0 { sim.time / wall_s } else { 0.0 },
-        stopped_by_observer: stopped,
-        first: first.unwrap_or(last),
-        last,
+    let steps_run = tally.steps;
+    let run = tally.summary(
+        format!("{name} x{nslabs} slabs"),
+        n_total,
+        sim.time,
+        start.elapsed().as_secs_f64(),
+        stopped,
         stages,
-        inflow_starved: sim.inflow.as_ref().map_or(0, |b| b.starved),
-        min_dt: if min_dt.is_finite() { min_dt } else { max_dt },
-        max_dt,
-    };
+        sim.inflow.as_ref().map_or(0, |b| b.starved),
+    );
     Ok(DecompSummary {
         run,
         slabs: nslabs,
