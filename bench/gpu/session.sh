@@ -8,7 +8,10 @@
 #   3. bench.json   the table at ~1/4/16/32 M with the fastest variant,
 #      bench.log    the CPU's rate and snapshot costs in the same run
 #   4. verify.log   CPU/CUDA cross-check of every case (+ verify.json)
-#   5. orifice.json the orifice case on the GPU (its stage times)
+#   5. orifice.json the orifice case on the GPU (its stage times), or,
+#      with NCU=1, ncu.txt: Nsight Compute's view of one hfc_rates launch
+#      at 4 M with the fastest variant (speed of light, memory, warp
+#      stalls, occupancy) in its place
 # The default timeouts add up to 570 s, under the device tool's 600 s per
 # command (VARIANTS is space-separated; each variant may not contain spaces).
 # Run from the repository root on the GPU machine:
@@ -39,9 +42,19 @@ timeout "${BENCH_TIMEOUT:-150}" "$BIN" bench --backend cuda --case stadium \
 echo "bench exit $?" >> "$OUT/bench.log"
 timeout "${VERIFY_TIMEOUT:-200}" "$BIN" verify --backends cpu,cuda --steps 10 --out "$OUT/verify.json" > "$OUT/verify.log" 2>&1
 echo "verify exit $?" >> "$OUT/verify.log"
-timeout "${ORIFICE_TIMEOUT:-60}" "$BIN" case orifice --backend cuda --out /tmp/aerosph-orifice > /dev/null 2>&1
+if [ -n "${NCU:-}" ]; then
+  NCU_BIN=$(command -v ncu || ls /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
+  timeout "${NCU_TIMEOUT:-90}" "$NCU_BIN" --clock-control none --kernel-name hfc_rates \
+    --launch-skip 2 --launch-count 1 --section SpeedOfLight --section MemoryWorkloadAnalysis \
+    --section WarpStateStats --section Occupancy --section LaunchStats \
+    "$BIN" bench --backend cuda --case stadium --particles 4000000 --steps 3 > "$OUT/ncu.txt" 2>&1
+  echo "ncu exit $?" >> "$OUT/ncu.txt"
+  ORIFICE_TIMEOUT=0
+fi
+[ "${ORIFICE_TIMEOUT:-60}" != 0 ] && timeout "${ORIFICE_TIMEOUT:-60}" "$BIN" case orifice --backend cuda --out /tmp/aerosph-orifice > /dev/null 2>&1
 echo "orifice exit $?"
 cp /tmp/aerosph-orifice/summary.json "$OUT/orifice.json" 2>/dev/null
 echo "=== sweep ==="; cat "$OUT/sweep.txt"
 echo "=== verify (tail) ==="; grep -v " INFO " "$OUT/verify.log" | grep -v '^\s*$' | tail -n 30
+[ -f "$OUT/ncu.txt" ] && { echo "=== ncu ==="; grep -E "Duration|Throughput|L1/TEX Hit|L2 Hit|Achieved Occupancy|Registers|Stall|Warp Cycles|Issued|Eligible|^ *(Memory|Compute)|exit" "$OUT/ncu.txt" | head -n 40; }
 echo "=== bench ==="; grep -v " INFO " "$OUT/bench.log" | tail -n 24

@@ -28,24 +28,54 @@ struct Grid {
     int n_cells;        // dims product; cell n_cells holds the dead particles
 };
 
-// Device pointers of the state. Vectors are split per component. Storage
-// shared between stages (see src/state.rs for the lifetime of each):
+// A field stored as one component of an interleaved group of four
+// (src/state.rs, `GROUPS`): the fields a neighbour loop reads of the same
+// particle share one 16-byte load instead of four scattered 4-byte ones.
+// Indexing reads and writes the component as if it were its own array.
+template <class T> struct Col4 {
+    T* b;
+    __device__ __forceinline__ T& operator[](int i) const { return b[4 * i]; }
+};
+
+// Device pointers of the state. Vectors are split per component; the
+// fields a neighbour reads live in four groups of four, each group one
+// float4 array: pos = (x, y, z, mass), vel = (vx, vy, vz, rho),
+// th = (p_pert, alpha, sound, u), aux = (fb, nu, rho_pert, id).
+// Storage shared between stages (see src/state.rs for the lifetime of each):
 // - for fixed particles ax,ay,az hold wall_vel and drho,du,fb hold
 //   wall_vel_visc (their rates are zero by definition);
 // - during BC and SP the rate arrays hold the sort's scratch.
 struct P {
-    float *x, *y, *z;
-    float *vx, *vy, *vz;
+    Col4<float> x, y, z;
+    Col4<float> vx, vy, vz;
     float *hx, *hy, *hz;        // vel_half
-    float *rho, *rho_half, *u, *u_half;
-    float *mass, *h;            // h is null when uniform (Phys.h_const)
+    Col4<float> rho;
+    float *rho_half;
+    Col4<float> u;
+    float *u_half;
+    Col4<float> mass;
+    float *h;                   // h is null when uniform (Phys.h_const)
     u8 *kind, *flags;
-    u32 *id;
-    float *alpha, *div_v, *shear, *vort;
-    float *p_pert, *rho_pert, *sound;
-    float *fb, *nu;             // DC → HFC: Balsara factor, ν of each particle
+    Col4<u32> id;
+    Col4<float> alpha;
+    float *div_v, *shear, *vort;
+    Col4<float> p_pert, rho_pert, sound;
+    Col4<float> fb, nu;         // DC → HFC: Balsara factor, ν of each particle
     float *ax, *ay, *az, *drho, *du;
 };
+
+// A neighbour's whole group, from the group's first field (x, vx, p_pert
+// or fb), through the read-only cache: only for groups the kernel does
+// not write.
+__device__ __forceinline__ float4 ld4(const Col4<float>& first, int j) {
+    return __ldg(reinterpret_cast<const float4*>(first.b) + j);
+}
+
+// The same through the ordinary (coherent) path, for groups of which the
+// kernel writes other particles' fields.
+__device__ __forceinline__ float4 ld4_plain(const Col4<float>& first, int j) {
+    return reinterpret_cast<const float4*>(first.b)[j];
+}
 
 struct Phys {
     double ref_t0, ref_p0, ref_lapse, ref_g;  // hydrostatic reference

@@ -18,11 +18,13 @@ extern "C" __global__ void dc_eos(int n, P p, Grid g, Phys ph,
         float sum = 0.0f;
         for_neighbours(g, cell_start, xi, yi, zi, [&](int j) {
             float hij = 0.5f * (hi + h_of(p, ph, j));
-            float dx = min_image(g, 0, xi - p.x[j]);
-            float dy = min_image(g, 1, yi - p.y[j]);
-            float dz = min_image(g, 2, zi - p.z[j]);
+            // x, y, z, mass in one load (this kernel writes none of them).
+            float4 pj = ld4(p.x, j);
+            float dx = min_image(g, 0, xi - pj.x);
+            float dy = min_image(g, 1, yi - pj.y);
+            float dz = min_image(g, 2, zi - pj.z);
             float r2 = dx * dx + dy * dy + dz * dz;
-            if (r2 < 4.0f * hij * hij) sum += p.mass[j] * kernel_w(sqrtf(r2), hij);
+            if (r2 < 4.0f * hij * hij) sum += pj.w * kernel_w(sqrtf(r2), hij);
         });
         p.rho[i] = sum;
     }
@@ -64,21 +66,26 @@ extern "C" __global__ void dc_walls(int n, P p, Grid g, Phys ph,
         u8 kj = p.kind[j];
         if (kj == T_FIXED || kj == T_DEAD) return;
         float hij = 0.5f * (hw + h_of(p, ph, j));
-        float d0 = min_image(g, 0, xw - p.x[j]);
-        float d1 = min_image(g, 1, yw - p.y[j]);
-        float d2 = min_image(g, 2, zw - p.z[j]);
+        float4 pj = ld4(p.x, j);    // x, y, z, mass: not written here
+        float d0 = min_image(g, 0, xw - pj.x);
+        float d1 = min_image(g, 1, yw - pj.y);
+        float d2 = min_image(g, 2, zw - pj.z);
         float r2 = d0 * d0 + d1 * d1 + d2 * d2;
         if (r2 >= 4.0f * hij * hij) return;
+        // This kernel writes the walls' rho, p_pert, rho_pert, u and sound
+        // (in the same groups), so a gas neighbour's are read coherently.
+        float4 vj = ld4_plain(p.vx, j);     // vx, vy, vz, rho
+        float4 tj = ld4_plain(p.p_pert, j); // p_pert, alpha, sound, u
         float r = sqrtf(r2);
         float wk = kernel_w(r, hij);
-        float hydro = (ph.with_ref ? p.rho_pert[j] : p.rho[j]) * (-gg * d2);
+        float hydro = (ph.with_ref ? p.rho_pert[j] : vj.w) * (-gg * d2);
         sum_w += wk;
-        sum_p += (p.p_pert[j] + hydro) * wk;
-        sum_u += p.u[j] * wk;
-        sv0 += p.vx[j] * wk;
-        sv1 += p.vy[j] * wk;
-        sv2 += p.vz[j] * wk;
-        float f = kernel_grad_factor(r, hij) * p.mass[j] / p.rho[j];
+        sum_p += (tj.x + hydro) * wk;
+        sum_u += tj.w * wk;
+        sv0 += vj.x * wk;
+        sv1 += vj.y * wk;
+        sv2 += vj.z * wk;
+        float f = kernel_grad_factor(r, hij) * pj.w / vj.w;
         gc0 += d0 * f;
         gc1 += d1 * f;
         gc2 += d2 * f;

@@ -46,29 +46,36 @@ struct HfcAcc {
 __device__ __forceinline__ bool hfc_accept(const P& p, const Grid& g, const Phys& ph,
                                            const HfcSelf& S, int j) {
     float hij = 0.5f * (S.hi + h_ro(p, ph, j));
-    float d0 = min_image(g, 0, S.xi - __ldg(&p.x[j]));
-    float d1 = min_image(g, 1, S.yi - __ldg(&p.y[j]));
-    float d2 = min_image(g, 2, S.zi - __ldg(&p.z[j]));
+    float4 pj = ld4(p.x, j);
+    float d0 = min_image(g, 0, S.xi - pj.x);
+    float d1 = min_image(g, 1, S.yi - pj.y);
+    float d2 = min_image(g, 2, S.zi - pj.z);
     float r2 = d0 * d0 + d1 * d1 + d2 * d2;
     return r2 < 4.0f * hij * hij && r2 != 0.0f;
 }
 
-// One accepted neighbour's terms (cpu/hfc.rs, term by term). Wall
-// velocities are plain loads: acc/drho/du are written by this kernel for
-// gas particles (never for fixed ones, whose slots are read here).
+// One accepted neighbour's terms (cpu/hfc.rs, term by term). What it
+// reads of j is four float4 groups (pos, vel, th, aux: common.cuh) and,
+// for walls, the wall velocities in the rate slots. Those are plain
+// loads: acc/drho/du are written by this kernel for gas particles (never
+// for fixed ones, whose slots are read here).
 __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& ph,
                                          const HfcSelf& S, HfcAcc& A, int j) {
     float hij = 0.5f * (S.hi + h_ro(p, ph, j));
-    float d0 = min_image(g, 0, S.xi - __ldg(&p.x[j]));
-    float d1 = min_image(g, 1, S.yi - __ldg(&p.y[j]));
-    float d2 = min_image(g, 2, S.zi - __ldg(&p.z[j]));
+    float4 pj = ld4(p.x, j);      // x, y, z, mass
+    float4 vj = ld4(p.vx, j);     // vx, vy, vz, rho
+    float4 tj = ld4(p.p_pert, j); // p_pert, alpha, sound, u
+    float4 qj = ld4(p.fb, j);     // fb, nu, rho_pert, id
+    float d0 = min_image(g, 0, S.xi - pj.x);
+    float d1 = min_image(g, 1, S.yi - pj.y);
+    float d2 = min_image(g, 2, S.zi - pj.z);
     float r2 = d0 * d0 + d1 * d1 + d2 * d2;
     float r = sqrtf(r2);
     // With one h for all, h_ij = h_i exactly, and so is 1/h_ij.
     float fw = kernel_grad_inv(r, p.h ? 1.0f / hij : S.inv_hi);
     float gw0 = d0 * fw, gw1 = d1 * fw, gw2 = d2 * fw;
-    float mj = __ldg(&p.mass[j]);
-    float rhoj = __ldg(&p.rho[j]);
+    float mj = pj.w;
+    float rhoj = vj.w;
     // p'/ρ² and m/ρ of j as cpu/hfc.rs precomputes them (pterm, vol).
     float inv_rhoj = 1.0f / rhoj;
     float vol = mj * inv_rhoj;
@@ -76,23 +83,23 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
     bool is_wall = kj == T_FIXED;
     float vj0, vj1, vj2;
     if (is_wall) { vj0 = p.ax[j]; vj1 = p.ay[j]; vj2 = p.az[j]; }
-    else { vj0 = __ldg(&p.vx[j]); vj1 = __ldg(&p.vy[j]); vj2 = __ldg(&p.vz[j]); }
+    else { vj0 = vj.x; vj1 = vj.y; vj2 = vj.z; }
     float vij0 = S.vi0 - vj0, vij1 = S.vi1 - vj1, vij2 = S.vi2 - vj2;
     float vdotr = vij0 * d0 + vij1 * d1 + vij2 * d2;
     float vdotg = vij0 * gw0 + vij1 * gw1 + vij2 * gw2;
 
-    float pperj = __ldg(&p.p_pert[j]);
+    float pperj = tj.x;
     float coef = S.ppi + pperj * inv_rhoj * inv_rhoj;
     float inv_r2e = 1.0f / (r2 + 0.01f * hij * hij);
     A.du += mj * S.pfi * vdotg;
     A.drho += mj * vdotg;
 
-    float alphaj = __ldg(&p.alpha[j]);
+    float alphaj = tj.y;
     if (vdotr < 0.0f && (S.alphai > 0.0f || alphaj > 0.0f)) {
         float alpha = is_wall ? S.alphai : 0.5f * (S.alphai + alphaj);
-        float fbb = is_wall ? S.fi : 0.5f * (S.fi + __ldg(&p.fb[j]));
+        float fbb = is_wall ? S.fi : 0.5f * (S.fi + qj.x);
         float mu = hij * vdotr * inv_r2e;
-        float cij = 0.5f * (S.ci + __ldg(&p.sound[j]));
+        float cij = 0.5f * (S.ci + tj.z);
         float inv_rhoij = 1.0f / (0.5f * (S.rhoi + rhoj));
         float pi_ij = fbb * (-alpha * cij * mu + ph.beta_ratio * alpha * mu * mu) * inv_rhoij;
         coef += pi_ij;
@@ -106,21 +113,21 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
         if (ph.alpha_u > 0.0f) {
             float inv_rhoij = 1.0f / (0.5f * (S.rhoi + rhoj));
             float vsig = sqrtf(fabsf(S.pperti - pperj) * inv_rhoij);
-            A.du += mj * ph.alpha_u * vsig * (S.ui - __ldg(&p.u[j])) * inv_rhoij * fw * r;
+            A.du += mj * ph.alpha_u * vsig * (S.ui - tj.w) * inv_rhoij * fw * r;
         }
         if (ph.delta > 0.0f) {
-            float cij = 0.5f * (S.ci + __ldg(&p.sound[j]));
-            A.drho += -2.0f * ph.delta * hij * cij * (__ldg(&p.rho_pert[j]) - S.rpi) * fw * vol;
+            float cij = 0.5f * (S.ci + tj.z);
+            A.drho += -2.0f * ph.delta * hij * cij * (qj.z - S.rpi) * fw * vol;
         }
     }
 
     bool slip_wall = is_wall && (__ldg(&p.flags[j]) & FLAG_SLIP_WALL);
     float vv0, vv1, vv2;
-    if (is_wall) { vv0 = p.drho[j]; vv1 = p.du[j]; vv2 = __ldg(&p.fb[j]); }
+    if (is_wall) { vv0 = p.drho[j]; vv1 = p.du[j]; vv2 = qj.x; }
     else { vv0 = vj0; vv1 = vj1; vv2 = vj2; }
     float vvij0 = S.vi0 - vv0, vvij1 = S.vi1 - vv1, vvij2 = S.vi2 - vv2;
     if (ph.viscous && !slip_wall) {
-        float muj = is_wall ? S.mui : rhoj * __ldg(&p.nu[j]);
+        float muj = is_wall ? S.mui : rhoj * qj.y;
         float k = vol * (S.mui + muj) * S.inv_rhoi * fw * r2 * inv_r2e;
         A.a0 += k * vvij0;
         A.a1 += k * vvij1;

@@ -61,7 +61,7 @@ use cudarc::driver::{CudaEvent, CudaStream, PinnedHostSlice, sys};
 
 use crate::device::Gpu;
 use crate::error::CudaError;
-use crate::state::{DeviceState, HostArrays, HostH, NF, slot, unpack};
+use crate::state::{DeviceState, HostArrays, HostH, NF, SINGLES, slot, staged, unpack};
 
 /// How far the main stream is already ordered after a pending copy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -375,10 +375,13 @@ impl Downloader {
             .map_err(CudaError::driver("map download staging"))?;
         // cuMemcpyDtoHAsync copies the destination's length: every
         // destination below is exactly n items, as every source is.
-        for (k, src) in st.f32_arrays().into_iter().enumerate() {
-            c.memcpy_dtoh(src, &mut fl[k * n..(k + 1) * n])
+        let mut at = 0;
+        for (b, src) in st.buffers().into_iter().enumerate() {
+            let len = src.len();
+            c.memcpy_dtoh(src, &mut fl[at..at + len])
                 .map_err(CudaError::driver("queue state download"))?;
-            if k == slot::DU {
+            at += len;
+            if SINGLES.get(b) == Some(&slot::DU) {
                 self.du_done
                     .record(c)
                     .map_err(CudaError::driver("record du copied"))?;
@@ -484,8 +487,10 @@ pub fn staged_arrays<'a>(
             shape.bytes()
         )));
     }
+    let f =
+        staged(floats, n).ok_or_else(|| CudaError::Invalid("download staging too short".into()))?;
     Ok(HostArrays {
-        f: std::array::from_fn(|k| &floats[k * n..(k + 1) * n]),
+        f,
         h: match shape.h {
             ShapeH::PerParticle => HostH::PerParticle(&floats[NF * n..(NF + 1) * n]),
             ShapeH::Uniform(h) => HostH::Uniform(h),
@@ -498,6 +503,7 @@ pub fn staged_arrays<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::state::buffers_of;
 
     fn shape(n: usize, h: ShapeH) -> Shape {
         Shape { n, h }
@@ -561,18 +567,20 @@ mod tests {
     }
 
     #[test]
-    fn staged_arrays_slice_the_buffers_in_slot_order() {
+    fn staged_arrays_find_every_field_in_the_device_layout() {
         let n = 3;
         let s = shape(n, ShapeH::PerParticle);
-        // Each float is 100 × array + particle, so every slice is checkable.
-        let fl: Vec<f32> = (0..s.floats() + 5)
-            .map(|i| (100 * (i / n) + i % n) as f32)
-            .collect();
+        // Field k of particle i is 100 k + i, laid out as upload lays the
+        // device arrays (groups interleaved), then h after them.
+        let per_field: [Vec<f32>; NF] =
+            std::array::from_fn(|k| (0..n).map(|i| (100 * k + i) as f32).collect());
+        let mut fl: Vec<f32> = buffers_of(&per_field, n).concat();
+        fl.extend([2900.0, 2901.0, 2902.0]);
+        fl.extend([0.0; 5]);
         let by: Vec<u8> = (0..2 * n as u8).collect();
         let a = staged_arrays(s, &fl, &by).expect("staging fits");
         for k in 0..NF {
-            let want: Vec<f32> = (0..n).map(|i| (100 * k + i) as f32).collect();
-            assert_eq!(a.f[k], want.as_slice(), "array {k}");
+            assert_eq!(a.f[k].iter().collect::<Vec<_>>(), per_field[k], "field {k}");
         }
         match a.h {
             HostH::PerParticle(h) => assert_eq!(h, &[2900.0, 2901.0, 2902.0]),

@@ -182,28 +182,47 @@ impl CellSort {
                 std::mem::swap(&mut $field, &mut st.du);
             }};
         }
-        g!(st.x);
-        g!(st.y);
-        g!(st.z);
-        g!(st.vx);
-        g!(st.vy);
-        g!(st.vz);
         g!(st.hx);
         g!(st.hy);
         g!(st.hz);
-        g!(st.rho);
         g!(st.rho_half);
-        g!(st.u);
         g!(st.u_half);
-        g!(st.mass);
-        g!(st.id);
-        g!(st.alpha);
         g!(st.div_v);
         g!(st.shear);
         g!(st.vort);
-        g!(st.p_pert);
-        // Fixed particles without gas in reach keep their sound speed.
-        g!(st.sound);
+        // The groups (state.rs GROUPS): gathered into four scratch arrays
+        // (cell, rank and dead flags are spent by now), interleaved back.
+        // The whole of the aux group travels, id with it; its fb, nu and
+        // rho_pert are rewritten by DC before anyone reads them.
+        let gather4 = gpu.func("gather_group")?;
+        let interleave = gpu.func("interleave_group")?;
+        for group in [&mut st.pos, &mut st.vel, &mut st.th, &mut st.aux] {
+            // SAFETY: argument lists match gather_group / interleave_group;
+            // the group holds 4 n floats, order and the scratch n each.
+            unsafe {
+                s.launch_builder(gather4)
+                    .arg(&ni)
+                    .arg(&st.az)
+                    .arg(&*group)
+                    .arg(&mut st.ax)
+                    .arg(&mut st.ay)
+                    .arg(&mut st.drho)
+                    .arg(&mut st.du)
+                    .launch(cover(n))
+            }
+            .map_err(CudaError::driver("launch gather_group"))?;
+            unsafe {
+                s.launch_builder(interleave)
+                    .arg(&ni)
+                    .arg(&st.ax)
+                    .arg(&st.ay)
+                    .arg(&st.drho)
+                    .arg(&st.du)
+                    .arg(group)
+                    .launch(cover(n))
+            }
+            .map_err(CudaError::driver("launch interleave_group"))?;
+        }
         if let Some(h) = st.h.as_mut() {
             // SAFETY: as above.
             unsafe {

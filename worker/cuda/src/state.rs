@@ -1,6 +1,9 @@
-//! The particle state on the device: one f32 array per scalar and per
-//! vector component (coalesced loads, 4-byte reorder scratch), u8 kind and
-//! flags, and the ids as u32 bits in an f32 array.
+//! The particle state on the device: f32 fields (ids as u32 bits), u8
+//! kind and flags. The fields a neighbour loop reads of a particle live
+//! interleaved four to an array ([`GROUPS`]: one 16-byte load per group
+//! instead of four scattered 4-byte ones, which is what bounded HFC);
+//! the others have an array each ([`SINGLES`], coalesced loads, and the
+//! 4-byte reorder scratch).
 //!
 //! Memory is the budget (≤ 120 B per particle), so arrays whose contents are
 //! dead for part of a step share storage:
@@ -27,36 +30,26 @@ use std::sync::Arc;
 
 pub struct DeviceState {
     pub n: usize,
-    pub x: CudaSlice<f32>,
-    pub y: CudaSlice<f32>,
-    pub z: CudaSlice<f32>,
-    pub vx: CudaSlice<f32>,
-    pub vy: CudaSlice<f32>,
-    pub vz: CudaSlice<f32>,
+    /// The four groups of [`GROUPS`], 4 n floats each, interleaved by
+    /// particle: (x, y, z, mass), (vx, vy, vz, rho), (p_pert, alpha,
+    /// sound, u), (fb, nu, rho_pert, id).
+    pub pos: CudaSlice<f32>,
+    pub vel: CudaSlice<f32>,
+    pub th: CudaSlice<f32>,
+    pub aux: CudaSlice<f32>,
     pub hx: CudaSlice<f32>,
     pub hy: CudaSlice<f32>,
     pub hz: CudaSlice<f32>,
-    pub rho: CudaSlice<f32>,
     pub rho_half: CudaSlice<f32>,
-    pub u: CudaSlice<f32>,
     pub u_half: CudaSlice<f32>,
-    pub mass: CudaSlice<f32>,
     /// None while every particle has `h_const`.
     pub h: Option<CudaSlice<f32>>,
     pub h_const: f32,
     pub kind: CudaSlice<u8>,
     pub flags: CudaSlice<u8>,
-    /// u32 ids, stored as their bits.
-    pub id: CudaSlice<f32>,
-    pub alpha: CudaSlice<f32>,
     pub div_v: CudaSlice<f32>,
     pub shear: CudaSlice<f32>,
     pub vort: CudaSlice<f32>,
-    pub p_pert: CudaSlice<f32>,
-    pub rho_pert: CudaSlice<f32>,
-    pub sound: CudaSlice<f32>,
-    pub fb: CudaSlice<f32>,
-    pub nu: CudaSlice<f32>,
     pub ax: CudaSlice<f32>,
     pub ay: CudaSlice<f32>,
     pub az: CudaSlice<f32>,
@@ -135,6 +128,135 @@ pub const F32_NAMES: [&str; NF] = [
     "acc.z",
     "drho",
 ];
+
+/// Fields stored interleaved four to a device array, in the order of the
+/// components (kernels/common.cuh `P`, `Col4`, `ld4`): what HFC and DC
+/// read of a neighbour together.
+pub const GROUPS: [[usize; 4]; 4] = [
+    [slot::X, slot::Y, slot::Z, slot::MASS],
+    [slot::VX, slot::VY, slot::VZ, slot::RHO],
+    [slot::P_PERT, slot::ALPHA, slot::SOUND, slot::U],
+    [slot::FB, slot::NU, slot::RHO_PERT, slot::ID],
+];
+
+/// Fields with a device array of their own, `du` first (see [`slot`]).
+pub const SINGLES: [usize; 13] = [
+    slot::DU,
+    slot::HX,
+    slot::HY,
+    slot::HZ,
+    slot::RHO_HALF,
+    slot::U_HALF,
+    slot::DIV_V,
+    slot::SHEAR,
+    slot::VORT,
+    slot::AX,
+    slot::AY,
+    slot::AZ,
+    slot::DRHO,
+];
+
+/// Device arrays of f32: the singles, then the groups. Laid end to end in
+/// this order they are the host staging of a download ([`staged`]).
+pub const N_BUFFERS: usize = SINGLES.len() + GROUPS.len();
+
+/// Where slot `k` lies in the buffers laid end to end for `n` particles:
+/// (index of particle 0, stride).
+pub fn slot_place(k: usize, n: usize) -> (usize, usize) {
+    if let Some(b) = SINGLES.iter().position(|&s| s == k) {
+        return (b * n, 1);
+    }
+    for (g, group) in GROUPS.iter().enumerate() {
+        if let Some(c) = group.iter().position(|&s| s == k) {
+            return (SINGLES.len() * n + g * 4 * n + c, 4);
+        }
+    }
+    unreachable!("slot {k} is in neither SINGLES nor GROUPS")
+}
+
+/// One field of a host copy: every `stride`-th value from `start`.
+#[derive(Debug, Clone, Copy)]
+pub struct Col<'a> {
+    data: &'a [f32],
+    start: usize,
+    stride: usize,
+    len: usize,
+}
+
+impl<'a> Col<'a> {
+    pub fn contiguous(data: &'a [f32]) -> Self {
+        Col {
+            data,
+            start: 0,
+            stride: 1,
+            len: data.len(),
+        }
+    }
+
+    /// `len` values from `start` with `stride`; None if `data` is too short.
+    pub fn strided(data: &'a [f32], start: usize, stride: usize, len: usize) -> Option<Self> {
+        let last = if len == 0 {
+            0
+        } else {
+            start + (len - 1) * stride + 1
+        };
+        (last <= data.len()).then_some(Col {
+            data,
+            start,
+            stride,
+            len,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The first `len` values (tests: a short download).
+    pub fn truncated(self, len: usize) -> Self {
+        Col {
+            len: len.min(self.len),
+            ..self
+        }
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = f32> + 'a {
+        let Col {
+            data,
+            start,
+            stride,
+            len,
+        } = *self;
+        (0..len).map(move |i| data[start + i * stride])
+    }
+}
+
+impl std::ops::Index<usize> for Col<'_> {
+    type Output = f32;
+    fn index(&self, i: usize) -> &f32 {
+        assert!(i < self.len, "index {i} of a field of {}", self.len);
+        &self.data[self.start + i * self.stride]
+    }
+}
+
+/// The fields of the buffers laid end to end (staging order) for `n`
+/// particles; None if `floats` is too short.
+pub fn staged(floats: &[f32], n: usize) -> Option<[Col<'_>; NF]> {
+    if floats.len() < NF * n {
+        return None;
+    }
+    let cols: Option<Vec<Col>> = (0..NF)
+        .map(|k| {
+            let (start, stride) = slot_place(k, n);
+            Col::strided(floats, start, stride, n)
+        })
+        .collect();
+    cols?.try_into().ok()
+}
 
 /// The host side of the device layout: what `upload` copies in.
 #[derive(Debug, Clone, PartialEq)]
@@ -218,7 +340,7 @@ pub enum HostH<'a> {
 /// page-locked staging of an asynchronous download), before translation.
 #[derive(Debug, Clone, Copy)]
 pub struct HostArrays<'a> {
-    pub f: [&'a [f32]; NF],
+    pub f: [Col<'a>; NF],
     pub h: HostH<'a>,
     pub kind: &'a [u8],
     pub flags: &'a [u8],
@@ -259,7 +381,7 @@ pub fn unpack(
     fill(&mut st.pos, v3(slot::X, slot::Y, slot::Z));
     fill(&mut st.vel, v3(slot::VX, slot::VY, slot::VZ));
     fill(&mut st.vel_half, v3(slot::HX, slot::HY, slot::HZ));
-    let copy = |dst: &mut Vec<f32>, k: usize| fill(dst, f[k].iter().copied());
+    let copy = |dst: &mut Vec<f32>, k: usize| fill(dst, f[k].iter());
     copy(&mut st.rho, slot::RHO);
     copy(&mut st.rho_half, slot::RHO_HALF);
     copy(&mut st.u, slot::U);
@@ -335,66 +457,66 @@ fn down<T: cudarc::driver::DeviceRepr + Default + Clone>(
         .map_err(CudaError::driver(format!("download {what}")))
 }
 
+/// The device arrays' host contents from per-field arrays: the singles as
+/// they are, the groups interleaved by particle.
+pub(crate) fn buffers_of(f: &[Vec<f32>; NF], n: usize) -> [Vec<f32>; N_BUFFERS] {
+    std::array::from_fn(|b| {
+        if b < SINGLES.len() {
+            f[SINGLES[b]].clone()
+        } else {
+            let group = &GROUPS[b - SINGLES.len()];
+            let mut v = Vec::with_capacity(4 * n);
+            for i in 0..n {
+                v.extend(group.iter().map(|&k| f[k][i]));
+            }
+            v
+        }
+    })
+}
+
 impl DeviceState {
     pub fn upload(gpu: &Gpu, st: &State) -> Result<Self, CudaError> {
         let s = &gpu.stream;
         let n = st.len();
         let packed = pack(st);
-        let arrays: Vec<CudaSlice<f32>> = packed
-            .f
+        let names = buffer_names();
+        let arrays: Vec<CudaSlice<f32>> = buffers_of(&packed.f, n)
             .iter()
-            .zip(F32_NAMES)
+            .zip(&names)
             .map(|(v, name)| up(s, v, name))
             .collect::<Result<_, _>>()?;
         let [
             du,
-            x,
-            y,
-            z,
-            vx,
-            vy,
-            vz,
             hx,
             hy,
             hz,
-            rho,
             rho_half,
-            u,
             u_half,
-            mass,
-            id,
-            alpha,
             div_v,
             shear,
             vort,
-            p_pert,
-            rho_pert,
-            sound,
-            fb,
-            nu,
             ax,
             ay,
             az,
             drho,
-        ]: [CudaSlice<f32>; NF] = arrays
+            pos,
+            vel,
+            th,
+            aux,
+        ]: [CudaSlice<f32>; N_BUFFERS] = arrays
             .try_into()
             .map_err(|_| CudaError::Invalid("packed state has the wrong array count".into()))?;
         Ok(DeviceState {
             n,
-            x,
-            y,
-            z,
-            vx,
-            vy,
-            vz,
+            pos,
+            vel,
+            th,
+            aux,
             hx,
             hy,
             hz,
-            rho,
             rho_half,
-            u,
             u_half,
-            mass,
             h: match &packed.h {
                 Some(h) => Some(up(s, h, "h")?),
                 None => None,
@@ -402,16 +524,9 @@ impl DeviceState {
             h_const: packed.h_const,
             kind: up(s, &st.kind, "kind")?,
             flags: up(s, &st.flags, "flags")?,
-            id,
-            alpha,
             div_v,
             shear,
             vort,
-            p_pert,
-            rho_pert,
-            sound,
-            fb,
-            nu,
             ax,
             ay,
             az,
@@ -420,39 +535,28 @@ impl DeviceState {
         })
     }
 
-    /// The always-present f32 arrays in slot order.
-    pub fn f32_arrays(&self) -> [&CudaSlice<f32>; NF] {
-        let mut a = [&self.x; NF];
-        a[slot::DU] = &self.du;
-        a[slot::X] = &self.x;
-        a[slot::Y] = &self.y;
-        a[slot::Z] = &self.z;
-        a[slot::VX] = &self.vx;
-        a[slot::VY] = &self.vy;
-        a[slot::VZ] = &self.vz;
-        a[slot::HX] = &self.hx;
-        a[slot::HY] = &self.hy;
-        a[slot::HZ] = &self.hz;
-        a[slot::RHO] = &self.rho;
-        a[slot::RHO_HALF] = &self.rho_half;
-        a[slot::U] = &self.u;
-        a[slot::U_HALF] = &self.u_half;
-        a[slot::MASS] = &self.mass;
-        a[slot::ID] = &self.id;
-        a[slot::ALPHA] = &self.alpha;
-        a[slot::DIV_V] = &self.div_v;
-        a[slot::SHEAR] = &self.shear;
-        a[slot::VORT] = &self.vort;
-        a[slot::P_PERT] = &self.p_pert;
-        a[slot::RHO_PERT] = &self.rho_pert;
-        a[slot::SOUND] = &self.sound;
-        a[slot::FB] = &self.fb;
-        a[slot::NU] = &self.nu;
-        a[slot::AX] = &self.ax;
-        a[slot::AY] = &self.ay;
-        a[slot::AZ] = &self.az;
-        a[slot::DRHO] = &self.drho;
-        a
+    /// The f32 device arrays in staging order ([`N_BUFFERS`]): the singles
+    /// in [`SINGLES`] order, then the groups.
+    pub fn buffers(&self) -> [&CudaSlice<f32>; N_BUFFERS] {
+        [
+            &self.du,
+            &self.hx,
+            &self.hy,
+            &self.hz,
+            &self.rho_half,
+            &self.u_half,
+            &self.div_v,
+            &self.shear,
+            &self.vort,
+            &self.ax,
+            &self.ay,
+            &self.az,
+            &self.drho,
+            &self.pos,
+            &self.vel,
+            &self.th,
+            &self.aux,
+        ]
     }
 
     /// Gives every particle its own h (when an insert or adaptive h breaks
@@ -468,10 +572,7 @@ impl DeviceState {
 
     /// Device bytes held by the state arrays.
     pub fn bytes(&self) -> usize {
-        self.f32_arrays()
-            .iter()
-            .map(|s| s.num_bytes())
-            .sum::<usize>()
+        self.buffers().iter().map(|s| s.num_bytes()).sum::<usize>()
             + self.h.as_ref().map_or(0, |h| h.num_bytes())
             + self.kind.num_bytes()
             + self.flags.num_bytes()
@@ -479,34 +580,42 @@ impl DeviceState {
 
     pub fn ptrs(&self, stream: &Arc<CudaStream>) -> StatePtrs {
         let p = |s: &CudaSlice<f32>| s.device_ptr(stream).0;
+        // A group's fields: its base plus the component's 4-byte offset
+        // (the kernels step 16 bytes per particle; ld4 needs the base
+        // 16-byte aligned, as every device allocation is).
+        let c = |s: &CudaSlice<f32>, k: u64| {
+            let base = p(s);
+            debug_assert_eq!(base % 16, 0, "group array not 16-byte aligned");
+            base + 4 * k
+        };
         StatePtrs {
-            x: p(&self.x),
-            y: p(&self.y),
-            z: p(&self.z),
-            vx: p(&self.vx),
-            vy: p(&self.vy),
-            vz: p(&self.vz),
+            x: c(&self.pos, 0),
+            y: c(&self.pos, 1),
+            z: c(&self.pos, 2),
+            vx: c(&self.vel, 0),
+            vy: c(&self.vel, 1),
+            vz: c(&self.vel, 2),
             hx: p(&self.hx),
             hy: p(&self.hy),
             hz: p(&self.hz),
-            rho: p(&self.rho),
+            rho: c(&self.vel, 3),
             rho_half: p(&self.rho_half),
-            u: p(&self.u),
+            u: c(&self.th, 3),
             u_half: p(&self.u_half),
-            mass: p(&self.mass),
+            mass: c(&self.pos, 3),
             h: self.h.as_ref().map_or(0, p),
             kind: self.kind.device_ptr(stream).0,
             flags: self.flags.device_ptr(stream).0,
-            id: p(&self.id),
-            alpha: p(&self.alpha),
+            id: c(&self.aux, 3),
+            alpha: c(&self.th, 1),
             div_v: p(&self.div_v),
             shear: p(&self.shear),
             vort: p(&self.vort),
-            p_pert: p(&self.p_pert),
-            rho_pert: p(&self.rho_pert),
-            sound: p(&self.sound),
-            fb: p(&self.fb),
-            nu: p(&self.nu),
+            p_pert: c(&self.th, 0),
+            rho_pert: c(&self.aux, 2),
+            sound: c(&self.th, 2),
+            fb: c(&self.aux, 0),
+            nu: c(&self.aux, 1),
             ax: p(&self.ax),
             ay: p(&self.ay),
             az: p(&self.az),
@@ -523,20 +632,26 @@ impl DeviceState {
         reference: impl Fn(f32) -> f64,
     ) -> Result<(), CudaError> {
         let s = &gpu.stream;
-        let f: Vec<Vec<f32>> = self
-            .f32_arrays()
-            .iter()
-            .zip(F32_NAMES)
-            .map(|(d, name)| down(s, d, name))
-            .collect::<Result<_, _>>()?;
+        let n = self.n;
+        let mut floats = Vec::with_capacity(NF * n);
+        for (d, name) in self.buffers().iter().zip(buffer_names()) {
+            floats.extend(down(s, d, &name)?);
+        }
         let h = match &self.h {
             Some(h) => Some(down(s, h, "h")?),
             None => None,
         };
         let kind = down(s, &self.kind, "kind")?;
         let flags = down(s, &self.flags, "flags")?;
+        let f = staged(&floats, n).ok_or_else(|| {
+            CudaError::Invalid(format!(
+                "downloaded {} floats, {n} particles need {}",
+                floats.len(),
+                NF * n
+            ))
+        })?;
         let arrays = HostArrays {
-            f: std::array::from_fn(|k| f[k].as_slice()),
+            f,
             h: match &h {
                 Some(h) => HostH::PerParticle(h),
                 None => HostH::Uniform(self.h_const),
@@ -546,6 +661,18 @@ impl DeviceState {
         };
         unpack(&arrays, st, reference)
     }
+}
+
+/// Names of the device arrays in staging order (for error messages).
+pub fn buffer_names() -> [String; N_BUFFERS] {
+    std::array::from_fn(|b| {
+        if b < SINGLES.len() {
+            F32_NAMES[SINGLES[b]].to_string()
+        } else {
+            let g = GROUPS[b - SINGLES.len()].map(|k| F32_NAMES[k]);
+            format!("({})", g.join(", "))
+        }
+    })
 }
 
 #[cfg(test)]
@@ -611,7 +738,7 @@ mod tests {
 
     fn view<'a>(p: &'a Packed, st: &'a State) -> HostArrays<'a> {
         HostArrays {
-            f: std::array::from_fn(|k| p.f[k].as_slice()),
+            f: std::array::from_fn(|k| Col::contiguous(&p.f[k])),
             h: match &p.h {
                 Some(h) => HostH::PerParticle(h),
                 None => HostH::Uniform(p.h_const),
@@ -634,6 +761,55 @@ mod tests {
             assert_eq!(out.len(), st.len());
             // NaN ids compare unequal as floats but are u32 here.
             assert_eq!(out, st, "uniform h: {uniform}");
+        }
+    }
+
+    #[test]
+    fn singles_and_groups_hold_every_field_once() {
+        let mut seen = [0; NF];
+        SINGLES
+            .iter()
+            .chain(GROUPS.iter().flatten())
+            .for_each(|&k| seen[k] += 1);
+        assert_eq!(seen, [1; NF]);
+        assert_eq!(SINGLES[0], slot::DU, "du is copied first (download.rs)");
+    }
+
+    /// What upload and a download do to the layout, without a device:
+    /// per-field arrays → device arrays (groups interleaved) → laid end to
+    /// end as the staging → fields again.
+    #[test]
+    fn the_device_layout_round_trips_through_the_staging() {
+        for uniform in [true, false] {
+            let st = sample_state(19, uniform);
+            let p = pack(&st);
+            let staging: Vec<f32> = buffers_of(&p.f, st.len()).concat();
+            assert_eq!(staging.len(), NF * st.len());
+            // The group of x is interleaved: particle 1's x four floats on.
+            let (x0, stride) = slot_place(slot::X, st.len());
+            assert_eq!((staging[x0], stride), (st.pos[0][0], 4));
+            assert_eq!(staging[x0 + 4], st.pos[1][0]);
+            let f = staged(&staging, st.len()).expect("staging holds every field");
+            for k in 0..NF {
+                // Bits: ids are NaN patterns as floats.
+                let bits =
+                    |v: &mut dyn Iterator<Item = f32>| v.map(f32::to_bits).collect::<Vec<_>>();
+                let want = bits(&mut p.f[k].iter().copied());
+                assert_eq!(bits(&mut f[k].iter()), want, "{}", F32_NAMES[k]);
+            }
+            let a = HostArrays {
+                f,
+                h: match &p.h {
+                    Some(h) => HostH::PerParticle(h),
+                    None => HostH::Uniform(p.h_const),
+                },
+                kind: &st.kind,
+                flags: &st.flags,
+            };
+            let mut out = State::new();
+            unpack(&a, &mut out, reference).expect("lengths agree");
+            assert_eq!(out, st);
+            assert!(staged(&staging[..staging.len() - 1], st.len()).is_none());
         }
     }
 
@@ -674,7 +850,7 @@ mod tests {
         let st = sample_state(8, false);
         let p = pack(&st);
         let mut a = view(&p, &st);
-        a.f[slot::SOUND] = &a.f[slot::SOUND][..7];
+        a.f[slot::SOUND] = a.f[slot::SOUND].truncated(7);
         let mut out = State::new();
         let e = unpack(&a, &mut out, reference).expect_err("short array");
         assert!(e.to_string().contains("sound"), "{e}");

@@ -11,6 +11,7 @@
 
 #define __device__
 #define __forceinline__ inline
+struct float4 { float x, y, z, w; };
 template <class T> static inline T __ldg(const T* p) { return *p; }
 static inline double __shfl_down_sync(unsigned, double v, int) { return v; }
 static inline unsigned __shfl_down_sync(unsigned, unsigned v, int) { return v; }
