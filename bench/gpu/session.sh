@@ -27,10 +27,11 @@ export AEROSPH_CUDA_CACHE=${AEROSPH_CUDA_CACHE:-/tmp/aerosph-ptx}
   nproc | sed 's/^/cpu cores /'
   "$BIN" --version
 } 2>&1 | tee "$OUT/gpu.txt"
-if [ -n "${BASE:-}" ]; then
-  timeout 40 "$BASE" bench --backend cuda --case stadium --particles 4000000 --steps 20 > /tmp/aerosph-base.log 2>&1
-  echo "baseline $BASE exit $?: $(grep -E '^cuda ' /tmp/aerosph-base.log | head -1)" | tee -a "$OUT/sweep.txt"
-fi
+# BASE: space-separated binaries to compare with on the same card.
+for base in ${BASE:-}; do
+  timeout 40 "$base" bench --backend cuda --case stadium --particles 4000000 --steps 20 > /tmp/aerosph-base.log 2>&1
+  echo "baseline $base exit $?: $(grep -E '^cuda ' /tmp/aerosph-base.log | head -1)" | tee -a "$OUT/sweep.txt"
+done
 # shellcheck disable=SC2086
 OUT=$OUT SWEEP_TIMEOUT=${SWEEP_TIMEOUT:-40} bench/gpu/sweep.sh "$BIN" "" ${VARIANTS:-HFC_BATCH=0 NBR_TRIM=0}
 best=$(grep '^best \[' "$OUT/sweep.txt" | tail -1 | sed 's/^best \[\(.*\)\].*/\1/')

@@ -40,7 +40,8 @@ template <class T> struct Col4 {
 // Device pointers of the state. Vectors are split per component; the
 // fields a neighbour reads live in four groups of four, each group one
 // float4 array: pos = (x, y, z, mass), vel = (vx, vy, vz, rho),
-// th = (p_pert, alpha, sound, u), aux = (fb, nu, rho_pert, id).
+// th = (p_pert, alpha, sound, u), aux = (fb, nu, rho_pert, id),
+// rates = (ax, ay, az, drho); du has an array of its own.
 // Storage shared between stages (see src/state.rs for the lifetime of each):
 // - for fixed particles ax,ay,az hold wall_vel and drho,du,fb hold
 //   wall_vel_visc (their rates are zero by definition);
@@ -61,11 +62,12 @@ struct P {
     float *div_v, *shear, *vort;
     Col4<float> p_pert, rho_pert, sound;
     Col4<float> fb, nu;         // DC → HFC: Balsara factor, ν of each particle
-    float *ax, *ay, *az, *drho, *du;
+    Col4<float> ax, ay, az, drho;
+    float *du;
 };
 
-// A neighbour's whole group, from the group's first field (x, vx, p_pert
-// or fb), through the read-only cache: only for groups the kernel does
+// A neighbour's whole group, from the group's first field (x, vx, p_pert,
+// fb or ax), through the read-only cache: only for groups the kernel does
 // not write.
 __device__ __forceinline__ float4 ld4(const Col4<float>& first, int j) {
     return __ldg(reinterpret_cast<const float4*>(first.b) + j);

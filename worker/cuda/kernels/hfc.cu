@@ -57,7 +57,7 @@ __device__ __forceinline__ bool hfc_accept(const P& p, const Grid& g, const Phys
 // One accepted neighbour's terms (cpu/hfc.rs, term by term). What it
 // reads of j is four float4 groups (pos, vel, th, aux: common.cuh) and,
 // for walls, the wall velocities in the rate slots. Those are plain
-// loads: acc/drho/du are written by this kernel for gas particles (never
+// loads: the rates are written by this kernel for gas particles (never
 // for fixed ones, whose slots are read here).
 __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& ph,
                                          const HfcSelf& S, HfcAcc& A, int j) {
@@ -82,7 +82,9 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
     u8 kj = __ldg(&p.kind[j]);
     bool is_wall = kj == T_FIXED;
     float vj0, vj1, vj2;
-    if (is_wall) { vj0 = p.ax[j]; vj1 = p.ay[j]; vj2 = p.az[j]; }
+    // A wall's rate slots: (wall_vel, wall_vel_visc.x), then du, fb.
+    float4 wj = is_wall ? ld4_plain(p.ax, j) : make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+    if (is_wall) { vj0 = wj.x; vj1 = wj.y; vj2 = wj.z; }
     else { vj0 = vj.x; vj1 = vj.y; vj2 = vj.z; }
     float vij0 = S.vi0 - vj0, vij1 = S.vi1 - vj1, vij2 = S.vi2 - vj2;
     float vdotr = vij0 * d0 + vij1 * d1 + vij2 * d2;
@@ -123,7 +125,7 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
 
     bool slip_wall = is_wall && (__ldg(&p.flags[j]) & FLAG_SLIP_WALL);
     float vv0, vv1, vv2;
-    if (is_wall) { vv0 = p.drho[j]; vv1 = p.du[j]; vv2 = qj.x; }
+    if (is_wall) { vv0 = wj.w; vv1 = p.du[j]; vv2 = qj.x; }
     else { vv0 = vj0; vv1 = vj1; vv2 = vj2; }
     float vvij0 = S.vi0 - vv0, vvij1 = S.vi1 - vv1, vvij2 = S.vi2 - vv2;
     if (ph.viscous && !slip_wall) {

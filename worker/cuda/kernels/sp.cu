@@ -173,25 +173,10 @@ extern "C" __global__ void unpack_kind_flags(int n, const u32* __restrict__ pack
 }
 
 // Reorder of a group of four (common.cuh, Col4): one 16-byte gather
-// through the order, split into four 4-byte scratch arrays (the sort's
-// scratch is four separate arrays, not one of 16 bytes) ...
+// through the order into a scratch group that is swapped in.
 extern "C" __global__ void gather_group(int n, const u32* __restrict__ order,
                                         const float4* __restrict__ src,
-                                        float* __restrict__ d0, float* __restrict__ d1,
-                                        float* __restrict__ d2, float* __restrict__ d3) {
+                                        float4* __restrict__ dst) {
     int i = blockIdx.x * blockDim.x + threadIdx.x;
-    if (i >= n) return;
-    float4 v = src[order[i]];
-    d0[i] = v.x; d1[i] = v.y; d2[i] = v.z; d3[i] = v.w;
-}
-
-// ... and interleaved back into the group in place.
-extern "C" __global__ void interleave_group(int n, const float* __restrict__ s0,
-                                            const float* __restrict__ s1,
-                                            const float* __restrict__ s2,
-                                            const float* __restrict__ s3,
-                                            float4* __restrict__ dst) {
-    int i = blockIdx.x * blockDim.x + threadIdx.x;
-    if (i >= n) return;
-    dst[i] = make_float4(s0[i], s1[i], s2[i], s3[i]);
+    if (i < n) dst[i] = src[order[i]];
 }

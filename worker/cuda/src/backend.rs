@@ -359,7 +359,12 @@ impl Backend for CudaBackend {
                 .launch(cover(n))
         }
         .map_err(CudaError::driver("launch bc_flag_dead"))?;
-        scan_in_place(gpu, &mut run.st.du, n, &mut run.sort.particle_levels.0)?;
+        scan_in_place(
+            gpu,
+            &mut run.st.du.as_view_mut(),
+            n,
+            &mut run.sort.particle_levels.0,
+        )?;
         unsafe {
             s.launch_builder(gpu.func("bc_created")?)
                 .arg(&ni)

@@ -11,7 +11,7 @@ use crate::error::CudaError;
 use crate::launch::cover;
 use crate::params::GridArg;
 use crate::state::DeviceState;
-use cudarc::driver::{CudaSlice, LaunchConfig, PushKernelArg};
+use cudarc::driver::{CudaSlice, CudaViewMut, LaunchConfig, PushKernelArg};
 
 /// Items one `scan_blocks` block handles (SCAN_ITEMS in sp.cu).
 const SCAN_ITEMS: usize = 4096;
@@ -113,149 +113,140 @@ impl CellSort {
         let ptrs = st.ptrs(s);
         s.memset_zeros(&mut self.count)
             .map_err(CudaError::driver("clear cell counts"))?;
-        // Scratch: cell = ax, rank = ay, order = az, dead flags = drho,
-        // gather buffer = du (all dead between US and HFC).
-        // SAFETY: argument list matches sp_count; every array holds n items.
-        unsafe {
-            s.launch_builder(gpu.func("sp_count")?)
-                .arg(&ni)
-                .arg(&ptrs)
-                .arg(&self.grid)
-                .arg(&mut st.ax)
-                .arg(&mut st.ay)
-                .arg(&mut st.drho)
-                .arg(&mut self.count)
-                .launch(cover(n))
+        // Scratch (all dead between US and HFC), in the n-float quarters
+        // of `rates`: order = R0, cell = R1, rank = R2, dead flags = R3.
+        {
+            let (mut order, mut r123) = st.rates.split_at_mut(n);
+            let (mut cell, mut r23) = r123.split_at_mut(n);
+            let (mut rank, mut r3) = r23.split_at_mut(n);
+            let (mut dead, _) = r3.split_at_mut(n);
+            // SAFETY: argument list matches sp_count; every array holds n items.
+            unsafe {
+                s.launch_builder(gpu.func("sp_count")?)
+                    .arg(&ni)
+                    .arg(&ptrs)
+                    .arg(&self.grid)
+                    .arg(&mut cell)
+                    .arg(&mut rank)
+                    .arg(&mut dead)
+                    .arg(&mut self.count)
+                    .launch(cover(n))
+            }
+            .map_err(CudaError::driver("launch sp_count"))?;
+            scan(
+                gpu,
+                &self.count,
+                &mut self.cell_start,
+                m,
+                &mut self.cell_levels.0,
+            )?;
+            scan_in_place(gpu, &mut dead, n, &mut self.particle_levels.0)?;
+            // SAFETY: argument list matches sp_order.
+            unsafe {
+                s.launch_builder(gpu.func("sp_order")?)
+                    .arg(&ni)
+                    .arg(&mut cell)
+                    .arg(&mut rank)
+                    .arg(&mut dead)
+                    .arg(&self.cell_start)
+                    .arg(&n_cells)
+                    .arg(&mut order)
+                    .launch(cover(n))
+            }
+            .map_err(CudaError::driver("launch sp_order"))?;
+            // SAFETY: argument list matches sp_stable_cells; one thread per live cell.
+            unsafe {
+                s.launch_builder(gpu.func("sp_stable_cells")?)
+                    .arg(&n_cells)
+                    .arg(&self.cell_start)
+                    .arg(&mut order)
+                    .launch(cover(n_cells as usize))
+            }
+            .map_err(CudaError::driver("launch sp_stable_cells"))?;
         }
-        .map_err(CudaError::driver("launch sp_count"))?;
-        scan(
-            gpu,
-            &self.count,
-            &mut self.cell_start,
-            m,
-            &mut self.cell_levels.0,
-        )?;
-        scan_in_place(gpu, &mut st.drho, n, &mut self.particle_levels.0)?;
-        // SAFETY: argument list matches sp_order.
-        unsafe {
-            s.launch_builder(gpu.func("sp_order")?)
-                .arg(&ni)
-                .arg(&st.ax)
-                .arg(&st.ay)
-                .arg(&st.drho)
-                .arg(&self.cell_start)
-                .arg(&n_cells)
-                .arg(&mut st.az)
-                .launch(cover(n))
-        }
-        .map_err(CudaError::driver("launch sp_order"))?;
-        // SAFETY: argument list matches sp_stable_cells; one thread per live cell.
-        unsafe {
-            s.launch_builder(gpu.func("sp_stable_cells")?)
-                .arg(&n_cells)
-                .arg(&self.cell_start)
-                .arg(&mut st.az)
-                .launch(cover(n_cells as usize))
-        }
-        .map_err(CudaError::driver("launch sp_stable_cells"))?;
         self.gather_all(gpu, st)
     }
 
+    /// Every persistent field through the order (in R0 of `rates`): the
+    /// singles, h and kind/flags with `du` as the gather buffer; then the
+    /// order moves to `du` and the groups are gathered with `rates` as
+    /// theirs, each swapped in.
     fn gather_all(&self, gpu: &Gpu, st: &mut DeviceState) -> Result<(), CudaError> {
         let s = &gpu.stream;
         let n = st.n;
         let ni = n as i32;
         let gather = gpu.func("gather_f32")?;
-        macro_rules! g {
-            ($field:expr) => {{
-                // SAFETY: argument list matches gather_f32; order, source and
-                // destination hold n items.
-                unsafe {
-                    s.launch_builder(gather)
-                        .arg(&ni)
-                        .arg(&st.az)
-                        .arg(&$field)
-                        .arg(&mut st.du)
-                        .launch(cover(n))
-                }
-                .map_err(CudaError::driver("launch gather_f32"))?;
-                std::mem::swap(&mut $field, &mut st.du);
-            }};
+        {
+            let order = st.rates.slice(0..n);
+            macro_rules! g {
+                ($field:expr) => {{
+                    // SAFETY: argument list matches gather_f32; order, source and
+                    // destination hold n items.
+                    unsafe {
+                        s.launch_builder(gather)
+                            .arg(&ni)
+                            .arg(&order)
+                            .arg(&$field)
+                            .arg(&mut st.du)
+                            .launch(cover(n))
+                    }
+                    .map_err(CudaError::driver("launch gather_f32"))?;
+                    std::mem::swap(&mut $field, &mut st.du);
+                }};
+            }
+            g!(st.hx);
+            g!(st.hy);
+            g!(st.hz);
+            g!(st.rho_half);
+            g!(st.u_half);
+            g!(st.div_v);
+            g!(st.shear);
+            g!(st.vort);
+            if let Some(h) = st.h.as_mut() {
+                g!(*h);
+            }
+            // SAFETY: argument lists match gather_kind_flags / unpack_kind_flags.
+            unsafe {
+                s.launch_builder(gpu.func("gather_kind_flags")?)
+                    .arg(&ni)
+                    .arg(&order)
+                    .arg(&st.kind)
+                    .arg(&st.flags)
+                    .arg(&mut st.du)
+                    .launch(cover(n))
+            }
+            .map_err(CudaError::driver("launch gather_kind_flags"))?;
+            unsafe {
+                s.launch_builder(gpu.func("unpack_kind_flags")?)
+                    .arg(&ni)
+                    .arg(&st.du)
+                    .arg(&mut st.kind)
+                    .arg(&mut st.flags)
+                    .launch(cover(n))
+            }
+            .map_err(CudaError::driver("launch unpack_kind_flags"))?;
+            s.memcpy_dtod(&order, &mut st.du)
+                .map_err(CudaError::driver("move the sort order"))?;
         }
-        g!(st.hx);
-        g!(st.hy);
-        g!(st.hz);
-        g!(st.rho_half);
-        g!(st.u_half);
-        g!(st.div_v);
-        g!(st.shear);
-        g!(st.vort);
-        // The groups (state.rs GROUPS): gathered into four scratch arrays
-        // (cell, rank and dead flags are spent by now), interleaved back.
-        // The whole of the aux group travels, id with it; its fb, nu and
-        // rho_pert are rewritten by DC before anyone reads them.
+        // The groups (state.rs GROUPS). The whole of aux travels, id with
+        // it; its fb, nu and rho_pert are rewritten by DC before anyone
+        // reads them. What `rates` holds afterwards is garbage: the rates
+        // are rewritten (DC for walls, HFC for the rest) before US.
         let gather4 = gpu.func("gather_group")?;
-        let interleave = gpu.func("interleave_group")?;
         for group in [&mut st.pos, &mut st.vel, &mut st.th, &mut st.aux] {
-            // SAFETY: argument lists match gather_group / interleave_group;
-            // the group holds 4 n floats, order and the scratch n each.
+            // SAFETY: argument list matches gather_group; the group and the
+            // scratch hold 4 n floats, the order n.
             unsafe {
                 s.launch_builder(gather4)
                     .arg(&ni)
-                    .arg(&st.az)
+                    .arg(&st.du)
                     .arg(&*group)
-                    .arg(&mut st.ax)
-                    .arg(&mut st.ay)
-                    .arg(&mut st.drho)
-                    .arg(&mut st.du)
+                    .arg(&mut st.rates)
                     .launch(cover(n))
             }
             .map_err(CudaError::driver("launch gather_group"))?;
-            unsafe {
-                s.launch_builder(interleave)
-                    .arg(&ni)
-                    .arg(&st.ax)
-                    .arg(&st.ay)
-                    .arg(&st.drho)
-                    .arg(&st.du)
-                    .arg(group)
-                    .launch(cover(n))
-            }
-            .map_err(CudaError::driver("launch interleave_group"))?;
+            std::mem::swap(group, &mut st.rates);
         }
-        if let Some(h) = st.h.as_mut() {
-            // SAFETY: as above.
-            unsafe {
-                s.launch_builder(gather)
-                    .arg(&ni)
-                    .arg(&st.az)
-                    .arg(&*h)
-                    .arg(&mut st.du)
-                    .launch(cover(n))
-            }
-            .map_err(CudaError::driver("launch gather_f32"))?;
-            std::mem::swap(h, &mut st.du);
-        }
-        // SAFETY: argument lists match gather_kind_flags / unpack_kind_flags.
-        unsafe {
-            s.launch_builder(gpu.func("gather_kind_flags")?)
-                .arg(&ni)
-                .arg(&st.az)
-                .arg(&st.kind)
-                .arg(&st.flags)
-                .arg(&mut st.du)
-                .launch(cover(n))
-        }
-        .map_err(CudaError::driver("launch gather_kind_flags"))?;
-        unsafe {
-            s.launch_builder(gpu.func("unpack_kind_flags")?)
-                .arg(&ni)
-                .arg(&st.du)
-                .arg(&mut st.kind)
-                .arg(&mut st.flags)
-                .launch(cover(n))
-        }
-        .map_err(CudaError::driver("launch unpack_kind_flags"))?;
         Ok(())
     }
 }
@@ -297,7 +288,7 @@ fn scan(
 /// kernels see only bits).
 pub fn scan_in_place(
     gpu: &Gpu,
-    data: &mut CudaSlice<f32>,
+    data: &mut CudaViewMut<'_, f32>,
     len: usize,
     levels: &mut [CudaSlice<u32>],
 ) -> Result<(), CudaError> {

@@ -2,14 +2,14 @@
 //! kind and flags. The fields a neighbour loop reads of a particle live
 //! interleaved four to an array ([`GROUPS`]: one 16-byte load per group
 //! instead of four scattered 4-byte ones, which is what bounded HFC);
-//! the others have an array each ([`SINGLES`], coalesced loads, and the
-//! 4-byte reorder scratch).
+//! the others have an array each ([`SINGLES`]).
 //!
 //! Memory is the budget (≤ 120 B per particle), so arrays whose contents are
 //! dead for part of a step share storage:
-//! - `ax ay az drho du` (HFC's rates) are consumed by US of the same step;
-//!   during BC and SP they hold the sort's scratch (dead-particle flags,
-//!   cell, rank, order, gather buffer);
+//! - `rates` (ax ay az drho) and `du` (HFC's rates) are consumed by US of
+//!   the same step; during BC and SP they hold the sort's scratch
+//!   (dead-particle flags, cell, rank, order; `du` the 4-byte gather
+//!   buffer, `rates` the 16-byte one: see sort.rs);
 //! - a fixed particle's rates are zero by definition, so its `ax ay az`
 //!   hold `wall_vel` and its `drho du fb` hold `wall_vel_visc` (written by
 //!   DC, read by HFC);
@@ -30,9 +30,9 @@ use std::sync::Arc;
 
 pub struct DeviceState {
     pub n: usize,
-    /// The four groups of [`GROUPS`], 4 n floats each, interleaved by
+    /// Four of the groups of [`GROUPS`], 4 n floats each, interleaved by
     /// particle: (x, y, z, mass), (vx, vy, vz, rho), (p_pert, alpha,
-    /// sound, u), (fb, nu, rho_pert, id).
+    /// sound, u), (fb, nu, rho_pert, id); the fifth is `rates`.
     pub pos: CudaSlice<f32>,
     pub vel: CudaSlice<f32>,
     pub th: CudaSlice<f32>,
@@ -50,10 +50,9 @@ pub struct DeviceState {
     pub div_v: CudaSlice<f32>,
     pub shear: CudaSlice<f32>,
     pub vort: CudaSlice<f32>,
-    pub ax: CudaSlice<f32>,
-    pub ay: CudaSlice<f32>,
-    pub az: CudaSlice<f32>,
-    pub drho: CudaSlice<f32>,
+    /// (ax, ay, az, drho) interleaved, 4 n floats: HFC's rates, a fixed
+    /// particle's wall velocities, and during SP the sort's scratch.
+    pub rates: CudaSlice<f32>,
     pub du: CudaSlice<f32>,
 }
 
@@ -131,16 +130,17 @@ pub const F32_NAMES: [&str; NF] = [
 
 /// Fields stored interleaved four to a device array, in the order of the
 /// components (kernels/common.cuh `P`, `Col4`, `ld4`): what HFC and DC
-/// read of a neighbour together.
-pub const GROUPS: [[usize; 4]; 4] = [
+/// read of a neighbour together (the rates: a wall's velocities).
+pub const GROUPS: [[usize; 4]; 5] = [
     [slot::X, slot::Y, slot::Z, slot::MASS],
     [slot::VX, slot::VY, slot::VZ, slot::RHO],
     [slot::P_PERT, slot::ALPHA, slot::SOUND, slot::U],
     [slot::FB, slot::NU, slot::RHO_PERT, slot::ID],
+    [slot::AX, slot::AY, slot::AZ, slot::DRHO],
 ];
 
 /// Fields with a device array of their own, `du` first (see [`slot`]).
-pub const SINGLES: [usize; 13] = [
+pub const SINGLES: [usize; 9] = [
     slot::DU,
     slot::HX,
     slot::HY,
@@ -150,10 +150,6 @@ pub const SINGLES: [usize; 13] = [
     slot::DIV_V,
     slot::SHEAR,
     slot::VORT,
-    slot::AX,
-    slot::AY,
-    slot::AZ,
-    slot::DRHO,
 ];
 
 /// Device arrays of f32: the singles, then the groups. Laid end to end in
@@ -225,13 +221,12 @@ impl<'a> Col<'a> {
     }
 
     pub fn iter(&self) -> impl Iterator<Item = f32> + 'a {
-        let Col {
-            data,
-            start,
-            stride,
-            len,
-        } = *self;
-        (0..len).map(move |i| data[start + i * stride])
+        let data: &'a [f32] = self.data;
+        data[self.start..]
+            .iter()
+            .step_by(self.stride)
+            .take(self.len)
+            .copied()
     }
 }
 
@@ -495,14 +490,11 @@ impl DeviceState {
             div_v,
             shear,
             vort,
-            ax,
-            ay,
-            az,
-            drho,
             pos,
             vel,
             th,
             aux,
+            rates,
         ]: [CudaSlice<f32>; N_BUFFERS] = arrays
             .try_into()
             .map_err(|_| CudaError::Invalid("packed state has the wrong array count".into()))?;
@@ -527,10 +519,7 @@ impl DeviceState {
             div_v,
             shear,
             vort,
-            ax,
-            ay,
-            az,
-            drho,
+            rates,
             du,
         })
     }
@@ -548,14 +537,11 @@ impl DeviceState {
             &self.div_v,
             &self.shear,
             &self.vort,
-            &self.ax,
-            &self.ay,
-            &self.az,
-            &self.drho,
             &self.pos,
             &self.vel,
             &self.th,
             &self.aux,
+            &self.rates,
         ]
     }
 
@@ -616,10 +602,10 @@ impl DeviceState {
             sound: c(&self.th, 2),
             fb: c(&self.aux, 0),
             nu: c(&self.aux, 1),
-            ax: p(&self.ax),
-            ay: p(&self.ay),
-            az: p(&self.az),
-            drho: p(&self.drho),
+            ax: c(&self.rates, 0),
+            ay: c(&self.rates, 1),
+            az: c(&self.rates, 2),
+            drho: c(&self.rates, 3),
             du: p(&self.du),
         }
     }
