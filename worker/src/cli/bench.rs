@@ -219,10 +219,12 @@ fn counts(candidates: f64, neighbours: f64, fixed_fraction: f64) -> [StageCount;
     };
     // SP: count (x y z kind → cell rank flag: 13 + 12), cell scan (~0),
     // dead-flag scan (8), order (cell rank flag → order: 12 + 4), stable
-    // cells (order 8), gathers of 21 f32 fields + kind/flags (each: order 4
-    // + source 4 + destination 4; kind/flags 2 + 4 + 4 + 2).
+    // cells (order 8), gathers of the 8 single f32 fields (each: order 4 +
+    // source 4 + destination 4) and of the 4 float4 groups (order 4 +
+    // source 16 + destination 16), the order moved (8), kind/flags
+    // (2 + 4 + 4 + 2).
     let sp = StageCount {
-        bytes: 25.0 + 8.0 + 16.0 + 8.0 + 21.0 * 12.0 + 12.0,
+        bytes: 25.0 + 8.0 + 16.0 + 8.0 + 8.0 * 12.0 + 4.0 * 36.0 + 8.0 + 12.0,
         ops: 30.0,
     };
     // DC (continuity): dc_eos reads kind z rho u div vort shear (25), writes
