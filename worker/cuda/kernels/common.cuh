@@ -73,6 +73,11 @@ __device__ __forceinline__ float4 ld4(const Col4<float>& first, int j) {
     return __ldg(reinterpret_cast<const float4*>(first.b) + j);
 }
 
+// Writes a particle's whole group (from the group's first field).
+__device__ __forceinline__ void st4(const Col4<float>& first, int i, float4 v) {
+    reinterpret_cast<float4*>(first.b)[i] = v;
+}
+
 // The same through the ordinary (coherent) path, for groups of which the
 // kernel writes other particles' fields.
 __device__ __forceinline__ float4 ld4_plain(const Col4<float>& first, int j) {

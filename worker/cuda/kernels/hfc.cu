@@ -167,8 +167,8 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
         // Zero rates; a fixed particle's acc/drho/du slots hold its wall
         // velocities and are left alone.
         if (ki != T_FIXED) {
-            p.ax[i] = 0.0f; p.ay[i] = 0.0f; p.az[i] = 0.0f;
-            p.drho[i] = 0.0f; p.du[i] = 0.0f;
+            st4(p.ax, i, make_float4(0.0f, 0.0f, 0.0f, 0.0f));  // ax ay az drho
+            p.du[i] = 0.0f;
         }
         p.div_v[i] = 0.0f; p.shear[i] = 0.0f; p.vort[i] = 0.0f;
     }
@@ -243,8 +243,7 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     s = 0.5f * (A.g20 + A.g02); ss += s * s;
     s = 0.5f * (A.g21 + A.g12); ss += s * s;
     s = A.g22; ss += s * s;
-    p.ax[i] = A.a0; p.ay[i] = A.a1; p.az[i] = a2;
-    p.drho[i] = ph.continuity ? A.drho : 0.0f;
+    st4(p.ax, i, make_float4(A.a0, A.a1, a2, ph.continuity ? A.drho : 0.0f));
     p.du[i] = A.du;
     p.div_v[i] = div;
     p.shear[i] = sqrtf(2.0f * ss);
