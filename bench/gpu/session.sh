@@ -29,17 +29,18 @@ export AEROSPH_CUDA_CACHE=${AEROSPH_CUDA_CACHE:-/tmp/aerosph-ptx}
 } 2>&1 | tee "$OUT/gpu.txt"
 # BASE: space-separated binaries to compare with on the same card.
 for base in ${BASE:-}; do
-  timeout 40 "$base" bench --backend cuda --case stadium --particles 4000000 --steps 20 > /tmp/aerosph-base.log 2>&1
+  timeout 40 "$base" bench --backend cuda --case stadium --particles 4000000 --steps 20 --snapshot-reps 0 > /tmp/aerosph-base.log 2>&1
   echo "baseline $base exit $?: $(grep -E '^cuda ' /tmp/aerosph-base.log | head -1)" | tee -a "$OUT/sweep.txt"
 done
 # shellcheck disable=SC2086
-OUT=$OUT SWEEP_TIMEOUT=${SWEEP_TIMEOUT:-40} bench/gpu/sweep.sh "$BIN" "" ${VARIANTS:-HFC_BATCH=0 NBR_TRIM=0}
+OUT=$OUT SWEEP_TIMEOUT=${SWEEP_TIMEOUT:-40} bench/gpu/sweep.sh "$BIN" "" ${VARIANTS:-HFC_MIN_BLOCKS=1 HFC_BATCH=0 NBR_TRIM=0}
 best=$(grep '^best \[' "$OUT/sweep.txt" | tail -1 | sed 's/^best \[\(.*\)\].*/\1/')
 export AEROSPH_CUDA_DEFINES="$best"
 echo "table and verify with AEROSPH_CUDA_DEFINES=[$best]" | tee -a "$OUT/sweep.txt"
 timeout "${BENCH_TIMEOUT:-150}" "$BIN" bench --backend cuda --case stadium \
   --particles "${SIZES:-1000000,4000000,16000000,33554432}" --steps "${STEPS:-20}" \
-  --cpu-particles 1000000 --cpu-steps 3 --out "$OUT/bench.json" > "$OUT/bench.log" 2>&1
+  --cpu-particles 1000000 --cpu-steps 3 --snapshot-reps "${SNAPSHOT_REPS:-1}" \
+  --out "$OUT/bench.json" > "$OUT/bench.log" 2>&1
 echo "bench exit $?" >> "$OUT/bench.log"
 timeout "${VERIFY_TIMEOUT:-200}" "$BIN" verify --backends cpu,cuda --steps 10 --out "$OUT/verify.json" > "$OUT/verify.log" 2>&1
 echo "verify exit $?" >> "$OUT/verify.log"

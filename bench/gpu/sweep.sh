@@ -22,7 +22,7 @@ best=""
 for v in "$@"; do
   k=$((k + 1))
   AEROSPH_CUDA_DEFINES="$v" timeout "${SWEEP_TIMEOUT:-120}" "$BIN" bench --backend cuda --case "${CASE:-stadium}" \
-    --particles "${PARTICLES:-4000000}" --steps "${STEPS:-20}" --out "$LOGS/sweep-$k.json" > "$LOGS/sweep-$k.log" 2>&1
+    --particles "${PARTICLES:-4000000}" --steps "${STEPS:-20}" --snapshot-reps 0 --out "$LOGS/sweep-$k.json" > "$LOGS/sweep-$k.log" 2>&1
   rc=$?
   row=$(grep -E '^cuda ' "$LOGS/sweep-$k.log" | head -1)
   if [ -f "$LOGS/sweep-$k.json" ]; then

@@ -19,9 +19,11 @@
 #ifndef HFC_BATCH
 #define HFC_BATCH 32
 #endif
-// Blocks per SM the compiler must fit (caps registers); 1: no cap.
+// Blocks per SM the compiler must fit (caps registers); 1: no cap. 5 caps
+// HFC at ~90 registers without spills, 20 warps per SM instead of 16: 3 %
+// faster on the H100 at 4.3 M than 1 (bench/results/gpu-2026-12-13-h100-groups).
 #ifndef HFC_MIN_BLOCKS
-#define HFC_MIN_BLOCKS 1
+#define HFC_MIN_BLOCKS 5
 #endif
 
 // h of a neighbour through the read-only cache (HFC does not write h).

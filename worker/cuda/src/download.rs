@@ -328,7 +328,7 @@ impl Downloader {
         &mut self,
         gpu: &Gpu,
         st: &DeviceState,
-        reference: impl Fn(f32) -> f64,
+        reference: impl Fn(f32) -> f64 + Sync,
     ) -> Result<(), CudaError> {
         let shape = Shape::of(st);
         if !self.no_staging
@@ -422,7 +422,7 @@ impl Downloader {
     pub fn finish(
         &mut self,
         st: &mut State,
-        reference: impl Fn(f32) -> f64,
+        reference: impl Fn(f32) -> f64 + Sync,
     ) -> Result<(), CudaError> {
         if let Some(mut host) = self.fallback.take() {
             std::mem::swap(st, &mut host);

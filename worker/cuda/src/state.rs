@@ -349,11 +349,14 @@ fn fill<T: Copy>(dst: &mut Vec<T>, src: impl Iterator<Item = T>) {
 /// Translates the device layout back into `st` (resized to n, its
 /// allocations reused): fixed particles get zero rates and their wall
 /// velocities from the rate slots, the others the rates and
-/// `wall_vel = wall_vel_visc = vel`; p = p₀(z) + p_pert.
+/// `wall_vel = wall_vel_visc = vel`; p = p₀(z) + p_pert. The fields are
+/// filled in parallel, one task each: at millions of particles a snapshot's
+/// unpack is a quarter of a second on one core, and the step loop waits
+/// for it.
 pub fn unpack(
     a: &HostArrays,
     st: &mut State,
-    reference: impl Fn(f32) -> f64,
+    reference: impl Fn(f32) -> f64 + Sync,
 ) -> Result<(), CudaError> {
     let n = a.kind.len();
     let short =
@@ -372,65 +375,94 @@ pub fn unpack(
         )));
     }
     let f = &a.f;
-    let v3 = |i: usize, j: usize, k: usize| (0..n).map(move |p| [f[i][p], f[j][p], f[k][p]]);
-    fill(&mut st.pos, v3(slot::X, slot::Y, slot::Z));
-    fill(&mut st.vel, v3(slot::VX, slot::VY, slot::VZ));
-    fill(&mut st.vel_half, v3(slot::HX, slot::HY, slot::HZ));
+    let kind = a.kind;
+    let fixed = move |i: usize| kind[i] == FIXED;
+    let v3 = move |i: usize, j: usize, k: usize| (0..n).map(move |p| [f[i][p], f[j][p], f[k][p]]);
     let copy = |dst: &mut Vec<f32>, k: usize| fill(dst, f[k].iter());
-    copy(&mut st.rho, slot::RHO);
-    copy(&mut st.rho_half, slot::RHO_HALF);
-    copy(&mut st.u, slot::U);
-    copy(&mut st.u_half, slot::U_HALF);
-    copy(&mut st.mass, slot::MASS);
-    match a.h {
-        HostH::PerParticle(h) => fill(&mut st.h, h.iter().copied()),
-        HostH::Uniform(h) => fill(&mut st.h, std::iter::repeat_n(h, n)),
-    }
-    fill(&mut st.kind, a.kind.iter().copied());
-    fill(&mut st.flags, a.flags.iter().copied());
-    fill(&mut st.id, f[slot::ID].iter().map(|v| v.to_bits()));
-    copy(&mut st.alpha, slot::ALPHA);
-    copy(&mut st.div_v, slot::DIV_V);
-    copy(&mut st.shear_rate, slot::SHEAR);
-    copy(&mut st.vorticity, slot::VORT);
-    copy(&mut st.p_pert, slot::P_PERT);
-    copy(&mut st.rho_pert, slot::RHO_PERT);
-    copy(&mut st.sound, slot::SOUND);
-    fill(
-        &mut st.p,
-        (0..n).map(|i| (reference(f[slot::Z][i]) + f[slot::P_PERT][i] as f64) as f32),
-    );
-    let fixed = |i: usize| a.kind[i] == FIXED;
-    let rate3 = v3(slot::AX, slot::AY, slot::AZ);
-    fill(
-        &mut st.acc,
-        rate3
-            .enumerate()
-            .map(|(i, r)| if fixed(i) { [0.0; 3] } else { r }),
-    );
-    let rate = |k: usize| (0..n).map(move |i| if fixed(i) { 0.0 } else { f[k][i] });
-    fill(&mut st.drho, rate(slot::DRHO));
-    fill(&mut st.du, rate(slot::DU));
-    fill(
-        &mut st.wall_vel,
-        (0..n).map(|i| {
-            if fixed(i) {
-                [f[slot::AX][i], f[slot::AY][i], f[slot::AZ][i]]
+    // A fixed particle's rates are zero; its rate slots hold wall velocities.
+    let rate = move |k: usize| (0..n).map(move |i| if fixed(i) { 0.0 } else { f[k][i] });
+    // Any other particle's wall velocities are its velocity.
+    let wall = move |i: usize, j: usize, k: usize| {
+        (0..n).map(move |p| {
+            let (a, b, c) = if fixed(p) {
+                (i, j, k)
             } else {
-                st.vel[i]
-            }
-        }),
-    );
-    fill(
-        &mut st.wall_vel_visc,
-        (0..n).map(|i| {
-            if fixed(i) {
-                [f[slot::DRHO][i], f[slot::DU][i], f[slot::FB][i]]
-            } else {
-                st.vel[i]
-            }
-        }),
-    );
+                (slot::VX, slot::VY, slot::VZ)
+            };
+            [f[a][p], f[b][p], f[c][p]]
+        })
+    };
+    let State {
+        pos,
+        vel,
+        rho,
+        u,
+        p,
+        mass,
+        h,
+        kind: st_kind,
+        flags,
+        id,
+        vel_half,
+        rho_half,
+        u_half,
+        alpha,
+        acc,
+        drho,
+        du,
+        div_v,
+        shear_rate,
+        vorticity,
+        p_pert,
+        rho_pert,
+        sound,
+        wall_vel,
+        wall_vel_visc,
+        ..
+    } = st;
+    let reference = &reference;
+    rayon::scope(|s| {
+        s.spawn(|_| fill(pos, v3(slot::X, slot::Y, slot::Z)));
+        s.spawn(|_| fill(vel, v3(slot::VX, slot::VY, slot::VZ)));
+        s.spawn(|_| fill(vel_half, v3(slot::HX, slot::HY, slot::HZ)));
+        s.spawn(|_| copy(rho, slot::RHO));
+        s.spawn(|_| copy(rho_half, slot::RHO_HALF));
+        s.spawn(|_| copy(u, slot::U));
+        s.spawn(|_| copy(u_half, slot::U_HALF));
+        s.spawn(|_| copy(mass, slot::MASS));
+        s.spawn(|_| match a.h {
+            HostH::PerParticle(v) => fill(h, v.iter().copied()),
+            HostH::Uniform(v) => fill(h, std::iter::repeat_n(v, n)),
+        });
+        s.spawn(|_| fill(st_kind, a.kind.iter().copied()));
+        s.spawn(|_| fill(flags, a.flags.iter().copied()));
+        s.spawn(|_| fill(id, f[slot::ID].iter().map(|v| v.to_bits())));
+        s.spawn(|_| copy(alpha, slot::ALPHA));
+        s.spawn(|_| copy(div_v, slot::DIV_V));
+        s.spawn(|_| copy(shear_rate, slot::SHEAR));
+        s.spawn(|_| copy(vorticity, slot::VORT));
+        s.spawn(|_| copy(p_pert, slot::P_PERT));
+        s.spawn(|_| copy(rho_pert, slot::RHO_PERT));
+        s.spawn(|_| copy(sound, slot::SOUND));
+        s.spawn(|_| {
+            fill(
+                p,
+                (0..n).map(|i| (reference(f[slot::Z][i]) + f[slot::P_PERT][i] as f64) as f32),
+            )
+        });
+        s.spawn(|_| {
+            fill(
+                acc,
+                v3(slot::AX, slot::AY, slot::AZ)
+                    .enumerate()
+                    .map(|(i, r)| if fixed(i) { [0.0; 3] } else { r }),
+            )
+        });
+        s.spawn(|_| fill(drho, rate(slot::DRHO)));
+        s.spawn(|_| fill(du, rate(slot::DU)));
+        s.spawn(|_| fill(wall_vel, wall(slot::AX, slot::AY, slot::AZ)));
+        s.spawn(|_| fill(wall_vel_visc, wall(slot::DRHO, slot::DU, slot::FB)));
+    });
     Ok(())
 }
 
@@ -615,7 +647,7 @@ impl DeviceState {
         &self,
         gpu: &Gpu,
         st: &mut State,
-        reference: impl Fn(f32) -> f64,
+        reference: impl Fn(f32) -> f64 + Sync,
     ) -> Result<(), CudaError> {
         let s = &gpu.stream;
         let n = self.n;

@@ -292,6 +292,9 @@ struct Measured {
     /// Candidates in the 27 cells (what the CPU walks).
     candidates_27: f64,
     neighbours: f64,
+    /// Share of the particles that are fixed (walls): HFC's lanes for
+    /// them idle, DC walks neighbours for them.
+    fixed_fraction: f64,
     steps: u64,
     sim_s_per_step: f64,
     snapshot: Option<SnapshotCost>,
@@ -430,6 +433,7 @@ fn time_one(
         candidates: nb.walked,
         candidates_27: nb.cells27,
         neighbours: nb.neighbours,
+        fixed_fraction: fixed,
         steps: timed,
         sim_s_per_step: clock.dt_sum / timed as f64,
         snapshot,
@@ -463,6 +467,7 @@ fn to_json(backend: &str, m: &Measured, bw: f64) -> Value {
         "candidates_per_particle": m.candidates,
         "candidates_27_cells_per_particle": m.candidates_27,
         "neighbours_per_particle": m.neighbours,
+        "fixed_fraction": m.fixed_fraction,
         "snapshot_ms": m.snapshot.map(|c| json!({
             "synchronous_download": c.sync_ms,
             "step": c.step_ms,
