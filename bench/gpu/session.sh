@@ -11,7 +11,8 @@
 #   5. orifice.json the orifice case on the GPU (its stage times), or,
 #      with NCU=1, ncu.txt: Nsight Compute's view of one hfc_rates launch
 #      at 4 M with the fastest variant (speed of light, memory, warp
-#      stalls, occupancy) in its place
+#      stalls, occupancy, scheduler, instruction mix, the source lines
+#      that stall most) in its place
 # The default timeouts add up to 570 s, under the device tool's 600 s per
 # command (VARIANTS is space-separated; each variant may not contain spaces).
 # Run from the repository root on the GPU machine:
@@ -46,10 +47,12 @@ timeout "${VERIFY_TIMEOUT:-200}" "$BIN" verify --backends cpu,cuda --steps 10 --
 echo "verify exit $?" >> "$OUT/verify.log"
 if [ -n "${NCU:-}" ]; then
   NCU_BIN=$(command -v ncu || ls /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
-  timeout "${NCU_TIMEOUT:-90}" "$NCU_BIN" --clock-control none --kernel-name hfc_rates \
+  # Line information lets the source counters name the .cu lines that stall.
+  AEROSPH_CUDA_LINEINFO=1 timeout "${NCU_TIMEOUT:-90}" "$NCU_BIN" --clock-control none --kernel-name hfc_rates \
     --launch-skip 2 --launch-count 1 --section SpeedOfLight --section MemoryWorkloadAnalysis \
-    --section WarpStateStats --section Occupancy --section LaunchStats \
-    "$BIN" bench --backend cuda --case stadium --particles 4000000 --steps 3 > "$OUT/ncu.txt" 2>&1
+    --section WarpStateStats --section Occupancy --section LaunchStats --section SchedulerStats \
+    --section InstructionStats --section SourceCounters \
+    "$BIN" bench --backend cuda --case stadium --particles 4000000 --steps 3 --snapshot-reps 0 > "$OUT/ncu.txt" 2>&1
   echo "ncu exit $?" >> "$OUT/ncu.txt"
   ORIFICE_TIMEOUT=0
 fi

@@ -54,6 +54,13 @@ pub fn nvrtc_version() -> Result<(i32, i32), CompileError> {
 /// to float32 rounding, and the force kernel is memory/latency bound, so
 /// approximate intrinsics would buy little.
 fn options(arch: &str) -> Vec<String> {
+    options_with(arch, &tuning_defines())
+}
+
+/// [`options`] with the given tuning macros instead of the environment's;
+/// `$AEROSPH_CUDA_LINEINFO=1` adds line information (for a profiler's
+/// source view; it changes no instruction).
+fn options_with(arch: &str, defines: &[String]) -> Vec<String> {
     let mut opts = vec![
         format!("--gpu-architecture={arch}"),
         "--std=c++17".into(),
@@ -63,7 +70,10 @@ fn options(arch: &str) -> Vec<String> {
         "--ftz=false".into(),
         "--extra-device-vectorization".into(),
     ];
-    opts.extend(tuning_defines().into_iter().map(|d| format!("-D{d}")));
+    if std::env::var("AEROSPH_CUDA_LINEINFO").is_ok_and(|v| v == "1") {
+        opts.push("--generate-line-info".into());
+    }
+    opts.extend(defines.iter().map(|d| format!("-D{d}")));
     opts
 }
 
@@ -133,11 +143,21 @@ fn cache_key(src: &KernelSource, arch: &str, version: (i32, i32)) -> String {
 
 /// Compiles one family for `arch` (e.g. `compute_90`), without the cache.
 pub fn compile_uncached(src: &KernelSource, arch: &str) -> Result<String, CompileError> {
+    compile_variant(src, arch, &tuning_defines())
+}
+
+/// [`compile_uncached`] with these tuning macros (`NAME` or `NAME=integer`,
+/// as `$AEROSPH_CUDA_DEFINES` takes them) instead of the environment's.
+pub fn compile_variant(
+    src: &KernelSource,
+    arch: &str,
+    defines: &[String],
+) -> Result<String, CompileError> {
     if !nvrtc_present() {
         return Err(CompileError::NoNvrtc);
     }
     let opts = CompileOptions {
-        options: options(arch),
+        options: options_with(arch, defines),
         name: Some(src.file.to_string()),
         ..Default::default()
     };

@@ -492,11 +492,9 @@ pub(crate) fn buffers_of(f: &[Vec<f32>; NF], n: usize) -> [Vec<f32>; N_BUFFERS] 
             f[SINGLES[b]].clone()
         } else {
             let group = &GROUPS[b - SINGLES.len()];
-            let mut v = Vec::with_capacity(4 * n);
-            for i in 0..n {
-                v.extend(group.iter().map(|&k| f[k][i]));
-            }
-            v
+            (0..n)
+                .flat_map(|i| group.iter().map(move |&k| f[k][i]))
+                .collect()
         }
     })
 }

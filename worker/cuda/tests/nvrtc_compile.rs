@@ -69,6 +69,31 @@ fn every_kernel_family_compiles_for_sm90() {
     );
 }
 
+/// The tuning variants bench/gpu/session.sh sweeps must keep compiling,
+/// though only the defaults run in the solver.
+#[test]
+fn every_tuning_variant_compiles() {
+    if !compile::nvrtc_present() {
+        assert!(!nvrtc_required(), "libnvrtc.so.13 is required here");
+        eprintln!("SKIPPED every_tuning_variant_compiles: libnvrtc.so.13 is not present");
+        return;
+    }
+    let variants = [
+        "HFC_BATCH=0",
+        "HFC_BATCH=16",
+        "HFC_BATCH=64",
+        "NBR_TRIM=0",
+        "HFC_MIN_BLOCKS=1",
+    ];
+    for v in variants {
+        for src in [&kernels::DC, &kernels::HFC] {
+            let ptx = compile::compile_variant(src, "compute_90", &[v.to_string()])
+                .unwrap_or_else(|e| panic!("{} with {v}: {e}", src.file));
+            assert!(ptx.contains(".entry"), "{} with {v}: no kernels", src.file);
+        }
+    }
+}
+
 #[test]
 fn a_broken_kernel_is_reported_with_file_and_line() {
     if !compile::nvrtc_present() {
