@@ -17,8 +17,6 @@ use std::time::Instant;
 use aerosph_cuda::CudaBackend;
 use aerosph_sph::backend::Backend;
 use aerosph_sph::diagnostics::StepDiagnostics;
-use aerosph_sph::grid::CellGrid;
-use aerosph_sph::kernel::SUPPORT;
 use aerosph_sph::observer::{Control, Observer, Snapshot};
 use aerosph_sph::sim::Simulation;
 use aerosph_sph::state::{FIXED, GAS};
@@ -27,6 +25,8 @@ use anyhow::{Context, bail};
 use serde_json::{Value, json};
 
 mod cases;
+mod walk;
+mod warps;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -60,6 +60,12 @@ pub struct Args {
     /// Write the results as JSON here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Instead of timing: replay each sampled warp's walks through HFC's
+    /// loop schedules (batch, inline, queue; also over gas-only warps) and
+    /// print the iterations each makes a warp execute (bench/warps.rs). CPU
+    /// only, no device needed.
+    #[arg(long)]
+    pub warp_model: bool,
 }
 
 /// `cpu`, `cuda`, or `auto` (CUDA when a usable device is present, with the
@@ -126,69 +132,20 @@ struct NeighbourStats {
     neighbours: f64,
 }
 
-/// Squared distance from `x` to the cell at offset −1 and +1 along axis
-/// `a` (0 where the kernel does not trim: one or two periodic cells, or a
-/// coordinate clamped into an edge cell), as `face_dist2` in common.cuh.
-fn face_dist2(grid: &CellGrid, a: usize, x: f32) -> (f32, f32) {
-    let n = grid.dims[a];
-    if n <= 2 {
-        return (0.0, 0.0);
-    }
-    let t = (x - grid.origin[a]) / grid.cell[a];
-    let k = t.floor();
-    if !grid.periodic[a] && (k < 0.0 || k > (n - 1) as f32) {
-        return (0.0, 0.0);
-    }
-    let f = t - k;
-    let (lo, hi) = (f * grid.cell[a], (1.0 - f) * grid.cell[a]);
-    (lo * lo, hi * hi)
-}
-
 fn neighbour_stats(sim: &Simulation) -> Result<NeighbourStats, SolverError> {
-    let s = &sim.state;
-    let mut grid = CellGrid::default();
-    grid.configure(&sim.config.domain, SUPPORT * s.live_h_max())?;
-    let perm = grid.sort(&s.pos, &s.kind);
-    let pos: Vec<[f32; 3]> = perm.iter().map(|&k| s.pos[k as usize]).collect();
-    let kind: Vec<u8> = perm.iter().map(|&k| s.kind[k as usize]).collect();
-    let h: Vec<f32> = perm.iter().map(|&k| s.h[k as usize]).collect();
-    let live = grid.live_count();
+    let sorted = walk::Sorted::of(sim)?;
+    let live = sorted.live();
     let stride = (live / 20_000).max(1);
-    let r = grid.cell.iter().fold(f32::INFINITY, |m, &c| m.min(c)) * 1.001;
-    let coords = |c: u32| -> [usize; 3] {
-        let c = c as usize;
-        let (nx, ny) = (grid.dims[0], grid.dims[1]);
-        [c % nx, (c / nx) % ny, c / (nx * ny)]
-    };
     let (mut cand, mut walked, mut neigh, mut samples) = (0u64, 0u64, 0u64, 0u64);
     for i in (0..live).step_by(stride) {
-        if kind[i] != GAS {
+        if sorted.kind[i] != GAS {
             continue;
         }
         samples += 1;
-        let home = coords(grid.cell_of[i]);
-        let faces: [(f32, f32); 3] = std::array::from_fn(|a| face_dist2(&grid, a, pos[i][a]));
-        grid.for_neighbours(i, |j| {
+        sorted.walk(i, |c| {
             cand += 1;
-            let cj = coords(grid.cell_of[j]);
-            let mut d2 = 0.0f32;
-            for a in 0..3 {
-                let n = grid.dims[a];
-                // Offset −1 or +1 (mod n on periodic axes), as the walk sees it.
-                if cj[a] == (home[a] + n - 1) % n && cj[a] != home[a] {
-                    d2 += faces[a].0;
-                } else if cj[a] != home[a] {
-                    d2 += faces[a].1;
-                }
-            }
-            if d2 < r * r {
-                walked += 1;
-            }
-            let d = grid.delta(&pos[i], &pos[j]);
-            let hij = 0.5 * (h[i] + h[j]);
-            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < 4.0 * hij * hij {
-                neigh += 1;
-            }
+            walked += u64::from(c.walked);
+            neigh += u64::from(c.accepted);
         });
     }
     let n = samples.max(1) as f64;
@@ -476,7 +433,70 @@ fn to_json(backend: &str, m: &Measured, bw: f64) -> Value {
     })
 }
 
+/// `--warp-model`: the schedules of bench/warps.rs at every size.
+fn warp_model(args: &Args) -> anyhow::Result<()> {
+    use warps::Schedule::{Batch, Inline, Queue};
+    let schedules = [
+        Inline,
+        Batch(16),
+        Batch(32),
+        Batch(64),
+        Queue(16),
+        Queue(32),
+    ];
+    let mut out = Vec::new();
+    for &target in &args.particles {
+        let sim = cases::build(&args.case, target)?;
+        let sorted = walk::Sorted::of(&sim)?;
+        println!(
+            "warp model, {} at {} particles (per sampled warp; eff = useful share of the lane slots)",
+            args.case,
+            sim.state.len()
+        );
+        println!(
+            "{:<8} {:<9} {:>6} {:>10} {:>6} {:>10} {:>6} {:>6}",
+            "warps", "schedule", "n", "test it", "eff", "pair it", "eff", "queue"
+        );
+        for compact in [false, true] {
+            let warps = warps::sample(&sorted, compact, 4000);
+            for (s, t) in warps::model(&warps, &schedules) {
+                let per = |v: u64| v as f64 / t.warps.max(1) as f64;
+                let kind = if compact { "gas only" } else { "sorted" };
+                println!(
+                    "{:<8} {:<9} {:>6} {:>10.1} {:>6.3} {:>10.1} {:>6.3} {:>6}",
+                    kind,
+                    s.to_string(),
+                    t.warps,
+                    per(t.test_iters),
+                    t.test_efficiency(),
+                    per(t.pair_iters),
+                    t.pair_efficiency(),
+                    t.max_queue
+                );
+                out.push(json!({
+                    "particles": sim.state.len(), "warps": kind, "schedule": s.to_string(),
+                    "sampled_warps": t.warps,
+                    "test_iterations_per_warp": per(t.test_iters),
+                    "pair_iterations_per_warp": per(t.pair_iters),
+                    "test_efficiency": t.test_efficiency(),
+                    "pair_efficiency": t.pair_efficiency(),
+                    "max_queue": t.max_queue,
+                }));
+            }
+        }
+    }
+    if let Some(path) = &args.out {
+        let doc = json!({ "case": args.case, "warp_model": out });
+        std::fs::write(path, serde_json::to_string_pretty(&doc)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.warp_model {
+        return warp_model(&args);
+    }
     let mut rows = Vec::new();
     let mut bw = 0.0;
     let mut device = Value::Null;
@@ -624,6 +644,46 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_warp_model_replays_every_schedule_over_both_warp_kinds() {
+        let dir = std::env::temp_dir().join(format!("aerosph-warps-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+        let out = dir.join("warps.json");
+        run(Args {
+            backend: "cpu".into(),
+            case: "uniform-wind".into(),
+            particles: vec![3000],
+            steps: 1,
+            warmup: 1,
+            cpu_particles: 0,
+            cpu_steps: 1,
+            snapshot_reps: 0,
+            out: Some(out.clone()),
+            warp_model: true,
+        })
+        .unwrap_or_else(|e| panic!("{e:#}"));
+        let text = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
+        let doc: Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
+        let rows = doc["warp_model"].as_array().cloned().unwrap_or_default();
+        assert_eq!(rows.len(), 12, "6 schedules × sorted / gas only");
+        for r in &rows {
+            for k in ["test_efficiency", "pair_efficiency"] {
+                let e = r[k].as_f64().unwrap_or(-1.0);
+                assert!(e > 0.0 && e <= 1.0, "{k} = {e} in {r}");
+            }
+        }
+        // Every batch size runs the pair body at least once per neighbour
+        // of the fullest lane; inline runs it at every step any lane accepts.
+        let pair = |w: &str, s: &str| {
+            rows.iter()
+                .find(|r| r["warps"] == w && r["schedule"] == s)
+                .and_then(|r| r["pair_iterations_per_warp"].as_f64())
+                .unwrap_or(f64::NAN)
+        };
+        assert!(pair("sorted", "inline") > pair("sorted", "batch 32"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn a_small_cpu_bench_reports_rates_stages_and_snapshot_costs() {
         let dir = std::env::temp_dir().join(format!("aerosph-bench-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
@@ -638,6 +698,7 @@ mod tests {
             cpu_steps: 1,
             snapshot_reps: 1,
             out: Some(out.clone()),
+            warp_model: false,
         })
         .unwrap_or_else(|e| panic!("{e:#}"));
         let text = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
