@@ -435,14 +435,19 @@ fn to_json(backend: &str, m: &Measured, bw: f64) -> Value {
 
 /// `--warp-model`: the schedules of bench/warps.rs at every size.
 fn warp_model(args: &Args) -> anyhow::Result<()> {
-    use warps::Schedule::{Batch, Inline, Queue};
+    use warps::Schedule::{Batch, Inline, Lockstep, Queue};
     let schedules = [
         Inline,
         Batch(16),
         Batch(32),
         Batch(64),
-        Queue(16),
-        Queue(32),
+        Lockstep(32),
+        Queue {
+            tests: 32,
+            cap: 128,
+        },
+        Queue { tests: 16, cap: 40 },
+        Queue { tests: 8, cap: 32 },
     ];
     let mut out = Vec::new();
     for &target in &args.particles {
@@ -664,7 +669,7 @@ mod tests {
         let text = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
         let doc: Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
         let rows = doc["warp_model"].as_array().cloned().unwrap_or_default();
-        assert_eq!(rows.len(), 12, "6 schedules × sorted / gas only");
+        assert_eq!(rows.len(), 16, "8 schedules × sorted / gas only");
         for r in &rows {
             for k in ["test_efficiency", "pair_efficiency"] {
                 let e = r[k].as_f64().unwrap_or(-1.0);

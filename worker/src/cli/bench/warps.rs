@@ -14,10 +14,14 @@
 //! - `batch B` (`HFC_BATCH=B`, the default 32): each lane tests until it
 //!   holds B accepted or its walk ends, then the warp runs the pair body
 //!   as often as the fullest lane needs;
-//! - `queue C`: each round every lane tests exactly C candidates and
+//! - `step B`: the batch, but the lanes test in step and a round's tests
+//!   end as soon as one lane holds B (a candidate design);
+//! - `queue C/Q`: each round every lane tests exactly C candidates and
 //!   queues the accepted ones; the warp then runs the pair body as often
-//!   as the emptiest still-walking lane can (the rest stays queued), and
-//!   drains the queues at the end (not in the kernel: a candidate design);
+//!   as the emptiest still-walking lane can (the rest stays queued), or
+//!   more where a queue would not have room for the next round's C within
+//!   its Q entries, and drains the queues at the end (not in the kernel: a
+//!   candidate design; Q × 4 bytes per thread of shared memory);
 //! - `compact`: the same schedules over warps of 32 consecutive *gas*
 //!   particles, as if the kernel skipped fixed particles before assigning
 //!   lanes (not in the kernel either).
@@ -72,7 +76,12 @@ impl Tally {
 pub enum Schedule {
     Inline,
     Batch(usize),
-    Queue(usize),
+    Lockstep(usize),
+    /// C candidates per round, queues of at most `cap` entries.
+    Queue {
+        tests: usize,
+        cap: usize,
+    },
 }
 
 impl std::fmt::Display for Schedule {
@@ -80,7 +89,8 @@ impl std::fmt::Display for Schedule {
         match self {
             Schedule::Inline => write!(f, "inline"),
             Schedule::Batch(b) => write!(f, "batch {b}"),
-            Schedule::Queue(c) => write!(f, "queue {c}"),
+            Schedule::Lockstep(b) => write!(f, "step {b}"),
+            Schedule::Queue { tests, cap } => write!(f, "queue {tests}/{cap}"),
         }
     }
 }
@@ -129,8 +139,29 @@ pub fn run(schedule: Schedule, lanes: &[Lane]) -> Tally {
                 t.pair_iters += held as u64;
             }
         }
-        Schedule::Queue(c) => {
+        Schedule::Lockstep(b) => {
+            let b = b.max(1);
+            let mut at = vec![0usize; lanes.len()];
+            while lanes.iter().zip(&at).any(|(l, &p)| p < l.len()) {
+                let mut cnt = vec![0usize; lanes.len()];
+                let mut steps = 0;
+                while cnt.iter().all(|&c| c < b) && lanes.iter().zip(&at).any(|(l, &p)| p < l.len())
+                {
+                    for ((l, p), c) in lanes.iter().zip(at.iter_mut()).zip(cnt.iter_mut()) {
+                        if *p < l.len() {
+                            *c += usize::from(l[*p]);
+                            *p += 1;
+                        }
+                    }
+                    steps += 1;
+                }
+                t.test_iters += steps as u64;
+                t.pair_iters += cnt.iter().copied().max().unwrap_or(0) as u64;
+            }
+        }
+        Schedule::Queue { tests: c, cap } => {
             let c = c.max(1);
+            let cap = cap.max(c);
             let mut at = vec![0usize; lanes.len()];
             let mut queued = vec![0usize; lanes.len()];
             loop {
@@ -158,9 +189,11 @@ pub fn run(schedule: Schedule, lanes: &[Lane]) -> Tally {
                     .filter(|((l, p), _)| **p < l.len())
                     .map(|(_, &q)| q)
                     .collect();
+                let fullest = queued.iter().copied().max().unwrap_or(0);
                 let k = match still.iter().min() {
-                    Some(&m) => m,
-                    None => queued.iter().copied().max().unwrap_or(0),
+                    // Room for the next round's C in every queue.
+                    Some(&m) => m.max(fullest.saturating_sub(cap - c)),
+                    None => fullest,
                 };
                 t.pair_iters += k as u64;
                 queued.iter_mut().for_each(|q| *q -= (*q).min(k));
@@ -250,12 +283,22 @@ mod tests {
     }
 
     #[test]
+    fn a_step_round_ends_when_one_lane_is_full() {
+        // B = 2. Round 1: after 2 steps lane 1 holds 2 (lane 0 holds 1).
+        // Round 2: lane 0 "11" fills after 2 more steps, lane 1 "00" none.
+        let lanes = [lane("0111"), lane("1100")];
+        let t = run(Schedule::Lockstep(2), &lanes);
+        assert_eq!((t.test_iters, t.pair_iters), (4, 4));
+        assert_eq!(t.pairs, 5);
+    }
+
+    #[test]
     fn a_queue_holds_back_what_not_every_lane_can_fill() {
         // C = 2. Round 1: queues 1 and 2, both still walking: k = 1.
         // Round 2: lane 0 has 0 + 2, lane 1 has 1 + 0, and both walks are
         // done: drain max(2, 1) = 2.
         let lanes = [lane("0111"), lane("1100")];
-        let t = run(Schedule::Queue(2), &lanes);
+        let t = run(Schedule::Queue { tests: 2, cap: 8 }, &lanes);
         assert_eq!(t.test_iters, 4);
         assert_eq!(t.pair_iters, 3);
         assert_eq!(t.pairs, 5);
@@ -263,9 +306,26 @@ mod tests {
     }
 
     #[test]
+    fn a_full_queue_forces_the_pair_body_before_the_next_round() {
+        // C = 2, Q = 3. Round 1: queues 2 and 0 (lane 1 still walking):
+        // k = max(0, 2 − (3 − 2)) = 1, so lane 0 keeps 1 and has room.
+        let lanes = [lane("1111"), lane("0000")];
+        let t = run(Schedule::Queue { tests: 2, cap: 3 }, &lanes);
+        assert!(t.max_queue <= 3, "{t:?}");
+        assert_eq!(t.pairs, 4);
+        // Round 2: lane 0 has 1 + 2 = 3, no lane walks on: drain 3.
+        assert_eq!(t.pair_iters, 4);
+    }
+
+    #[test]
     fn uniform_lanes_waste_nothing_under_any_schedule() {
         let lanes: Vec<Lane> = (0..WARP).map(|_| lane("10110100")).collect();
-        for s in [Schedule::Inline, Schedule::Batch(2), Schedule::Queue(3)] {
+        for s in [
+            Schedule::Inline,
+            Schedule::Batch(2),
+            Schedule::Lockstep(2),
+            Schedule::Queue { tests: 3, cap: 8 },
+        ] {
             let t = run(s, &lanes);
             assert_eq!(t.test_efficiency(), 1.0, "{s}");
             assert_eq!(t.pair_efficiency(), 1.0, "{s}");
