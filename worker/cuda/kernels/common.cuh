@@ -38,7 +38,7 @@ template <class T> struct Col4 {
 };
 
 // Device pointers of the state. Vectors are split per component; the
-// fields a neighbour reads live in four groups of four, each group one
+// fields a neighbour reads live in five groups of four, each group one
 // float4 array: pos = (x, y, z, mass), vel = (vx, vy, vz, rho),
 // th = (p_pert, alpha, sound, u), aux = (fb, nu, rho_pert, id),
 // rates = (ax, ay, az, drho); du has an array of its own.
