@@ -649,10 +649,17 @@ impl DeviceState {
     ) -> Result<(), CudaError> {
         let s = &gpu.stream;
         let n = self.n;
-        let mut floats = Vec::with_capacity(NF * n);
+        // Each array straight into its place in one staging vector.
+        let mut floats = vec![0.0f32; NF * n];
+        let mut at = 0;
         for (d, name) in self.buffers().iter().zip(buffer_names()) {
-            floats.extend(down(s, d, &name)?);
+            let len = d.len();
+            s.memcpy_dtoh(*d, &mut floats[at..at + len])
+                .map_err(CudaError::driver(format!("download {name}")))?;
+            at += len;
         }
+        s.synchronize()
+            .map_err(CudaError::driver("wait for the state download"))?;
         let h = match &self.h {
             Some(h) => Some(down(s, h, "h")?),
             None => None,

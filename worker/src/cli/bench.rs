@@ -648,12 +648,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_warp_model_replays_every_schedule_over_both_warp_kinds() {
-        let dir = std::env::temp_dir().join(format!("aerosph-warps-{}", std::process::id()));
+    /// `run` on a small uniform-wind case on the CPU, with `args` adjusted,
+    /// and its JSON report.
+    fn small_run(tag: &str, adjust: impl FnOnce(&mut Args)) -> Value {
+        let dir = std::env::temp_dir().join(format!("aerosph-{tag}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
-        let out = dir.join("warps.json");
-        run(Args {
+        let out = dir.join("report.json");
+        let mut args = Args {
             backend: "cpu".into(),
             case: "uniform-wind".into(),
             particles: vec![3000],
@@ -663,11 +664,18 @@ mod tests {
             cpu_steps: 1,
             snapshot_reps: 0,
             out: Some(out.clone()),
-            warp_model: true,
-        })
-        .unwrap_or_else(|e| panic!("{e:#}"));
+            warp_model: false,
+        };
+        adjust(&mut args);
+        run(args).unwrap_or_else(|e| panic!("{e:#}"));
         let text = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
-        let doc: Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn the_warp_model_replays_every_schedule_over_both_warp_kinds() {
+        let doc = small_run("warps", |a| a.warp_model = true);
         let rows = doc["warp_model"].as_array().cloned().unwrap_or_default();
         assert_eq!(rows.len(), 16, "8 schedules × sorted / gas only");
         for r in &rows {
@@ -685,29 +693,14 @@ mod tests {
                 .unwrap_or(f64::NAN)
         };
         assert!(pair("sorted", "inline") > pair("sorted", "batch 32"));
-        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
     fn a_small_cpu_bench_reports_rates_stages_and_snapshot_costs() {
-        let dir = std::env::temp_dir().join(format!("aerosph-bench-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
-        let out = dir.join("bench.json");
-        run(Args {
-            backend: "cpu".into(),
-            case: "uniform-wind".into(),
-            particles: vec![3000],
-            steps: 3,
-            warmup: 1,
-            cpu_particles: 0,
-            cpu_steps: 1,
-            snapshot_reps: 1,
-            out: Some(out.clone()),
-            warp_model: false,
-        })
-        .unwrap_or_else(|e| panic!("{e:#}"));
-        let text = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
-        let doc: Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
+        let doc = small_run("bench", |a| {
+            a.steps = 3;
+            a.snapshot_reps = 1;
+        });
         let r = &doc["results"][0];
         assert_eq!(r["timed_steps"], 3);
         let particles = r["particles"].as_f64().unwrap_or(0.0);
@@ -735,6 +728,5 @@ mod tests {
         ] {
             assert!(snap[k].as_f64().unwrap_or(-1.0) > 0.0, "{k}: {snap}");
         }
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }
