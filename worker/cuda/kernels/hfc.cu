@@ -151,35 +151,8 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
     A.g20 -= vol * vg2 * gw0; A.g21 -= vol * vg2 * gw1; A.g22 -= vol * vg2 * gw2;
 }
 
-extern "C" __global__ void __launch_bounds__(HFC_BLOCK, HFC_MIN_BLOCKS)
-hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
-    // [slot][thread]: consecutive lanes' slots are in consecutive banks,
-    // so batch writes and reads are conflict-free.
-#if HFC_BATCH > 0
-    __shared__ u32 batch[HFC_BATCH][HFC_BLOCK];
-#endif
-    // Each lane's candidate ranges, laid out the same way.
-    __shared__ u32 rs[MAX_RANGES][HFC_BLOCK], re[MAX_RANGES][HFC_BLOCK];
-    const int tid = threadIdx.x;
-    int i = blockIdx.x * blockDim.x + tid;
-    int n_live = (int)cell_start[g.n_cells];
-    bool live = i < n && i < n_live;
-    u8 ki = live ? p.kind[i] : (u8)T_DEAD;
-    if (live && ki != T_GAS) {
-        // Zero rates; a fixed particle's acc/drho/du slots hold its wall
-        // velocities and are left alone.
-        if (ki != T_FIXED) {
-            st4(p.ax, i, make_float4(0.0f, 0.0f, 0.0f, 0.0f));  // ax ay az drho
-            p.du[i] = 0.0f;
-        }
-        p.div_v[i] = 0.0f; p.shear[i] = 0.0f; p.vort[i] = 0.0f;
-    }
-    const bool gas = live && ki == T_GAS;
-    // Lanes without work stay in the loop below (it is steered by warp
-    // votes), reading particle 0 harmlessly.
-    if (!__any_sync(0xffffffffu, gas)) return;
-    if (!gas) i = 0;
-    HfcSelf S;
+// Particle i's own values the pair terms read.
+__device__ __forceinline__ void hfc_self(const P& p, const Phys& ph, int i, HfcSelf& S) {
     S.xi = p.x[i]; S.yi = p.y[i]; S.zi = p.z[i];
     S.vi0 = p.vx[i]; S.vi1 = p.vy[i]; S.vi2 = p.vz[i];
     S.hi = h_of(p, ph, i);
@@ -197,36 +170,10 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     S.mui = S.rhoi * S.nui;
     S.pperti = p.p_pert[i];
     S.rpi = p.rho_pert[i];
-    HfcAcc A = {};
-    int nr = gas ? cell_ranges(g, cell_start, S.xi, S.yi, S.zi, &rs[0][tid], &re[0][tid], HFC_BLOCK) : 0;
-#if HFC_BATCH == 0
-    // Inline: the pair body right after its test. Lanes of one cell walk
-    // the same candidates in step, so their neighbour loads coincide.
-    for (int q = 0; q < nr; ++q) {
-        for (u32 j = rs[q][tid], e = re[q][tid]; j < e; ++j) {
-            if ((int)j != i && hfc_accept(p, g, ph, S, (int)j)) hfc_pair(p, g, ph, S, A, (int)j);
-        }
-    }
-#else
-    int q = 0;
-    u32 j = 0, e = 0;
-    bool more = gas;
-    while (__any_sync(0xffffffffu, more)) {
-        int cnt = 0;
-        while (more && cnt < HFC_BATCH) {
-            if (j >= e) {
-                if (q >= nr) { more = false; break; }
-                j = rs[q][tid];
-                e = re[q][tid];
-                ++q;
-            }
-            if ((int)j != i && hfc_accept(p, g, ph, S, (int)j)) batch[cnt++][tid] = j;
-            ++j;
-        }
-        for (int b = 0; b < cnt; ++b) hfc_pair(p, g, ph, S, A, (int)batch[b][tid]);
-    }
-#endif
-    if (!gas) return;
+}
+
+// Writes particle i's rates and gradient measures from its sums.
+__device__ __forceinline__ void hfc_store(const P& p, const Phys& ph, int i, const HfcSelf& S, const HfcAcc& A) {
     float a2 = A.a2;
     if (ph.with_ref) a2 -= ph.g * S.rpi / S.rhoi;
     else a2 -= ph.g;
@@ -250,4 +197,298 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     p.div_v[i] = div;
     p.shear[i] = sqrtf(2.0f * ss);
     p.vort[i] = sqrtf(wx * wx + wy * wy + wz * wz);
+}
+
+// The per-lane walk's shared memory: [slot][thread], so that consecutive
+// lanes' slots are in consecutive banks and batch writes and reads are
+// conflict-free.
+struct LaneWalkSmem {
+#if HFC_BATCH > 0
+    u32 batch[HFC_BATCH][HFC_BLOCK];
+#endif
+    // Each lane's candidate ranges.
+    u32 rs[MAX_RANGES][HFC_BLOCK], re[MAX_RANGES][HFC_BLOCK];
+};
+
+// The walk of any grid (periodic axes included): each lane walks its own
+// 27 cells (as row ranges), testing one candidate per step and batching
+// the accepted ones before the pair body runs over them.
+__device__ __forceinline__ void hfc_walk_lanes(const P& p, const Grid& g, const Phys& ph,
+                                               const u32* __restrict__ cell_start, LaneWalkSmem& sm,
+                                               bool gas, const HfcSelf& S, HfcAcc& A) {
+    const int tid = threadIdx.x;
+    int nr = gas ? cell_ranges(g, cell_start, S.xi, S.yi, S.zi, &sm.rs[0][tid], &sm.re[0][tid], HFC_BLOCK) : 0;
+#if HFC_BATCH == 0
+    // Inline: the pair body right after its test. (j = i has r = 0 and is
+    // rejected by the test.)
+    for (int q = 0; q < nr; ++q) {
+        for (u32 j = sm.rs[q][tid], e = sm.re[q][tid]; j < e; ++j) {
+            if (hfc_accept(p, g, ph, S, (int)j)) hfc_pair(p, g, ph, S, A, (int)j);
+        }
+    }
+#else
+    int q = 0;
+    u32 j = 0, e = 0;
+    bool more = gas;
+    while (__any_sync(0xffffffffu, more)) {
+        int cnt = 0;
+        while (more && cnt < HFC_BATCH) {
+            if (j >= e) {
+                if (q >= nr) { more = false; break; }
+                j = sm.rs[q][tid];
+                e = sm.re[q][tid];
+                ++q;
+            }
+            if (hfc_accept(p, g, ph, S, (int)j)) sm.batch[cnt++][tid] = j;
+            ++j;
+        }
+        for (int b = 0; b < cnt; ++b) hfc_pair(p, g, ph, S, A, (int)sm.batch[b][tid]);
+    }
+#endif
+}
+
+// ---------------------------------------------------------------------
+// The warp-row walk, for grids with no periodic axis (the stadium's).
+//
+// Lanes that walk alone waste most of their steps: in the per-lane walk
+// each lane runs its own candidate loop (~50 instructions a candidate:
+// the range bookkeeping, a 16-byte load, the test), and lanes of a warp
+// have walks of different lengths, so a third of the steps are idle
+// (bench --warp-model: 555 warp steps for 364 candidates a lane).
+//
+// Here the lanes of a warp whose particles share one cell row (same cell
+// y and z; sorted order keeps them together) walk the union of their
+// neighbourhoods together: the same 3 × 3 rows, each row's x run widened
+// to cover every lane's cells. Each step the warp loads 32 consecutive
+// candidates' positions into shared memory with one coalesced load, and
+// every lane tests all 32 against its particle (a broadcast read, ~12
+// instructions a candidate). Each lane keeps its accepted candidates in a
+// list and the pair body runs over the lists once, at the end, or when a
+// list could overflow. A lane's accepted neighbours are the per-lane
+// walk's, in the same order (rows in the same order, each x run ascending
+// in sorted order; the extra candidates fail the test), so the sums match
+// the CPU's term for term.
+//
+// List entries are 16 bits: a chunk number and an offset below 2^11 from
+// that chunk's first index (chunks are registered as the walk reaches
+// them, at most 32 per list).
+
+// Entries a lane's list holds (u16 each).
+#ifndef HFC_LIST
+#define HFC_LIST 128
+#endif
+// 1: the warp-row walk where no axis is periodic; 0: the per-lane walk on
+// every grid (for comparison).
+#ifndef HFC_ROWS
+#define HFC_ROWS 1
+#endif
+#define HFC_WARPS (HFC_BLOCK / 32)
+#define HFC_OFF_BITS 11
+#define HFC_CHUNK (1u << HFC_OFF_BITS)
+#define HFC_CHUNKS (1 << (16 - HFC_OFF_BITS))
+
+struct RowWalkSmem {
+    unsigned short list[HFC_LIST][HFC_BLOCK];
+    float4 tile[HFC_BLOCK];          // each warp's 32 candidates: x, y, z, h
+    u32 chunk[HFC_WARPS][HFC_CHUNKS];
+};
+
+__device__ __forceinline__ int warp_min_i(int v) {
+#if __CUDA_ARCH__ >= 800
+    return __reduce_min_sync(0xffffffffu, v);
+#else
+    for (int o = 16; o > 0; o >>= 1) v = min(v, __shfl_xor_sync(0xffffffffu, v, o));
+    return v;
+#endif
+}
+
+__device__ __forceinline__ int warp_max_i(int v) {
+#if __CUDA_ARCH__ >= 800
+    return __reduce_max_sync(0xffffffffu, v);
+#else
+    for (int o = 16; o > 0; o >>= 1) v = max(v, __shfl_xor_sync(0xffffffffu, v, o));
+    return v;
+#endif
+}
+
+// Runs the pair body over each lane's list and empties it (and the chunk
+// table). Called by the whole warp.
+__device__ __forceinline__ void hfc_rows_flush(const P& p, const Grid& g, const Phys& ph, RowWalkSmem& sm,
+                                               const HfcSelf& S, HfcAcc& A, int& cnt, int& nchunk) {
+    const int tid = threadIdx.x, w = tid >> 5;
+    __syncwarp();
+    for (int b = 0; b < cnt; ++b) {
+        u32 e = sm.list[b][tid];
+        int j = (int)(sm.chunk[w][e >> HFC_OFF_BITS] + (e & (HFC_CHUNK - 1)));
+        hfc_pair(p, g, ph, S, A, j);
+    }
+    cnt = 0;
+    nchunk = 0;
+    __syncwarp();
+}
+
+// Tests the 32 (or m) candidates of the warp's tile against this lane's
+// particle and lists the accepted ones. VAR_H: h per particle (the tile's
+// w), else every h is S.hi.
+template <bool VAR_H>
+__device__ __forceinline__ void hfc_rows_test(RowWalkSmem& sm, const HfcSelf& S, int m, u32 tag, int& cnt) {
+    const int tid = threadIdx.x;
+    const float4* t = &sm.tile[tid & ~31];
+    const float lim_u = 4.0f * S.hi * S.hi;
+    // The next free slot, stepped by a row of the list (an accepted
+    // candidate then costs a store and an add).
+    unsigned short* const list = &sm.list[0][0];
+    int slot = cnt * HFC_BLOCK + tid;
+#pragma unroll 4
+    for (int k = 0; k < m; ++k) {
+        float4 c = t[k];
+        float d0 = S.xi - c.x;
+        float d1 = S.yi - c.y;
+        float d2 = S.zi - c.z;
+        float r2 = d0 * d0 + d1 * d1 + d2 * d2;
+        float lim;
+        if (VAR_H) {
+            float hij = 0.5f * (S.hi + c.w);
+            lim = 4.0f * hij * hij;
+        } else {
+            lim = lim_u;
+        }
+        // As hfc_accept: r < 2 h_ij and r > 0 (which also leaves out i).
+        if (r2 < lim && r2 != 0.0f) {
+            list[slot] = (unsigned short)(tag + (u32)k);
+            slot += HFC_BLOCK;
+        }
+    }
+    cnt = (slot - tid) / HFC_BLOCK;
+}
+
+// Squared distance from a coordinate to the faces of its cell (−1 and +1
+// along axis a); 0 where the coordinate lies outside the grid (clamped to
+// an edge cell), so that nothing is trimmed there.
+__device__ __forceinline__ void face_dist2_open(const Grid& g, int a, float x, float& lo2, float& hi2) {
+    float t = (x - g.origin[a]) / g.cell[a];
+    float k = floorf(t);
+    if (k < 0.0f || k > (float)(g.dims[a] - 1)) { lo2 = 0.0f; hi2 = 0.0f; return; }
+    float f = t - k;
+    float lo = f * g.cell[a], hi = (1.0f - f) * g.cell[a];
+    lo2 = lo * lo; hi2 = hi * hi;
+}
+
+__device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const Phys& ph,
+                                              const u32* __restrict__ cell_start, RowWalkSmem& sm,
+                                              bool gas, const HfcSelf& S, HfcAcc& A) {
+    const unsigned FULL = 0xffffffffu;
+    const int tid = threadIdx.x, lane = tid & 31, w = tid >> 5;
+    const int hx = floor_div_coord(g, 0, S.xi);
+    const int hy = floor_div_coord(g, 1, S.yi);
+    const int hz = floor_div_coord(g, 2, S.zi);
+    float xlo, xhi, ylo, yhi, zlo, zhi;
+    face_dist2_open(g, 0, S.xi, xlo, xhi);
+    face_dist2_open(g, 1, S.yi, ylo, yhi);
+    face_dist2_open(g, 2, S.zi, zlo, zhi);
+    // The support bound, as cursor_init's.
+    const float smin = fminf(g.cell[0], fminf(g.cell[1], g.cell[2])) * 1.001f;
+    const float r2max = NBR_TRIM ? smin * smin : 3.0e38f;
+    const bool var_h = p.h != nullptr;
+    const int row_me = hz * g.dims[1] + hy;
+    bool pending = gas;
+    int cnt = 0;         // this lane's list entries
+    int nchunk = 0;      // chunks registered (warp-uniform)
+    u32 chunk0 = 0;      // the newest chunk's first index
+    for (;;) {
+        // One group of lanes at a time: those in the first pending lane's
+        // cell row (a warp spans two rows only where the sorted order
+        // turns from one row to the next).
+        u32 pend = __ballot_sync(FULL, pending);
+        if (!pend) break;
+        const int leader = __ffs(pend) - 1;
+        const int row = __shfl_sync(FULL, row_me, leader);
+        const bool mine = pending && row_me == row;
+        pending = pending && !mine;
+        const int cy = __shfl_sync(FULL, hy, leader);
+        const int cz = __shfl_sync(FULL, hz, leader);
+        const int xmin = warp_min_i(mine ? hx : 0x7fffffff);
+        const int xmax = warp_max_i(mine ? hx : -1);
+        for (int dz = -1; dz <= 1; ++dz) {
+            const int z = cz + dz;
+            if (z < 0 || z >= g.dims[2]) continue;
+            const float ez = dz < 0 ? zlo : (dz > 0 ? zhi : 0.0f);
+            for (int dy = -1; dy <= 1; ++dy) {
+                const int y = cy + dy;
+                if (y < 0 || y >= g.dims[1]) continue;
+                const float eyz = ez + (dy < 0 ? ylo : (dy > 0 ? yhi : 0.0f));
+                // The row, and its end cells, only where some lane's
+                // support reaches them (as the per-lane walk's trim).
+                if (!__any_sync(FULL, mine && eyz < r2max)) continue;
+                int xs = xmin, xe = xmax;
+                if (xs > 0 && __any_sync(FULL, mine && hx == xmin && eyz + xlo < r2max)) --xs;
+                if (xe < g.dims[0] - 1 && __any_sync(FULL, mine && hx == xmax && eyz + xhi < r2max)) ++xe;
+                const int rowbase = (z * g.dims[1] + y) * g.dims[0];
+                const u32 s0 = __ldg(&cell_start[rowbase + xs]);
+                const u32 e0 = __ldg(&cell_start[rowbase + xe + 1]);
+                for (u32 base = s0; base < e0; base += 32) {
+                    if (nchunk == 0 || base + 32u > chunk0 + HFC_CHUNK) {
+                        if (nchunk == HFC_CHUNKS) hfc_rows_flush(p, g, ph, sm, S, A, cnt, nchunk);
+                        chunk0 = base;
+                        if (lane == 0) sm.chunk[w][nchunk] = base;
+                        ++nchunk;
+                    }
+                    const u32 j = base + (u32)lane;
+                    float4 c = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+                    if (j < e0) {
+                        float4 q = ld4(p.x, (int)j);
+                        c = make_float4(q.x, q.y, q.z, var_h ? __ldg(&p.h[j]) : 0.0f);
+                    }
+                    __syncwarp();   // the previous tile's readers are done
+                    sm.tile[tid] = c;
+                    __syncwarp();
+                    const int m = (int)min(32u, e0 - base);
+                    const u32 tag = ((u32)(nchunk - 1) << HFC_OFF_BITS) | (base - chunk0);
+                    if (mine) {
+                        if (var_h) hfc_rows_test<true>(sm, S, m, tag, cnt);
+                        else hfc_rows_test<false>(sm, S, m, tag, cnt);
+                    }
+                    if (__any_sync(FULL, cnt > HFC_LIST - 32)) hfc_rows_flush(p, g, ph, sm, S, A, cnt, nchunk);
+                }
+            }
+        }
+        if (__any_sync(FULL, cnt > 0)) hfc_rows_flush(p, g, ph, sm, S, A, cnt, nchunk);
+    }
+}
+
+union HfcSmem {
+    LaneWalkSmem lanes;
+    RowWalkSmem rows;
+};
+
+extern "C" __global__ void __launch_bounds__(HFC_BLOCK, HFC_MIN_BLOCKS)
+hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
+    __shared__ HfcSmem sm;
+    const int tid = threadIdx.x;
+    int i = blockIdx.x * blockDim.x + tid;
+    int n_live = (int)cell_start[g.n_cells];
+    bool live = i < n && i < n_live;
+    u8 ki = live ? p.kind[i] : (u8)T_DEAD;
+    if (live && ki != T_GAS) {
+        // Zero rates; a fixed particle's acc/drho/du slots hold its wall
+        // velocities and are left alone.
+        if (ki != T_FIXED) {
+            st4(p.ax, i, make_float4(0.0f, 0.0f, 0.0f, 0.0f));  // ax ay az drho
+            p.du[i] = 0.0f;
+        }
+        p.div_v[i] = 0.0f; p.shear[i] = 0.0f; p.vort[i] = 0.0f;
+    }
+    const bool gas = live && ki == T_GAS;
+    // Lanes without work stay in the walks (they are steered by warp
+    // votes), reading particle 0 harmlessly.
+    if (!__any_sync(0xffffffffu, gas)) return;
+    if (!gas) i = 0;
+    HfcSelf S;
+    hfc_self(p, ph, i, S);
+    HfcAcc A = {};
+    const bool rows = HFC_ROWS && !g.periodic[0] && !g.periodic[1] && !g.periodic[2];
+    if (rows) hfc_walk_rows(p, g, ph, cell_start, sm.rows, gas, S, A);
+    else hfc_walk_lanes(p, g, ph, cell_start, sm.lanes, gas, S, A);
+    if (!gas) return;
+    hfc_store(p, ph, i, S, A);
 }
