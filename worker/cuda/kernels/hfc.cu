@@ -311,22 +311,6 @@ __device__ __forceinline__ int warp_max_i(int v) {
 #endif
 }
 
-// Runs the pair body over each lane's list and empties it (and the chunk
-// table). Called by the whole warp.
-__device__ __forceinline__ void hfc_rows_flush(const P& p, const Grid& g, const Phys& ph, RowWalkSmem& sm,
-                                               const HfcSelf& S, HfcAcc& A, int& cnt, int& nchunk) {
-    const int tid = threadIdx.x, w = tid >> 5;
-    __syncwarp();
-    for (int b = 0; b < cnt; ++b) {
-        u32 e = sm.list[b][tid];
-        int j = (int)(sm.chunk[w][e >> HFC_OFF_BITS] + (e & (HFC_CHUNK - 1)));
-        hfc_pair(p, g, ph, S, A, j);
-    }
-    cnt = 0;
-    nchunk = 0;
-    __syncwarp();
-}
-
 // Tests the 32 (or m) candidates of the warp's tile against this lane's
 // particle and lists the accepted ones. VAR_H: h per particle (the tile's
 // w), else every h is S.hi.
@@ -391,32 +375,45 @@ __device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const P
     const float r2max = NBR_TRIM ? smin * smin : 3.0e38f;
     const bool var_h = p.h != nullptr;
     const int row_me = hz * g.dims[1] + hy;
-    bool pending = gas;
+    // Warp-uniform walk state: the group of lanes walking (those in one
+    // cell row: a warp spans two rows only where the sorted order turns
+    // from one row to the next), the next of its 3 × 3 rows (9: the
+    // group is done) and the candidate range [base, e0) of the current
+    // row. A group's lists need not be run before the next group walks:
+    // each lane's list is its own, so the pair body runs in one place,
+    // when some list could overflow or the chunk table is full, and at
+    // the end.
+    bool pending = gas, mine = false;
+    int cy = 0, cz = 0, xmin = 0, xmax = -1;
+    int rr = 9;
+    u32 base = 0, e0 = 0;
     int cnt = 0;         // this lane's list entries
-    int nchunk = 0;      // chunks registered (warp-uniform)
+    int nchunk = 0;      // chunks registered
     u32 chunk0 = 0;      // the newest chunk's first index
-    for (;;) {
-        // One group of lanes at a time: those in the first pending lane's
-        // cell row (a warp spans two rows only where the sorted order
-        // turns from one row to the next).
-        u32 pend = __ballot_sync(FULL, pending);
-        if (!pend) break;
-        const int leader = __ffs(pend) - 1;
-        const int row = __shfl_sync(FULL, row_me, leader);
-        const bool mine = pending && row_me == row;
-        pending = pending && !mine;
-        const int cy = __shfl_sync(FULL, hy, leader);
-        const int cz = __shfl_sync(FULL, hz, leader);
-        const int xmin = warp_min_i(mine ? hx : 0x7fffffff);
-        const int xmax = warp_max_i(mine ? hx : -1);
-        for (int dz = -1; dz <= 1; ++dz) {
-            const int z = cz + dz;
-            if (z < 0 || z >= g.dims[2]) continue;
-            const float ez = dz < 0 ? zlo : (dz > 0 ? zhi : 0.0f);
-            for (int dy = -1; dy <= 1; ++dy) {
-                const int y = cy + dy;
-                if (y < 0 || y >= g.dims[1]) continue;
-                const float eyz = ez + (dy < 0 ? ylo : (dy > 0 ? yhi : 0.0f));
+    bool done = false;
+    while (!done) {
+        bool full = false;
+        while (!full) {
+            if (base >= e0) {
+                // The next row of the group, or the next group.
+                if (rr == 9) {
+                    u32 pend = __ballot_sync(FULL, pending);
+                    if (!pend) { done = true; break; }
+                    const int leader = __ffs(pend) - 1;
+                    const int row = __shfl_sync(FULL, row_me, leader);
+                    mine = pending && row_me == row;
+                    pending = pending && !mine;
+                    cy = __shfl_sync(FULL, hy, leader);
+                    cz = __shfl_sync(FULL, hz, leader);
+                    xmin = warp_min_i(mine ? hx : 0x7fffffff);
+                    xmax = warp_max_i(mine ? hx : -1);
+                    rr = 0;
+                }
+                const int dz = rr / 3 - 1, dy = rr % 3 - 1;
+                ++rr;
+                const int z = cz + dz, y = cy + dy;
+                if (z < 0 || z >= g.dims[2] || y < 0 || y >= g.dims[1]) continue;
+                const float eyz = (dz < 0 ? zlo : (dz > 0 ? zhi : 0.0f)) + (dy < 0 ? ylo : (dy > 0 ? yhi : 0.0f));
                 // The row, and its end cells, only where some lane's
                 // support reaches them (as the per-lane walk's trim).
                 if (!__any_sync(FULL, mine && eyz < r2max)) continue;
@@ -424,35 +421,44 @@ __device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const P
                 if (xs > 0 && __any_sync(FULL, mine && hx == xmin && eyz + xlo < r2max)) --xs;
                 if (xe < g.dims[0] - 1 && __any_sync(FULL, mine && hx == xmax && eyz + xhi < r2max)) ++xe;
                 const int rowbase = (z * g.dims[1] + y) * g.dims[0];
-                const u32 s0 = __ldg(&cell_start[rowbase + xs]);
-                const u32 e0 = __ldg(&cell_start[rowbase + xe + 1]);
-                for (u32 base = s0; base < e0; base += 32) {
-                    if (nchunk == 0 || base + 32u > chunk0 + HFC_CHUNK) {
-                        if (nchunk == HFC_CHUNKS) hfc_rows_flush(p, g, ph, sm, S, A, cnt, nchunk);
-                        chunk0 = base;
-                        if (lane == 0) sm.chunk[w][nchunk] = base;
-                        ++nchunk;
-                    }
-                    const u32 j = base + (u32)lane;
-                    float4 c = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
-                    if (j < e0) {
-                        float4 q = ld4(p.x, (int)j);
-                        c = make_float4(q.x, q.y, q.z, var_h ? __ldg(&p.h[j]) : 0.0f);
-                    }
-                    __syncwarp();   // the previous tile's readers are done
-                    sm.tile[tid] = c;
-                    __syncwarp();
-                    const int m = (int)min(32u, e0 - base);
-                    const u32 tag = ((u32)(nchunk - 1) << HFC_OFF_BITS) | (base - chunk0);
-                    if (mine) {
-                        if (var_h) hfc_rows_test<true>(sm, S, m, tag, cnt);
-                        else hfc_rows_test<false>(sm, S, m, tag, cnt);
-                    }
-                    if (__any_sync(FULL, cnt > HFC_LIST - 32)) hfc_rows_flush(p, g, ph, sm, S, A, cnt, nchunk);
-                }
+                base = __ldg(&cell_start[rowbase + xs]);
+                e0 = __ldg(&cell_start[rowbase + xe + 1]);
+                continue;
             }
+            if (nchunk == 0 || base + 32u > chunk0 + HFC_CHUNK) {
+                if (nchunk == HFC_CHUNKS) { full = true; break; }
+                chunk0 = base;
+                if (lane == 0) sm.chunk[w][nchunk] = base;
+                ++nchunk;
+            }
+            const u32 j = base + (u32)lane;
+            float4 c = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+            if (j < e0) {
+                float4 q = ld4(p.x, (int)j);
+                c = make_float4(q.x, q.y, q.z, var_h ? __ldg(&p.h[j]) : 0.0f);
+            }
+            __syncwarp();   // the previous tile's readers are done
+            sm.tile[tid] = c;
+            __syncwarp();
+            const int m = (int)min(32u, e0 - base);
+            const u32 tag = ((u32)(nchunk - 1) << HFC_OFF_BITS) | (base - chunk0);
+            if (mine) {
+                if (var_h) hfc_rows_test<true>(sm, S, m, tag, cnt);
+                else hfc_rows_test<false>(sm, S, m, tag, cnt);
+            }
+            base += 32u;
+            full = __any_sync(FULL, cnt > HFC_LIST - 32);
         }
-        if (__any_sync(FULL, cnt > 0)) hfc_rows_flush(p, g, ph, sm, S, A, cnt, nchunk);
+        // The pair body over each lane's list (the only place it runs).
+        __syncwarp();
+        for (int b = 0; b < cnt; ++b) {
+            u32 e = sm.list[b][tid];
+            int j = (int)(sm.chunk[w][e >> HFC_OFF_BITS] + (e & (HFC_CHUNK - 1)));
+            hfc_pair(p, g, ph, S, A, j);
+        }
+        cnt = 0;
+        nchunk = 0;
+        __syncwarp();
     }
 }
 
