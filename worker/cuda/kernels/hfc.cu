@@ -26,6 +26,33 @@
 #define HFC_MIN_BLOCKS 5
 #endif
 
+// 1: the pair body's reciprocals and square roots by the hardware's
+// approximations (MUFU, ~2 ulp) instead of the correctly rounded
+// sequences (~8 instructions and a slow-path branch each); the sums then
+// differ from the CPU's in the last bits of each term, not only in their
+// order. 0: every operation rounds as on the CPU.
+#ifndef HFC_FAST_MATH
+#define HFC_FAST_MATH 0
+#endif
+
+__device__ __forceinline__ float pair_rcp(float x) {
+#if HFC_FAST_MATH
+    return __fdividef(1.0f, x);
+#else
+    return 1.0f / x;
+#endif
+}
+
+__device__ __forceinline__ float pair_sqrt(float x) {
+#if HFC_FAST_MATH
+    float r;
+    asm("sqrt.approx.f32 %0, %1;" : "=f"(r) : "f"(x));
+    return r;
+#else
+    return sqrtf(x);
+#endif
+}
+
 // h of a neighbour through the read-only cache (HFC does not write h).
 __device__ __forceinline__ float h_ro(const P& p, const Phys& ph, int j) {
     return p.h ? __ldg(&p.h[j]) : ph.h_const;
@@ -72,14 +99,14 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
     float d1 = min_image(g, 1, S.yi - pj.y);
     float d2 = min_image(g, 2, S.zi - pj.z);
     float r2 = d0 * d0 + d1 * d1 + d2 * d2;
-    float r = sqrtf(r2);
+    float r = pair_sqrt(r2);
     // With one h for all, h_ij = h_i exactly, and so is 1/h_ij.
-    float fw = kernel_grad_inv(r, p.h ? 1.0f / hij : S.inv_hi);
+    float fw = kernel_grad_inv(r, p.h ? pair_rcp(hij) : S.inv_hi);
     float gw0 = d0 * fw, gw1 = d1 * fw, gw2 = d2 * fw;
     float mj = pj.w;
     float rhoj = vj.w;
     // p'/ρ² and m/ρ of j as cpu/hfc.rs precomputes them (pterm, vol).
-    float inv_rhoj = 1.0f / rhoj;
+    float inv_rhoj = pair_rcp(rhoj);
     float vol = mj * inv_rhoj;
     u8 kj = __ldg(&p.kind[j]);
     bool is_wall = kj == T_FIXED;
@@ -94,7 +121,7 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
 
     float pperj = tj.x;
     float coef = S.ppi + pperj * inv_rhoj * inv_rhoj;
-    float inv_r2e = 1.0f / (r2 + 0.01f * hij * hij);
+    float inv_r2e = pair_rcp(r2 + 0.01f * hij * hij);
     A.du += mj * S.pfi * vdotg;
     A.drho += mj * vdotg;
 
@@ -104,7 +131,7 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
         float fbb = is_wall ? S.fi : 0.5f * (S.fi + qj.x);
         float mu = hij * vdotr * inv_r2e;
         float cij = 0.5f * (S.ci + tj.z);
-        float inv_rhoij = 1.0f / (0.5f * (S.rhoi + rhoj));
+        float inv_rhoij = pair_rcp(0.5f * (S.rhoi + rhoj));
         float pi_ij = fbb * (-alpha * cij * mu + ph.beta_ratio * alpha * mu * mu) * inv_rhoij;
         coef += pi_ij;
         A.du += 0.5f * mj * pi_ij * vdotg;
@@ -115,8 +142,8 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
 
     if (!is_wall) {
         if (ph.alpha_u > 0.0f) {
-            float inv_rhoij = 1.0f / (0.5f * (S.rhoi + rhoj));
-            float vsig = sqrtf(fabsf(S.pperti - pperj) * inv_rhoij);
+            float inv_rhoij = pair_rcp(0.5f * (S.rhoi + rhoj));
+            float vsig = pair_sqrt(fabsf(S.pperti - pperj) * inv_rhoij);
             A.du += mj * ph.alpha_u * vsig * (S.ui - tj.w) * inv_rhoij * fw * r;
         }
         if (ph.delta > 0.0f) {

@@ -84,6 +84,9 @@ fn every_tuning_variant_compiles() {
         "HFC_BATCH=64",
         "NBR_TRIM=0",
         "HFC_MIN_BLOCKS=1",
+        "HFC_ROWS=0",
+        "HFC_LIST=64",
+        "HFC_FAST_MATH=1",
     ];
     for v in variants {
         for src in [&kernels::DC, &kernels::HFC] {
