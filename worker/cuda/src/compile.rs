@@ -78,7 +78,7 @@ fn options_with(arch: &str, defines: &[String]) -> Vec<String> {
 }
 
 /// Kernel tuning knobs from `$AEROSPH_CUDA_DEFINES`, e.g.
-/// `HFC_BATCH=16 NBR_TRIM=0`: macros the kernels read with a default
+/// `HFC_BATCH=16 NBR_TRIM=0` (or `HFC_BATCH=16,NBR_TRIM=0`): macros the kernels read with a default
 /// (`#ifndef`), so that a benchmark can compare variants in one GPU session
 /// without rebuilding the binary. Only `NAME=integer` or `NAME` entries are
 /// taken (anything else is ignored with a warning: it must not reach the
@@ -92,7 +92,11 @@ pub fn tuning_defines() -> Vec<String> {
 
 fn parse_defines(v: &str) -> Vec<String> {
     let mut out = Vec::new();
-    for d in v.split_whitespace() {
+    // Commas separate too, so that one shell word can carry several.
+    for d in v
+        .split(|c: char| c.is_whitespace() || c == ',')
+        .filter(|d| !d.is_empty())
+    {
         let (name, value) = d.split_once('=').unwrap_or((d, ""));
         let name_ok = name.chars().next().is_some_and(|c| c.is_ascii_uppercase())
             && name
@@ -245,6 +249,10 @@ mod tests {
         assert_eq!(
             parse_defines(" HFC_BATCH=16  NBR_TRIM=0 FLAG "),
             ["HFC_BATCH=16", "NBR_TRIM=0", "FLAG"]
+        );
+        assert_eq!(
+            parse_defines("HFC_LIST=96,HFC_FAST_MATH=1 NBR_TRIM=0,"),
+            ["HFC_LIST=96", "HFC_FAST_MATH=1", "NBR_TRIM=0"]
         );
         // Shell or compiler syntax never reaches NVRTC.
         assert!(parse_defines("X=1;rm --use_fast_math lower=1 A=b A=1.5").is_empty());
