@@ -371,6 +371,117 @@ __device__ __forceinline__ void for_neighbours(const Grid& g, const u32* __restr
     while (cursor_next(c, g, cell_start, j)) f((int)j);
 }
 
+__device__ __forceinline__ int warp_min_i(int v) {
+#if __CUDA_ARCH__ >= 800
+    return __reduce_min_sync(0xffffffffu, v);
+#else
+    for (int o = 16; o > 0; o >>= 1) v = min(v, __shfl_xor_sync(0xffffffffu, v, o));
+    return v;
+#endif
+}
+
+__device__ __forceinline__ int warp_max_i(int v) {
+#if __CUDA_ARCH__ >= 800
+    return __reduce_max_sync(0xffffffffu, v);
+#else
+    for (int o = 16; o > 0; o >>= 1) v = max(v, __shfl_xor_sync(0xffffffffu, v, o));
+    return v;
+#endif
+}
+
+// Squared distance from a coordinate to the faces of its cell (−1 and +1
+// along axis a); 0 where the coordinate lies outside the grid (clamped to
+// an edge cell), so that nothing is trimmed there.
+__device__ __forceinline__ void face_dist2_open(const Grid& g, int a, float x, float& lo2, float& hi2) {
+    float t = (x - g.origin[a]) / g.cell[a];
+    float k = floorf(t);
+    if (k < 0.0f || k > (float)(g.dims[a] - 1)) { lo2 = 0.0f; hi2 = 0.0f; return; }
+    float f = t - k;
+    float lo = f * g.cell[a], hi = (1.0f - f) * g.cell[a];
+    lo2 = lo * lo; hi2 = hi * hi;
+}
+
+// The warp-row walk (hfc_rates and dc_walls on grids with no periodic
+// axis). The lanes of a warp whose particles share one cell row (same
+// cell y and z; the sorted order keeps them together) walk the union of
+// their neighbourhoods together: the same 3 × 3 rows as the per-lane walk
+// in the same order, each row's x run widened to cover every lane's
+// cells, rows and end cells that no lane's support reaches left out (as
+// NBR_TRIM). The warp then loads 32 consecutive candidates at a time with
+// one coalesced load into shared memory, and each lane tests all of them
+// against its particle with broadcast reads. A lane's accepted candidates
+// are those of its own walk, in the same order: the extra ones fail the
+// distance test.
+//
+// All state but `mine` and the lane's own geometry is warp-uniform; every
+// call must be made by the whole warp.
+struct RowCursor {
+    int hx, hy, hz, row_me;
+    float xlo, xhi, ylo, yhi, zlo, zhi;
+    float r2max;
+    bool pending;   // this lane's group has not walked yet
+    bool mine;      // this lane belongs to the group walking now
+    int cy, cz, xmin, xmax;
+    int rr;         // the group's next row (of 9; 9: the group is done)
+    u32 base, e0;   // the current row's candidates not yet handed out
+};
+
+__device__ __forceinline__ void rows_init(RowCursor& c, const Grid& g, bool active, float x, float y, float z) {
+    c.hx = floor_div_coord(g, 0, x);
+    c.hy = floor_div_coord(g, 1, y);
+    c.hz = floor_div_coord(g, 2, z);
+    face_dist2_open(g, 0, x, c.xlo, c.xhi);
+    face_dist2_open(g, 1, y, c.ylo, c.yhi);
+    face_dist2_open(g, 2, z, c.zlo, c.zhi);
+    // The support bound, as cursor_init's.
+    const float s = fminf(g.cell[0], fminf(g.cell[1], g.cell[2])) * 1.001f;
+    c.r2max = NBR_TRIM ? s * s : 3.0e38f;
+    c.row_me = c.hz * g.dims[1] + c.hy;
+    c.pending = active;
+    c.mine = false;
+    c.cy = 0; c.cz = 0; c.xmin = 0; c.xmax = -1;
+    c.rr = 9;
+    c.base = 0; c.e0 = 0;
+}
+
+// Moves to the next non-empty stretch of candidates, [c.base, c.e0) (the
+// caller takes 32 at a time, advancing c.base); false when every group
+// has walked. c.mine then says whether this lane tests them.
+__device__ __forceinline__ bool rows_next(RowCursor& c, const Grid& g, const u32* __restrict__ cell_start) {
+    const unsigned FULL = 0xffffffffu;
+    while (c.base >= c.e0) {
+        if (c.rr == 9) {
+            // The next group: the lanes in the first pending lane's row
+            // (a warp spans two rows only where the sorted order turns
+            // from one row to the next).
+            const u32 pend = __ballot_sync(FULL, c.pending);
+            if (!pend) return false;
+            const int leader = __ffs(pend) - 1;
+            const int row = __shfl_sync(FULL, c.row_me, leader);
+            c.mine = c.pending && c.row_me == row;
+            c.pending = c.pending && !c.mine;
+            c.cy = __shfl_sync(FULL, c.hy, leader);
+            c.cz = __shfl_sync(FULL, c.hz, leader);
+            c.xmin = warp_min_i(c.mine ? c.hx : 0x7fffffff);
+            c.xmax = warp_max_i(c.mine ? c.hx : -1);
+            c.rr = 0;
+        }
+        const int dz = c.rr / 3 - 1, dy = c.rr % 3 - 1;
+        ++c.rr;
+        const int z = c.cz + dz, y = c.cy + dy;
+        if (z < 0 || z >= g.dims[2] || y < 0 || y >= g.dims[1]) continue;
+        const float eyz = (dz < 0 ? c.zlo : (dz > 0 ? c.zhi : 0.0f)) + (dy < 0 ? c.ylo : (dy > 0 ? c.yhi : 0.0f));
+        if (!__any_sync(FULL, c.mine && eyz < c.r2max)) continue;
+        int xs = c.xmin, xe = c.xmax;
+        if (xs > 0 && __any_sync(FULL, c.mine && c.hx == c.xmin && eyz + c.xlo < c.r2max)) --xs;
+        if (xe < g.dims[0] - 1 && __any_sync(FULL, c.mine && c.hx == c.xmax && eyz + c.xhi < c.r2max)) ++xe;
+        const int rowbase = (z * g.dims[1] + y) * g.dims[0];
+        c.base = __ldg(&cell_start[rowbase + xs]);
+        c.e0 = __ldg(&cell_start[rowbase + xe + 1]);
+    }
+    return true;
+}
+
 __device__ __forceinline__ double warp_sum_d(double v) {
     for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
     return v;

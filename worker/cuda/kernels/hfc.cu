@@ -275,30 +275,23 @@ __device__ __forceinline__ void hfc_walk_lanes(const P& p, const Grid& g, const 
 }
 
 // ---------------------------------------------------------------------
-// The warp-row walk, for grids with no periodic axis (the stadium's).
+// HFC over the warp-row walk (RowCursor, common.cuh), for grids with no
+// periodic axis (the stadium's).
 //
 // Lanes that walk alone waste most of their steps: in the per-lane walk
 // each lane runs its own candidate loop (~50 instructions a candidate:
 // the range bookkeeping, a 16-byte load, the test), and lanes of a warp
 // have walks of different lengths, so a third of the steps are idle
-// (bench --warp-model: 555 warp steps for 364 candidates a lane).
+// (bench --warp-model: 555 warp steps for 364 candidates a lane). In the
+// row walk a candidate costs a lane ~13 instructions (a broadcast read
+// and the test) and no lane idles while its group tests.
 //
-// Here the lanes of a warp whose particles share one cell row (same cell
-// y and z; sorted order keeps them together) walk the union of their
-// neighbourhoods together: the same 3 × 3 rows, each row's x run widened
-// to cover every lane's cells. Each step the warp loads 32 consecutive
-// candidates' positions into shared memory with one coalesced load, and
-// every lane tests all 32 against its particle (a broadcast read, ~12
-// instructions a candidate). Each lane keeps its accepted candidates in a
-// list and the pair body runs over the lists once, at the end, or when a
-// list could overflow. A lane's accepted neighbours are the per-lane
-// walk's, in the same order (rows in the same order, each x run ascending
-// in sorted order; the extra candidates fail the test), so the sums match
-// the CPU's term for term.
-//
-// List entries are 16 bits: a chunk number and an offset below 2^11 from
-// that chunk's first index (chunks are registered as the walk reaches
-// them, at most 32 per list).
+// Each lane keeps its accepted candidates in a list, and the pair body
+// runs over the lists once at the end, or earlier where some list could
+// overflow. A lane's neighbours come in the per-lane walk's order, so the
+// sums match the CPU's term for term. List entries are 16 bits: a chunk
+// number and an offset below 2^11 from that chunk's first index (chunks
+// are registered as the walk reaches them, at most 32 per list).
 
 // Entries a lane's list holds (u16 each).
 #ifndef HFC_LIST
@@ -319,24 +312,6 @@ struct RowWalkSmem {
     float4 tile[HFC_BLOCK];          // each warp's 32 candidates: x, y, z, h
     u32 chunk[HFC_WARPS][HFC_CHUNKS];
 };
-
-__device__ __forceinline__ int warp_min_i(int v) {
-#if __CUDA_ARCH__ >= 800
-    return __reduce_min_sync(0xffffffffu, v);
-#else
-    for (int o = 16; o > 0; o >>= 1) v = min(v, __shfl_xor_sync(0xffffffffu, v, o));
-    return v;
-#endif
-}
-
-__device__ __forceinline__ int warp_max_i(int v) {
-#if __CUDA_ARCH__ >= 800
-    return __reduce_max_sync(0xffffffffu, v);
-#else
-    for (int o = 16; o > 0; o >>= 1) v = max(v, __shfl_xor_sync(0xffffffffu, v, o));
-    return v;
-#endif
-}
 
 // Tests the 32 (or m) candidates of the warp's tile against this lane's
 // particle and lists the accepted ones. VAR_H: h per particle (the tile's
@@ -373,108 +348,46 @@ __device__ __forceinline__ void hfc_rows_test(RowWalkSmem& sm, const HfcSelf& S,
     cnt = (slot - tid) / HFC_BLOCK;
 }
 
-// Squared distance from a coordinate to the faces of its cell (−1 and +1
-// along axis a); 0 where the coordinate lies outside the grid (clamped to
-// an edge cell), so that nothing is trimmed there.
-__device__ __forceinline__ void face_dist2_open(const Grid& g, int a, float x, float& lo2, float& hi2) {
-    float t = (x - g.origin[a]) / g.cell[a];
-    float k = floorf(t);
-    if (k < 0.0f || k > (float)(g.dims[a] - 1)) { lo2 = 0.0f; hi2 = 0.0f; return; }
-    float f = t - k;
-    float lo = f * g.cell[a], hi = (1.0f - f) * g.cell[a];
-    lo2 = lo * lo; hi2 = hi * hi;
-}
-
 __device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const Phys& ph,
                                               const u32* __restrict__ cell_start, RowWalkSmem& sm,
                                               bool gas, const HfcSelf& S, HfcAcc& A) {
-    const unsigned FULL = 0xffffffffu;
     const int tid = threadIdx.x, lane = tid & 31, w = tid >> 5;
-    const int hx = floor_div_coord(g, 0, S.xi);
-    const int hy = floor_div_coord(g, 1, S.yi);
-    const int hz = floor_div_coord(g, 2, S.zi);
-    float xlo, xhi, ylo, yhi, zlo, zhi;
-    face_dist2_open(g, 0, S.xi, xlo, xhi);
-    face_dist2_open(g, 1, S.yi, ylo, yhi);
-    face_dist2_open(g, 2, S.zi, zlo, zhi);
-    // The support bound, as cursor_init's.
-    const float smin = fminf(g.cell[0], fminf(g.cell[1], g.cell[2])) * 1.001f;
-    const float r2max = NBR_TRIM ? smin * smin : 3.0e38f;
     const bool var_h = p.h != nullptr;
-    const int row_me = hz * g.dims[1] + hy;
-    // Warp-uniform walk state: the group of lanes walking (those in one
-    // cell row: a warp spans two rows only where the sorted order turns
-    // from one row to the next), the next of its 3 × 3 rows (9: the
-    // group is done) and the candidate range [base, e0) of the current
-    // row. A group's lists need not be run before the next group walks:
-    // each lane's list is its own, so the pair body runs in one place,
-    // when some list could overflow or the chunk table is full, and at
-    // the end.
-    bool pending = gas, mine = false;
-    int cy = 0, cz = 0, xmin = 0, xmax = -1;
-    int rr = 9;
-    u32 base = 0, e0 = 0;
+    RowCursor c;
+    rows_init(c, g, gas, S.xi, S.yi, S.zi);
+    // A group's lists need not be run before the next group walks (each
+    // lane's list is its own), so the pair body runs in one place: when
+    // some list could overflow or the chunk table is full, and at the end.
     int cnt = 0;         // this lane's list entries
     int nchunk = 0;      // chunks registered
     u32 chunk0 = 0;      // the newest chunk's first index
     bool done = false;
     while (!done) {
-        bool full = false;
-        while (!full) {
-            if (base >= e0) {
-                // The next row of the group, or the next group.
-                if (rr == 9) {
-                    u32 pend = __ballot_sync(FULL, pending);
-                    if (!pend) { done = true; break; }
-                    const int leader = __ffs(pend) - 1;
-                    const int row = __shfl_sync(FULL, row_me, leader);
-                    mine = pending && row_me == row;
-                    pending = pending && !mine;
-                    cy = __shfl_sync(FULL, hy, leader);
-                    cz = __shfl_sync(FULL, hz, leader);
-                    xmin = warp_min_i(mine ? hx : 0x7fffffff);
-                    xmax = warp_max_i(mine ? hx : -1);
-                    rr = 0;
-                }
-                const int dz = rr / 3 - 1, dy = rr % 3 - 1;
-                ++rr;
-                const int z = cz + dz, y = cy + dy;
-                if (z < 0 || z >= g.dims[2] || y < 0 || y >= g.dims[1]) continue;
-                const float eyz = (dz < 0 ? zlo : (dz > 0 ? zhi : 0.0f)) + (dy < 0 ? ylo : (dy > 0 ? yhi : 0.0f));
-                // The row, and its end cells, only where some lane's
-                // support reaches them (as the per-lane walk's trim).
-                if (!__any_sync(FULL, mine && eyz < r2max)) continue;
-                int xs = xmin, xe = xmax;
-                if (xs > 0 && __any_sync(FULL, mine && hx == xmin && eyz + xlo < r2max)) --xs;
-                if (xe < g.dims[0] - 1 && __any_sync(FULL, mine && hx == xmax && eyz + xhi < r2max)) ++xe;
-                const int rowbase = (z * g.dims[1] + y) * g.dims[0];
-                base = __ldg(&cell_start[rowbase + xs]);
-                e0 = __ldg(&cell_start[rowbase + xe + 1]);
-                continue;
-            }
-            if (nchunk == 0 || base + 32u > chunk0 + HFC_CHUNK) {
-                if (nchunk == HFC_CHUNKS) { full = true; break; }
-                chunk0 = base;
-                if (lane == 0) sm.chunk[w][nchunk] = base;
+        for (;;) {
+            if (!rows_next(c, g, cell_start)) { done = true; break; }
+            if (nchunk == 0 || c.base + 32u > chunk0 + HFC_CHUNK) {
+                if (nchunk == HFC_CHUNKS) break;
+                chunk0 = c.base;
+                if (lane == 0) sm.chunk[w][nchunk] = c.base;
                 ++nchunk;
             }
-            const u32 j = base + (u32)lane;
-            float4 c = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
-            if (j < e0) {
+            const u32 j = c.base + (u32)lane;
+            float4 t = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+            if (j < c.e0) {
                 float4 q = ld4(p.x, (int)j);
-                c = make_float4(q.x, q.y, q.z, var_h ? __ldg(&p.h[j]) : 0.0f);
+                t = make_float4(q.x, q.y, q.z, var_h ? __ldg(&p.h[j]) : 0.0f);
             }
             __syncwarp();   // the previous tile's readers are done
-            sm.tile[tid] = c;
+            sm.tile[tid] = t;
             __syncwarp();
-            const int m = (int)min(32u, e0 - base);
-            const u32 tag = ((u32)(nchunk - 1) << HFC_OFF_BITS) | (base - chunk0);
-            if (mine) {
+            const int m = (int)min(32u, c.e0 - c.base);
+            const u32 tag = ((u32)(nchunk - 1) << HFC_OFF_BITS) | (c.base - chunk0);
+            if (c.mine) {
                 if (var_h) hfc_rows_test<true>(sm, S, m, tag, cnt);
                 else hfc_rows_test<false>(sm, S, m, tag, cnt);
             }
-            base += 32u;
-            full = __any_sync(FULL, cnt > HFC_LIST - 32);
+            c.base += 32u;
+            if (__any_sync(0xffffffffu, cnt > HFC_LIST - 32)) break;
         }
         // The pair body over each lane's list (the only place it runs).
         __syncwarp();
