@@ -415,6 +415,12 @@ __device__ __forceinline__ void face_dist2_open(const Grid& g, int a, float x, f
 //
 // All state but `mine` and the lane's own geometry is warp-uniform; every
 // call must be made by the whole warp.
+// 1: HFC and the walls' DC walk by warp rows where no axis is periodic;
+// 0: by lane on every grid (for comparison).
+#ifndef ROW_WALK
+#define ROW_WALK 1
+#endif
+
 struct RowCursor {
     int hx, hy, hz, row_me;
     float xlo, xhi, ylo, yhi, zlo, zhi;

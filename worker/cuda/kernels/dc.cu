@@ -51,45 +51,158 @@ extern "C" __global__ void dc_eos(int n, P p, Grid g, Phys ph,
 // (cpu/dc.rs SLIP_NORMAL_SNAP).
 #define SLIP_NORMAL_SNAP 0.2f
 
-extern "C" __global__ void dc_walls(int n, P p, Grid g, Phys ph,
-                                    const u32* __restrict__ cell_start) {
+// A wall's sums over its moving neighbours (cpu/dc.rs).
+struct WallAcc {
+    float sum_w, sum_p, sum_u;
+    float sv0, sv1, sv2;
+    float gc0, gc1, gc2;
+};
+
+// The terms of one candidate j of wall w (nothing unless j is a moving
+// particle within the support).
+__device__ __forceinline__ void wall_pair(const P& p, const Grid& g, const Phys& ph,
+                                          float xw, float yw, float zw, float hw, WallAcc& a, int j) {
+    u8 kj = p.kind[j];
+    if (kj == T_FIXED || kj == T_DEAD) return;
+    float hij = 0.5f * (hw + h_of(p, ph, j));
+    float4 pj = ld4(p.x, j);    // x, y, z, mass: not written here
+    float d0 = min_image(g, 0, xw - pj.x);
+    float d1 = min_image(g, 1, yw - pj.y);
+    float d2 = min_image(g, 2, zw - pj.z);
+    float r2 = d0 * d0 + d1 * d1 + d2 * d2;
+    if (r2 >= 4.0f * hij * hij) return;
+    // This kernel writes the walls' rho, p_pert, rho_pert, u and sound
+    // (in the same groups), so a gas neighbour's are read coherently.
+    float4 vj = ld4_plain(p.vx, j);     // vx, vy, vz, rho
+    float4 tj = ld4_plain(p.p_pert, j); // p_pert, alpha, sound, u
+    float r = sqrtf(r2);
+    float wk = kernel_w(r, hij);
+    float hydro = (ph.with_ref ? p.rho_pert[j] : vj.w) * (-ph.g * d2);
+    a.sum_w += wk;
+    a.sum_p += (tj.x + hydro) * wk;
+    a.sum_u += tj.w * wk;
+    a.sv0 += vj.x * wk;
+    a.sv1 += vj.y * wk;
+    a.sv2 += vj.z * wk;
+    float f = kernel_grad_factor(r, hij) * pj.w / vj.w;
+    a.gc0 += d0 * f;
+    a.gc1 += d1 * f;
+    a.gc2 += d2 * f;
+}
+
+// Threads per block of dc_walls: must match its launch in src/backend.rs.
+#define WALL_BLOCK 128
+// Entries a wall lane's list holds (u16 each): a wall has moving
+// neighbours on one side only, ~half a gas particle's.
+#ifndef WALL_LIST
+#define WALL_LIST 64
+#endif
+#define WALL_OFF_BITS 11
+#define WALL_CHUNK (1u << WALL_OFF_BITS)
+#define WALL_CHUNKS (1 << (16 - WALL_OFF_BITS))
+
+struct WallRowSmem {
+    unsigned short list[WALL_LIST][WALL_BLOCK];
+    float4 tile[WALL_BLOCK];    // x, y, z, h of 32 candidates per warp
+    u32 chunk[WALL_BLOCK / 32][WALL_CHUNKS];
+};
+
+// The walls' walk over the warp-row walk (RowCursor, common.cuh), for
+// grids with no periodic axis. Fixed particles are a sixth of the
+// stadium's and spread over most warps, so in the per-lane walk a few wall
+// lanes cost their warp a whole walk each; here the wall lanes of a row
+// group test each candidate tile together, list the moving neighbours
+// (the tile's h is negative for a fixed or dead candidate, which fails the
+// test) and run the terms over the lists, in the per-lane walk's order.
+__device__ __forceinline__ void wall_walk_rows(const P& p, const Grid& g, const Phys& ph,
+                                               const u32* __restrict__ cell_start, WallRowSmem& sm,
+                                               bool wall, float xw, float yw, float zw, float hw, WallAcc& a) {
+    const int tid = threadIdx.x, lane = tid & 31, wp = tid >> 5;
+    RowCursor c;
+    rows_init(c, g, wall, xw, yw, zw);
+    int cnt = 0, nchunk = 0;
+    u32 chunk0 = 0;
+    bool done = false;
+    while (!done) {
+        for (;;) {
+            if (!rows_next(c, g, cell_start)) { done = true; break; }
+            if (nchunk == 0 || c.base + 32u > chunk0 + WALL_CHUNK) {
+                if (nchunk == WALL_CHUNKS) break;
+                chunk0 = c.base;
+                if (lane == 0) sm.chunk[wp][nchunk] = c.base;
+                ++nchunk;
+            }
+            const u32 j = c.base + (u32)lane;
+            float4 t = make_float4(0.0f, 0.0f, 0.0f, -1.0f);
+            if (j < c.e0) {
+                float4 q = ld4(p.x, (int)j);
+                u8 kj = p.kind[j];
+                bool moving = kj != T_FIXED && kj != T_DEAD;
+                t = make_float4(q.x, q.y, q.z, moving ? h_of(p, ph, (int)j) : -1.0f);
+            }
+            __syncwarp();
+            sm.tile[tid] = t;
+            __syncwarp();
+            const int m = (int)min(32u, c.e0 - c.base);
+            const u32 tag = ((u32)(nchunk - 1) << WALL_OFF_BITS) | (c.base - chunk0);
+            if (c.mine) {
+                const float4* tl = &sm.tile[tid & ~31];
+                unsigned short* const list = &sm.list[0][0];
+                int slot = cnt * WALL_BLOCK + tid;
+#pragma unroll 4
+                for (int k = 0; k < m; ++k) {
+                    float4 q = tl[k];
+                    float hij = 0.5f * (hw + q.w);
+                    float d0 = xw - q.x, d1 = yw - q.y, d2 = zw - q.z;
+                    float r2 = d0 * d0 + d1 * d1 + d2 * d2;
+                    // As wall_pair's test (a candidate that is not moving
+                    // has h = −1 here).
+                    if (q.w >= 0.0f && r2 < 4.0f * hij * hij) {
+                        list[slot] = (unsigned short)(tag + (u32)k);
+                        slot += WALL_BLOCK;
+                    }
+                }
+                cnt = (slot - tid) / WALL_BLOCK;
+            }
+            c.base += 32u;
+            if (__any_sync(0xffffffffu, cnt > WALL_LIST - 32)) break;
+        }
+        __syncwarp();
+        for (int b = 0; b < cnt; ++b) {
+            u32 e = sm.list[b][tid];
+            int j = (int)(sm.chunk[wp][e >> WALL_OFF_BITS] + (e & (WALL_CHUNK - 1)));
+            wall_pair(p, g, ph, xw, yw, zw, hw, a, j);
+        }
+        cnt = 0;
+        nchunk = 0;
+        __syncwarp();
+    }
+}
+
+extern "C" __global__ void __launch_bounds__(WALL_BLOCK)
+dc_walls(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
+    __shared__ WallRowSmem sm;
     int w = blockIdx.x * blockDim.x + threadIdx.x;
     int n_live = (int)cell_start[g.n_cells];
-    if (w >= n || w >= n_live || p.kind[w] != T_FIXED) return;
+    const bool wall = w < n && w < n_live && p.kind[w] == T_FIXED;
+    const bool rows = ROW_WALK && !g.periodic[0] && !g.periodic[1] && !g.periodic[2];
+    // The row walk is steered by warp votes: lanes without a wall stay in
+    // it (reading particle 0 harmlessly).
+    if (!rows && !wall) return;
+    if (rows && !__any_sync(0xffffffffu, wall)) return;
+    if (!wall) w = 0;
     float xw = p.x[w], yw = p.y[w], zw = p.z[w];
     float hw = h_of(p, ph, w);
-    float gg = ph.g;
-    float sum_w = 0.0f, sum_p = 0.0f, sum_u = 0.0f;
-    float sv0 = 0.0f, sv1 = 0.0f, sv2 = 0.0f;
-    float gc0 = 0.0f, gc1 = 0.0f, gc2 = 0.0f;
-    for_neighbours(g, cell_start, xw, yw, zw, [&](int j) {
-        u8 kj = p.kind[j];
-        if (kj == T_FIXED || kj == T_DEAD) return;
-        float hij = 0.5f * (hw + h_of(p, ph, j));
-        float4 pj = ld4(p.x, j);    // x, y, z, mass: not written here
-        float d0 = min_image(g, 0, xw - pj.x);
-        float d1 = min_image(g, 1, yw - pj.y);
-        float d2 = min_image(g, 2, zw - pj.z);
-        float r2 = d0 * d0 + d1 * d1 + d2 * d2;
-        if (r2 >= 4.0f * hij * hij) return;
-        // This kernel writes the walls' rho, p_pert, rho_pert, u and sound
-        // (in the same groups), so a gas neighbour's are read coherently.
-        float4 vj = ld4_plain(p.vx, j);     // vx, vy, vz, rho
-        float4 tj = ld4_plain(p.p_pert, j); // p_pert, alpha, sound, u
-        float r = sqrtf(r2);
-        float wk = kernel_w(r, hij);
-        float hydro = (ph.with_ref ? p.rho_pert[j] : vj.w) * (-gg * d2);
-        sum_w += wk;
-        sum_p += (tj.x + hydro) * wk;
-        sum_u += tj.w * wk;
-        sv0 += vj.x * wk;
-        sv1 += vj.y * wk;
-        sv2 += vj.z * wk;
-        float f = kernel_grad_factor(r, hij) * pj.w / vj.w;
-        gc0 += d0 * f;
-        gc1 += d1 * f;
-        gc2 += d2 * f;
-    });
+    WallAcc a = {};
+    if (rows) {
+        wall_walk_rows(p, g, ph, cell_start, sm, wall, xw, yw, zw, hw, a);
+        if (!wall) return;
+    } else {
+        for_neighbours(g, cell_start, xw, yw, zw, [&](int j) { wall_pair(p, g, ph, xw, yw, zw, hw, a, j); });
+    }
+    float sum_w = a.sum_w, sum_p = a.sum_p, sum_u = a.sum_u;
+    float sv0 = a.sv0, sv1 = a.sv1, sv2 = a.sv2;
+    float gc0 = a.gc0, gc1 = a.gc1, gc2 = a.gc2;
     float vw0 = p.vx[w], vw1 = p.vy[w], vw2 = p.vz[w];
     double p0, rho0;
     reference_at(ph, zw, &p0, &rho0);

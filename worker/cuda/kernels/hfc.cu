@@ -297,11 +297,6 @@ __device__ __forceinline__ void hfc_walk_lanes(const P& p, const Grid& g, const 
 #ifndef HFC_LIST
 #define HFC_LIST 128
 #endif
-// 1: the warp-row walk where no axis is periodic; 0: the per-lane walk on
-// every grid (for comparison).
-#ifndef HFC_ROWS
-#define HFC_ROWS 1
-#endif
 #define HFC_WARPS (HFC_BLOCK / 32)
 #define HFC_OFF_BITS 11
 #define HFC_CHUNK (1u << HFC_OFF_BITS)
@@ -432,7 +427,7 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     HfcSelf S;
     hfc_self(p, ph, i, S);
     HfcAcc A = {};
-    const bool rows = HFC_ROWS && !g.periodic[0] && !g.periodic[1] && !g.periodic[2];
+    const bool rows = ROW_WALK && !g.periodic[0] && !g.periodic[1] && !g.periodic[2];
     if (rows) hfc_walk_rows(p, g, ph, cell_start, sm.rows, gas, S, A);
     else hfc_walk_lanes(p, g, ph, cell_start, sm.lanes, gas, S, A);
     if (!gas) return;

@@ -9,7 +9,7 @@
 use crate::device::Gpu;
 use crate::download::{DownloadStats, Downloader, Writes};
 use crate::error::CudaError;
-use crate::launch::{BLOCK, cover};
+use crate::launch::{BLOCK, WALL_BLOCK, cover};
 use crate::params::{
     DIAG_WORDS, DiagWords, GridArg, InsertArg, PARTIAL_WORDS, PhysArg, RED_BLOCKS, RED_THREADS,
 };
@@ -463,7 +463,14 @@ impl Backend for CudaBackend {
         let n = run.st.n;
         let ni = n as i32;
         let ptrs = run.st.ptrs(s);
-        for name in ["dc_eos", "dc_walls"] {
+        // dc_walls' blocks are WALL_BLOCK (dc.cu) threads: its warp-row
+        // walk sizes its shared memory by them.
+        let walls = LaunchConfig {
+            grid_dim: ((n as u32).div_ceil(WALL_BLOCK).max(1), 1, 1),
+            block_dim: (WALL_BLOCK, 1, 1),
+            shared_mem_bytes: 0,
+        };
+        for (name, cfg) in [("dc_eos", cover(n)), ("dc_walls", walls)] {
             // SAFETY: argument list matches dc.cu's kernels.
             unsafe {
                 s.launch_builder(gpu.func(name)?)
@@ -472,7 +479,7 @@ impl Backend for CudaBackend {
                     .arg(&run.sort.grid)
                     .arg(&run.phys)
                     .arg(&run.sort.cell_start)
-                    .launch(cover(n))
+                    .launch(cfg)
             }
             .map_err(CudaError::driver(format!("launch {name}")))?;
         }

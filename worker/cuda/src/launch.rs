@@ -6,6 +6,9 @@ use cudarc::driver::LaunchConfig;
 /// `BLOCK` in common.cuh).
 pub const BLOCK: u32 = 256;
 
+/// Threads per block of dc_walls (matches `WALL_BLOCK` in dc.cu).
+pub const WALL_BLOCK: u32 = 128;
+
 /// A 1-D launch covering `n` items.
 pub fn cover(n: usize) -> LaunchConfig {
     let blocks = (n as u32).div_ceil(BLOCK).max(1);

@@ -84,7 +84,7 @@ fn every_tuning_variant_compiles() {
         "HFC_BATCH=64",
         "NBR_TRIM=0",
         "HFC_MIN_BLOCKS=1",
-        "HFC_ROWS=0",
+        "ROW_WALK=0",
         "HFC_LIST=64",
         "HFC_FAST_MATH=1",
     ];
