@@ -1,7 +1,8 @@
-//! The neighbour walk of `kernels/common.cuh` (shared by DC and HFC) on the
-//! host: `tests/host/walk.cpp` includes the header as plain C++ and checks
-//! it against a brute-force walk in the CPU backend's cell order, with and
-//! without the trimming of far cells. No GPU needed, only a C++ compiler
+//! The neighbour walks of `kernels/common.cuh` (the per-lane one and the
+//! warp-row one, shared by DC and HFC) on the host: `tests/host/walk.cpp`
+//! includes the header as plain C++ (a warp emulated by 32 threads) and
+//! checks them against a brute-force walk in the CPU backend's cell order,
+//! with and without the trimming of far cells. No GPU needed, only a C++ compiler
 //! (`$CXX`, else `c++`); where there is none the test says so and skips.
 
 use std::path::{Path, PathBuf};
@@ -20,7 +21,7 @@ fn compiler() -> Option<String> {
 fn build_and_run(cxx: &str, src: &Path, out_dir: &Path, trim: u32) -> String {
     let bin = out_dir.join(format!("walk-trim{trim}"));
     let build = Command::new(cxx)
-        .args(["-std=c++17", "-O1"])
+        .args(["-std=c++20", "-O1", "-pthread"])
         .arg(format!("-DNBR_TRIM={trim}"))
         .arg("-o")
         .arg(&bin)

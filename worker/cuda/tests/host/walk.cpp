@@ -1,13 +1,21 @@
-// Host check of the neighbour walk in kernels/common.cuh (NbrCursor,
-// cursor_next, cell_ranges), compiled as plain C++ by tests/host_walk.rs:
-// on random grids (periodic or not, 1 to 7 cells per axis, particles on
-// cell faces and outside the box), the walk must accept exactly the
-// neighbours of a brute-force 3x3x3 walk in CellGrid's order, in the same
-// order; with NBR_TRIM=0 it must also visit exactly its candidates.
+// Host check of the neighbour walks in kernels/common.cuh, compiled as
+// plain C++ by tests/host_walk.rs: on random grids (periodic or not, 1 to
+// 7 cells per axis, particles on cell faces and outside the box) each
+// walk must accept exactly the neighbours of a brute-force 3x3x3 walk in
+// CellGrid's order, in the same order:
+// - the per-lane walk (NbrCursor, cursor_next, cell_ranges); with
+//   NBR_TRIM=0 it must also visit exactly the 27 cells' candidates;
+// - the warp-row walk (RowCursor, rows_next) on the grids with no
+//   periodic axis, each warp of 32 consecutive sorted particles run as
+//   32 threads, a random subset of them walking (as gas, or wall, lanes
+//   among others).
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <vector>
+
+#include <barrier>
+#include <thread>
 
 #define __device__
 #define __forceinline__ inline
@@ -15,6 +23,43 @@ struct float4 { float x, y, z, w; };
 template <class T> static inline T __ldg(const T* p) { return *p; }
 static inline double __shfl_down_sync(unsigned, double v, int) { return v; }
 static inline unsigned __shfl_down_sync(unsigned, unsigned v, int) { return v; }
+static inline int min(int a, int b) { return a < b ? a : b; }
+static inline int max(int a, int b) { return a > b ? a : b; }
+static inline int __ffs(unsigned x) { return x ? __builtin_ctz(x) + 1 : 0; }
+
+// A warp as 32 threads (the row walk's votes and shuffles need every
+// lane's value at the same call): each warp-wide call publishes this
+// lane's value, waits for all 32, reads, and waits again before the slots
+// are reused. Valid for code that makes these calls warp-uniformly, which
+// is the contract of the full-mask *_sync intrinsics on the device too.
+struct Warp {
+    std::barrier<> bar{32};
+    long long slot[32];
+};
+static thread_local Warp* t_warp = nullptr;
+static thread_local int t_lane = 0;
+template <class F> static long long warp_exchange(long long v, F read) {
+    t_warp->slot[t_lane] = v;
+    t_warp->bar.arrive_and_wait();
+    long long r = read(t_warp->slot);
+    t_warp->bar.arrive_and_wait();
+    return r;
+}
+static inline unsigned __ballot_sync(unsigned, bool p) {
+    return (unsigned)warp_exchange(p, [](const long long* s) {
+        long long m = 0;
+        for (int l = 0; l < 32; ++l) if (s[l]) m |= 1ll << l;
+        return m;
+    });
+}
+static inline bool __any_sync(unsigned mask, bool p) { return __ballot_sync(mask, p) != 0; }
+static inline int __shfl_sync(unsigned, int v, int src) {
+    return (int)warp_exchange(v, [src](const long long* s) { return s[src]; });
+}
+static inline int __shfl_xor_sync(unsigned, int v, int o) {
+    const int me = t_lane;
+    return (int)warp_exchange(v, [me, o](const long long* s) { return s[me ^ o]; });
+}
 
 #include "../../kernels/common.cuh"
 
@@ -44,6 +89,7 @@ static std::vector<int> axis_list(const Grid& g, int a, int home) {
 int main() {
     int failures = 0;
     long long ref_cand = 0, walked = 0, pairs = 0, particles = 0;
+    long long row_lanes = 0, row_tested = 0;
     const int dim_choices[] = {1, 2, 3, 4, 7};
     for (int cfg = 0; cfg < 300; ++cfg) {
         Grid g;
@@ -123,8 +169,61 @@ int main() {
                         g.dims[0], g.dims[1], g.dims[2], g.periodic[0], g.periodic[1], g.periodic[2]);
             }
         }
+        if (g.periodic[0] || g.periodic[1] || g.periodic[2]) continue;
+        // The warp-row walk: every walking lane's accepted candidates, in
+        // order, from the tiles the warp hands out.
+        std::vector<std::vector<int>> want_all(n);
+        for (int i = 0; i < n; ++i) {
+            int hx = floor_div_coord(g, 0, x[i]), hy = floor_div_coord(g, 1, y[i]), hz = floor_div_coord(g, 2, z[i]);
+            for (int cz : axis_list(g, 2, hz))
+                for (int cy : axis_list(g, 1, hy))
+                    for (int cx : axis_list(g, 0, hx)) {
+                        int c = (cz * g.dims[1] + cy) * g.dims[0] + cx;
+                        for (u32 j = start[c]; j < start[c + 1]; ++j)
+                            if (accepted(i, (int)j)) want_all[i].push_back((int)j);
+                    }
+        }
+        const double share = uni();  // of lanes that walk
+        for (int w0 = 0; w0 < n; w0 += 32) {
+            Warp warp;
+            std::vector<std::vector<int>> got(32);
+            std::vector<char> active(32);
+            std::vector<long long> tested(32, 0);
+            for (int l = 0; l < 32; ++l) active[l] = w0 + l < n && uni() < 0.2 + 0.8 * share;
+            std::vector<std::thread> lanes;
+            for (int l = 0; l < 32; ++l) {
+                lanes.emplace_back([&, l] {
+                    t_warp = &warp;
+                    t_lane = l;
+                    int i = active[l] ? w0 + l : 0;
+                    RowCursor c;
+                    rows_init(c, g, active[l], x[i], y[i], z[i]);
+                    while (rows_next(c, g, start.data())) {
+                        if (c.mine) {
+                            for (u32 j = c.base; j < c.e0 && j < c.base + 32u; ++j) {
+                                ++tested[l];
+                                if (accepted(i, (int)j)) got[l].push_back((int)j);
+                            }
+                        }
+                        c.base += 32u;
+                    }
+                });
+            }
+            for (auto& t : lanes) t.join();
+            for (int l = 0; l < 32; ++l) {
+                if (!active[l]) continue;
+                ++row_lanes;
+                row_tested += tested[l];
+                if (got[l] != want_all[w0 + l] && failures++ < 10) {
+                    int i = w0 + l;
+                    fprintf(stderr, "config %d particle %d (%g %g %g), row walk: want %zu neighbours, got %zu; dims %d %d %d\n",
+                            cfg, i, x[i], y[i], z[i], want_all[i].size(), got[l].size(), g.dims[0], g.dims[1], g.dims[2]);
+                }
+            }
+        }
     }
-    printf("NBR_TRIM=%d: %lld particles, %lld neighbours, %lld candidates in the 27 cells, %lld walked, %d failures\n",
-           NBR_TRIM, particles, pairs, ref_cand, walked, failures);
+    printf("NBR_TRIM=%d: %lld particles, %lld neighbours, %lld candidates in the 27 cells, %lld walked; "
+           "row walk: %lld lanes, %lld tests; %d failures\n",
+           NBR_TRIM, particles, pairs, ref_cand, walked, row_lanes, row_tested, failures);
     return failures == 0 ? 0 : 1;
 }
