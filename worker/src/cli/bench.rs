@@ -25,6 +25,7 @@ use anyhow::{Context, bail};
 use serde_json::{Value, json};
 
 mod cases;
+mod rows;
 mod walk;
 mod warps;
 
@@ -463,14 +464,25 @@ fn warp_model(args: &Args) -> anyhow::Result<()> {
             "warps", "schedule", "n", "test it", "eff", "pair it", "eff", "queue"
         );
         for compact in [false, true] {
+            let members = warps::sample_members(&sorted, compact, 4000);
             let warps = warps::sample(&sorted, compact, 4000);
-            for (s, t) in warps::model(&warps, &schedules) {
+            let mut tallies: Vec<(String, warps::Tally)> = warps::model(&warps, &schedules)
+                .into_iter()
+                .map(|(s, t)| (s.to_string(), t))
+                .collect();
+            if !compact && !sorted.grid.periodic.iter().any(|&p| p) {
+                // The kernel's walk where no axis is periodic.
+                for list in [64, 128] {
+                    tallies.push((format!("rows {list}"), rows::model(&sorted, &members, list)));
+                }
+            }
+            for (s, t) in tallies {
                 let per = |v: u64| v as f64 / t.warps.max(1) as f64;
                 let kind = if compact { "gas only" } else { "sorted" };
                 println!(
                     "{:<8} {:<9} {:>6} {:>10.1} {:>6.3} {:>10.1} {:>6.3} {:>6}",
                     kind,
-                    s.to_string(),
+                    s,
                     t.warps,
                     per(t.test_iters),
                     t.test_efficiency(),
@@ -479,10 +491,11 @@ fn warp_model(args: &Args) -> anyhow::Result<()> {
                     t.max_queue
                 );
                 out.push(json!({
-                    "particles": sim.state.len(), "warps": kind, "schedule": s.to_string(),
+                    "particles": sim.state.len(), "warps": kind, "schedule": s,
                     "sampled_warps": t.warps,
                     "test_iterations_per_warp": per(t.test_iters),
                     "pair_iterations_per_warp": per(t.pair_iters),
+                    "pairs_per_warp": per(t.pairs),
                     "test_efficiency": t.test_efficiency(),
                     "pair_efficiency": t.pair_efficiency(),
                     "max_queue": t.max_queue,
@@ -677,7 +690,11 @@ mod tests {
     fn the_warp_model_replays_every_schedule_over_both_warp_kinds() {
         let doc = small_run("warps", |a| a.warp_model = true);
         let rows = doc["warp_model"].as_array().cloned().unwrap_or_default();
-        assert_eq!(rows.len(), 16, "8 schedules × sorted / gas only");
+        assert_eq!(
+            rows.len(),
+            18,
+            "8 schedules × sorted / gas only, and the row walk (2 list sizes) over sorted warps"
+        );
         for r in &rows {
             for k in ["test_efficiency", "pair_efficiency"] {
                 let e = r[k].as_f64().unwrap_or(-1.0);
@@ -693,6 +710,18 @@ mod tests {
                 .unwrap_or(f64::NAN)
         };
         assert!(pair("sorted", "inline") > pair("sorted", "batch 32"));
+        // The row walk accepts exactly the per-lane walk's neighbours; a
+        // short list runs the pair body at least as often as a long one.
+        let pairs = |s: &str| {
+            rows.iter()
+                .find(|r| r["warps"] == "sorted" && r["schedule"] == s)
+                .and_then(|r| r["pairs_per_warp"].as_f64())
+                .unwrap_or(f64::NAN)
+        };
+        assert!(pairs("rows 128") > 0.0);
+        assert_eq!(pairs("rows 128"), pairs("batch 32"));
+        assert_eq!(pairs("rows 64"), pairs("batch 32"));
+        assert!(pair("sorted", "rows 64") >= pair("sorted", "rows 128"));
     }
 
     #[test]

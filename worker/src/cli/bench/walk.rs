@@ -58,6 +58,41 @@ impl Sorted {
         [c % nx, (c / nx) % ny, c / (nx * ny)]
     }
 
+    /// Sorted particle `i`'s cell coordinates.
+    pub fn home(&self, i: usize) -> [usize; 3] {
+        self.coords(self.grid.cell_of[i])
+    }
+
+    /// The trim bound: the smallest cell edge × 1.001.
+    pub fn trim(&self) -> f32 {
+        self.trim
+    }
+
+    /// HFC's distance test of candidate `j` for particle `i` (r < 2 h_ij,
+    /// r > 0).
+    pub fn accepts(&self, i: usize, j: usize) -> bool {
+        let d = self.grid.delta(&self.pos[i], &self.pos[j]);
+        let hij = 0.5 * (self.h[i] + self.h[j]);
+        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        r2 < 4.0 * hij * hij && r2 != 0.0
+    }
+
+    /// Squared distances from particle `i` to its cell's faces per axis,
+    /// as the row walk's `face_dist2_open` (0 outside the grid).
+    pub fn open_faces(&self, i: usize) -> [(f32, f32); 3] {
+        let g = &self.grid;
+        std::array::from_fn(|a| {
+            let t = (self.pos[i][a] - g.origin[a]) / g.cell[a];
+            let k = t.floor();
+            if k < 0.0 || k > (g.dims[a] - 1) as f32 {
+                return (0.0, 0.0);
+            }
+            let f = t - k;
+            let (lo, hi) = (f * g.cell[a], (1.0 - f) * g.cell[a]);
+            (lo * lo, hi * hi)
+        })
+    }
+
     /// Calls `f` for every candidate of particle `i`, in the walk's order.
     pub fn walk(&self, i: usize, mut f: impl FnMut(Candidate)) {
         let grid = &self.grid;
@@ -75,12 +110,9 @@ impl Sorted {
                     d2 += faces[a].1;
                 }
             }
-            let d = grid.delta(&self.pos[i], &self.pos[j]);
-            let hij = 0.5 * (self.h[i] + self.h[j]);
-            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
             f(Candidate {
                 walked: d2 < self.trim * self.trim,
-                accepted: r2 < 4.0 * hij * hij && r2 != 0.0,
+                accepted: self.accepts(i, j),
             })
         });
     }

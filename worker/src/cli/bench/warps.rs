@@ -53,7 +53,7 @@ pub struct Tally {
 }
 
 impl Tally {
-    fn add(&mut self, o: Tally) {
+    pub fn add(&mut self, o: Tally) {
         self.warps += o.warps;
         self.test_iters += o.test_iters;
         self.pair_iters += o.pair_iters;
@@ -208,6 +208,30 @@ pub fn run(schedule: Schedule, lanes: &[Lane]) -> Tally {
 /// `max_warps` of them spread over the live range. Warps without a gas
 /// particle are left out, as the kernel returns from them at once.
 pub fn sample(sorted: &Sorted, compact: bool, max_warps: usize) -> Vec<Vec<Lane>> {
+    sample_members(sorted, compact, max_warps)
+        .into_iter()
+        .map(|members| {
+            members
+                .iter()
+                .map(|&i| {
+                    let mut lane = Vec::new();
+                    if sorted.kind[i] == GAS {
+                        sorted.walk(i, |c| {
+                            if c.walked {
+                                lane.push(c.accepted);
+                            }
+                        });
+                    }
+                    lane
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The sampled warps' particles (sorted indices), as `sample` picks them:
+/// warps without a gas particle are left out.
+pub fn sample_members(sorted: &Sorted, compact: bool, max_warps: usize) -> Vec<Vec<usize>> {
     let live = sorted.live();
     let members: Vec<usize> = if compact {
         (0..live).filter(|&i| sorted.kind[i] == GAS).collect()
@@ -218,22 +242,9 @@ pub fn sample(sorted: &Sorted, compact: bool, max_warps: usize) -> Vec<Vec<Lane>
     let stride = n_warps.div_ceil(max_warps.max(1)).max(1);
     let mut out = Vec::new();
     for w in (0..n_warps).step_by(stride) {
-        let lanes: Vec<Lane> = members[w * WARP..((w + 1) * WARP).min(members.len())]
-            .iter()
-            .map(|&i| {
-                let mut lane = Vec::new();
-                if sorted.kind[i] == GAS {
-                    sorted.walk(i, |c| {
-                        if c.walked {
-                            lane.push(c.accepted);
-                        }
-                    });
-                }
-                lane
-            })
-            .collect();
-        if lanes.iter().any(|l| !l.is_empty()) {
-            out.push(lanes);
+        let warp = &members[w * WARP..((w + 1) * WARP).min(members.len())];
+        if warp.iter().any(|&i| sorted.kind[i] == GAS) {
+            out.push(warp.to_vec());
         }
     }
     out
