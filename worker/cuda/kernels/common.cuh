@@ -413,18 +413,18 @@ __device__ __forceinline__ void face_dist2_open(const Grid& g, int a, float x, f
 // are those of its own walk, in the same order: the extra ones fail the
 // distance test.
 //
-// All state but `mine` and the lane's own geometry is warp-uniform; every
-// call must be made by the whole warp.
 // 1: HFC and the walls' DC walk by warp rows where no axis is periodic;
 // 0: by lane on every grid (for comparison).
 #ifndef ROW_WALK
 #define ROW_WALK 1
 #endif
 
+// All state but `pending` and `mine` is warp-uniform; every call must be
+// made by the whole warp. The lane's own cell and face distances are
+// recomputed from its position where needed rather than kept: the cursor
+// stays live through the pair loops of its callers, where registers are
+// short.
 struct RowCursor {
-    int hx, hy, hz, row_me;
-    float xlo, xhi, ylo, yhi, zlo, zhi;
-    float r2max;
     bool pending;   // this lane's group has not walked yet
     bool mine;      // this lane belongs to the group walking now
     int cy, cz, xmin, xmax;
@@ -432,17 +432,7 @@ struct RowCursor {
     u32 base, e0;   // the current row's candidates not yet handed out
 };
 
-__device__ __forceinline__ void rows_init(RowCursor& c, const Grid& g, bool active, float x, float y, float z) {
-    c.hx = floor_div_coord(g, 0, x);
-    c.hy = floor_div_coord(g, 1, y);
-    c.hz = floor_div_coord(g, 2, z);
-    face_dist2_open(g, 0, x, c.xlo, c.xhi);
-    face_dist2_open(g, 1, y, c.ylo, c.yhi);
-    face_dist2_open(g, 2, z, c.zlo, c.zhi);
-    // The support bound, as cursor_init's.
-    const float s = fminf(g.cell[0], fminf(g.cell[1], g.cell[2])) * 1.001f;
-    c.r2max = NBR_TRIM ? s * s : 3.0e38f;
-    c.row_me = c.hz * g.dims[1] + c.hy;
+__device__ __forceinline__ void rows_init(RowCursor& c, bool active) {
     c.pending = active;
     c.mine = false;
     c.cy = 0; c.cz = 0; c.xmin = 0; c.xmax = -1;
@@ -450,12 +440,24 @@ __device__ __forceinline__ void rows_init(RowCursor& c, const Grid& g, bool acti
     c.base = 0; c.e0 = 0;
 }
 
+// Squared distance from coordinate x to its cell's face on side d (−1 or
+// +1) along axis a, 0 for d = 0.
+__device__ __forceinline__ float face_side2(const Grid& g, int a, float x, int d) {
+    if (d == 0) return 0.0f;
+    float lo2, hi2;
+    face_dist2_open(g, a, x, lo2, hi2);
+    return d < 0 ? lo2 : hi2;
+}
+
 // Moves to the next non-empty stretch of candidates, [c.base, c.e0) (the
 // caller takes 32 at a time, advancing c.base); false when every group
-// has walked. c.mine then says whether this lane tests them.
-__device__ __forceinline__ bool rows_next(RowCursor& c, const Grid& g, const u32* __restrict__ cell_start) {
+// has walked. c.mine then says whether this lane tests them. (x, y, z):
+// this lane's particle.
+__device__ __forceinline__ bool rows_next(RowCursor& c, const Grid& g, const u32* __restrict__ cell_start,
+                                          float x, float y, float z) {
     const unsigned FULL = 0xffffffffu;
     while (c.base >= c.e0) {
+        const int hx = floor_div_coord(g, 0, x);
         if (c.rr == 9) {
             // The next group: the lanes in the first pending lane's row
             // (a warp spans two rows only where the sorted order turns
@@ -463,25 +465,30 @@ __device__ __forceinline__ bool rows_next(RowCursor& c, const Grid& g, const u32
             const u32 pend = __ballot_sync(FULL, c.pending);
             if (!pend) return false;
             const int leader = __ffs(pend) - 1;
-            const int row = __shfl_sync(FULL, c.row_me, leader);
-            c.mine = c.pending && c.row_me == row;
+            const int hy = floor_div_coord(g, 1, y), hz = floor_div_coord(g, 2, z);
+            c.cy = __shfl_sync(FULL, hy, leader);
+            c.cz = __shfl_sync(FULL, hz, leader);
+            c.mine = c.pending && hy == c.cy && hz == c.cz;
             c.pending = c.pending && !c.mine;
-            c.cy = __shfl_sync(FULL, c.hy, leader);
-            c.cz = __shfl_sync(FULL, c.hz, leader);
-            c.xmin = warp_min_i(c.mine ? c.hx : 0x7fffffff);
-            c.xmax = warp_max_i(c.mine ? c.hx : -1);
+            c.xmin = warp_min_i(c.mine ? hx : 0x7fffffff);
+            c.xmax = warp_max_i(c.mine ? hx : -1);
             c.rr = 0;
         }
         const int dz = c.rr / 3 - 1, dy = c.rr % 3 - 1;
         ++c.rr;
-        const int z = c.cz + dz, y = c.cy + dy;
-        if (z < 0 || z >= g.dims[2] || y < 0 || y >= g.dims[1]) continue;
-        const float eyz = (dz < 0 ? c.zlo : (dz > 0 ? c.zhi : 0.0f)) + (dy < 0 ? c.ylo : (dy > 0 ? c.yhi : 0.0f));
-        if (!__any_sync(FULL, c.mine && eyz < c.r2max)) continue;
+        const int zc = c.cz + dz, yc = c.cy + dy;
+        if (zc < 0 || zc >= g.dims[2] || yc < 0 || yc >= g.dims[1]) continue;
+        // The support bound, as cursor_init's.
+        const float s = fminf(g.cell[0], fminf(g.cell[1], g.cell[2])) * 1.001f;
+        const float r2max = NBR_TRIM ? s * s : 3.0e38f;
+        const float eyz = face_side2(g, 2, z, dz) + face_side2(g, 1, y, dy);
+        if (!__any_sync(FULL, c.mine && eyz < r2max)) continue;
+        float xlo, xhi;
+        face_dist2_open(g, 0, x, xlo, xhi);
         int xs = c.xmin, xe = c.xmax;
-        if (xs > 0 && __any_sync(FULL, c.mine && c.hx == c.xmin && eyz + c.xlo < c.r2max)) --xs;
-        if (xe < g.dims[0] - 1 && __any_sync(FULL, c.mine && c.hx == c.xmax && eyz + c.xhi < c.r2max)) ++xe;
-        const int rowbase = (z * g.dims[1] + y) * g.dims[0];
+        if (xs > 0 && __any_sync(FULL, c.mine && hx == c.xmin && eyz + xlo < r2max)) --xs;
+        if (xe < g.dims[0] - 1 && __any_sync(FULL, c.mine && hx == c.xmax && eyz + xhi < r2max)) ++xe;
+        const int rowbase = (zc * g.dims[1] + yc) * g.dims[0];
         c.base = __ldg(&cell_start[rowbase + xs]);
         c.e0 = __ldg(&cell_start[rowbase + xe + 1]);
     }

@@ -119,13 +119,13 @@ __device__ __forceinline__ void wall_walk_rows(const P& p, const Grid& g, const 
                                                bool wall, float xw, float yw, float zw, float hw, WallAcc& a) {
     const int tid = threadIdx.x, lane = tid & 31, wp = tid >> 5;
     RowCursor c;
-    rows_init(c, g, wall, xw, yw, zw);
+    rows_init(c, wall);
     int cnt = 0, nchunk = 0;
     u32 chunk0 = 0;
     bool done = false;
     while (!done) {
         for (;;) {
-            if (!rows_next(c, g, cell_start)) { done = true; break; }
+            if (!rows_next(c, g, cell_start, xw, yw, zw)) { done = true; break; }
             if (nchunk == 0 || c.base + 32u > chunk0 + WALL_CHUNK) {
                 if (nchunk == WALL_CHUNKS) break;
                 chunk0 = c.base;

@@ -88,6 +88,9 @@ __device__ __forceinline__ bool hfc_accept(const P& p, const Grid& g, const Phys
 // for walls, the wall velocities in the rate slots. Those are plain
 // loads: the rates are written by this kernel for gas particles (never
 // for fixed ones, whose slots are read here).
+// PERIODIC: the grid may have periodic axes (else the minimum image is
+// the plain difference, and its per-axis checks are left out).
+template <bool PERIODIC>
 __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& ph,
                                          const HfcSelf& S, HfcAcc& A, int j) {
     float hij = 0.5f * (S.hi + h_ro(p, ph, j));
@@ -95,9 +98,9 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
     float4 vj = ld4(p.vx, j);     // vx, vy, vz, rho
     float4 tj = ld4(p.p_pert, j); // p_pert, alpha, sound, u
     float4 qj = ld4(p.fb, j);     // fb, nu, rho_pert, id
-    float d0 = min_image(g, 0, S.xi - pj.x);
-    float d1 = min_image(g, 1, S.yi - pj.y);
-    float d2 = min_image(g, 2, S.zi - pj.z);
+    float d0 = PERIODIC ? min_image(g, 0, S.xi - pj.x) : S.xi - pj.x;
+    float d1 = PERIODIC ? min_image(g, 1, S.yi - pj.y) : S.yi - pj.y;
+    float d2 = PERIODIC ? min_image(g, 2, S.zi - pj.z) : S.zi - pj.z;
     float r2 = d0 * d0 + d1 * d1 + d2 * d2;
     float r = pair_sqrt(r2);
     // With one h for all, h_ij = h_i exactly, and so is 1/h_ij.
@@ -250,7 +253,7 @@ __device__ __forceinline__ void hfc_walk_lanes(const P& p, const Grid& g, const 
     // rejected by the test.)
     for (int q = 0; q < nr; ++q) {
         for (u32 j = sm.rs[q][tid], e = sm.re[q][tid]; j < e; ++j) {
-            if (hfc_accept(p, g, ph, S, (int)j)) hfc_pair(p, g, ph, S, A, (int)j);
+            if (hfc_accept(p, g, ph, S, (int)j)) hfc_pair<true>(p, g, ph, S, A, (int)j);
         }
     }
 #else
@@ -269,7 +272,7 @@ __device__ __forceinline__ void hfc_walk_lanes(const P& p, const Grid& g, const 
             if (hfc_accept(p, g, ph, S, (int)j)) sm.batch[cnt++][tid] = j;
             ++j;
         }
-        for (int b = 0; b < cnt; ++b) hfc_pair(p, g, ph, S, A, (int)sm.batch[b][tid]);
+        for (int b = 0; b < cnt; ++b) hfc_pair<true>(p, g, ph, S, A, (int)sm.batch[b][tid]);
     }
 #endif
 }
@@ -349,7 +352,7 @@ __device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const P
     const int tid = threadIdx.x, lane = tid & 31, w = tid >> 5;
     const bool var_h = p.h != nullptr;
     RowCursor c;
-    rows_init(c, g, gas, S.xi, S.yi, S.zi);
+    rows_init(c, gas);
     // A group's lists need not be run before the next group walks (each
     // lane's list is its own), so the pair body runs in one place: when
     // some list could overflow or the chunk table is full, and at the end.
@@ -359,7 +362,7 @@ __device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const P
     bool done = false;
     while (!done) {
         for (;;) {
-            if (!rows_next(c, g, cell_start)) { done = true; break; }
+            if (!rows_next(c, g, cell_start, S.xi, S.yi, S.zi)) { done = true; break; }
             if (nchunk == 0 || c.base + 32u > chunk0 + HFC_CHUNK) {
                 if (nchunk == HFC_CHUNKS) break;
                 chunk0 = c.base;
@@ -389,7 +392,7 @@ __device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const P
         for (int b = 0; b < cnt; ++b) {
             u32 e = sm.list[b][tid];
             int j = (int)(sm.chunk[w][e >> HFC_OFF_BITS] + (e & (HFC_CHUNK - 1)));
-            hfc_pair(p, g, ph, S, A, j);
+            hfc_pair<false>(p, g, ph, S, A, j);
         }
         cnt = 0;
         nchunk = 0;

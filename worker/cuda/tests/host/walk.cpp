@@ -197,8 +197,8 @@ int main() {
                     t_lane = l;
                     int i = active[l] ? w0 + l : 0;
                     RowCursor c;
-                    rows_init(c, g, active[l], x[i], y[i], z[i]);
-                    while (rows_next(c, g, start.data())) {
+                    rows_init(c, active[l]);
+                    while (rows_next(c, g, start.data(), x[i], y[i], z[i])) {
                         if (c.mine) {
                             for (u32 j = c.base; j < c.e0 && j < c.base + 32u; ++j) {
                                 ++tested[l];
