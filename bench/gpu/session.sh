@@ -34,7 +34,7 @@ for base in ${BASE:-}; do
   echo "baseline $base exit $?: $(grep -E '^cuda ' /tmp/aerosph-base.log | head -1)" | tee -a "$OUT/sweep.txt"
 done
 # shellcheck disable=SC2086
-OUT=$OUT SWEEP_TIMEOUT=${SWEEP_TIMEOUT:-40} bench/gpu/sweep.sh "$BIN" "" ${VARIANTS:-HFC_MIN_BLOCKS=1 HFC_BATCH=0 NBR_TRIM=0}
+OUT=$OUT SWEEP_TIMEOUT=${SWEEP_TIMEOUT:-40} bench/gpu/sweep.sh "$BIN" "" ${VARIANTS:-ROW_WALK=1 HFC_FAST_MATH=1 ROW_WALK=1,HFC_FAST_MATH=1}
 best=$(grep '^best \[' "$OUT/sweep.txt" | tail -1 | sed 's/^best \[\(.*\)\].*/\1/')
 export AEROSPH_CUDA_DEFINES="$best"
 echo "table and verify with AEROSPH_CUDA_DEFINES=[$best]" | tee -a "$OUT/sweep.txt"

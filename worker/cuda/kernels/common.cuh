@@ -414,9 +414,14 @@ __device__ __forceinline__ void face_dist2_open(const Grid& g, int a, float x, f
 // distance test.
 //
 // 1: HFC and the walls' DC walk by warp rows where no axis is periodic;
-// 0: by lane on every grid (for comparison).
+// 0: by lane on every grid. Off by default until measured on a GPU: its
+// first run (H200, bench/results/gpu-2026-12-13-h200-rows) failed with an
+// illegal address, from list tags that went negative when a second group
+// of lanes walked rows below the newest chunk (fixed in rowtags_tile,
+// and now covered by tests/host/walk.cpp), and no GPU was left to run it
+// again.
 #ifndef ROW_WALK
-#define ROW_WALK 1
+#define ROW_WALK 0
 #endif
 
 // All state but `pending` and `mine` is warp-uniform; every call must be
@@ -493,6 +498,48 @@ __device__ __forceinline__ bool rows_next(RowCursor& c, const Grid& g, const u32
         c.e0 = __ldg(&cell_start[rowbase + xe + 1]);
     }
     return true;
+}
+
+// The 16-bit names a row-walk caller gives the candidates it lists: a
+// chunk number and an offset below 2^ROW_OFF_BITS from that chunk's first
+// index. Chunks are registered in a per-warp table as tiles need them: a
+// tile that does not fit the newest chunk (it lies beyond its end, or
+// before its start: a new group of lanes walks rows from its lowest again)
+// starts a new one. The table holds ROW_CHUNKS; when it is full the caller
+// must run its lists and reset (rowtags_reset) before tagging more.
+#ifndef ROW_OFF_BITS
+#define ROW_OFF_BITS 11
+#endif
+#define ROW_CHUNK (1u << ROW_OFF_BITS)
+#ifndef ROW_CHUNKS
+#define ROW_CHUNKS (1 << (16 - ROW_OFF_BITS))
+#endif
+
+struct RowTags {
+    int n;          // chunks registered (warp-uniform)
+    u32 first;      // the newest chunk's first index
+};
+
+__device__ __forceinline__ void rowtags_reset(RowTags& t) { t.n = 0; t.first = 0; }
+
+// The tag of the tile of 32 candidates from `base` (a candidate's tag is
+// tag + its place in the tile), registering a chunk in `table` (this
+// warp's) if needed; false if the table is full. Warp-uniform.
+__device__ __forceinline__ bool rowtags_tile(RowTags& t, u32* table, int lane, u32 base, u32& tag) {
+    if (t.n == 0 || base < t.first || base + 32u > t.first + ROW_CHUNK) {
+        if (t.n == ROW_CHUNKS) return false;
+        t.first = base;
+        if (lane == 0) table[t.n] = base;
+        ++t.n;
+    }
+    tag = ((u32)(t.n - 1) << ROW_OFF_BITS) | (base - t.first);
+    return true;
+}
+
+// The candidate a listed entry names (after a __syncwarp that makes lane
+// 0's table writes visible).
+__device__ __forceinline__ u32 rowtags_index(const u32* table, u32 e) {
+    return table[e >> ROW_OFF_BITS] + (e & (ROW_CHUNK - 1u));
 }
 
 __device__ __forceinline__ double warp_sum_d(double v) {

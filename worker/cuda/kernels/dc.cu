@@ -97,14 +97,11 @@ __device__ __forceinline__ void wall_pair(const P& p, const Grid& g, const Phys&
 #ifndef WALL_LIST
 #define WALL_LIST 64
 #endif
-#define WALL_OFF_BITS 11
-#define WALL_CHUNK (1u << WALL_OFF_BITS)
-#define WALL_CHUNKS (1 << (16 - WALL_OFF_BITS))
 
 struct WallRowSmem {
     unsigned short list[WALL_LIST][WALL_BLOCK];
     float4 tile[WALL_BLOCK];    // x, y, z, h of 32 candidates per warp
-    u32 chunk[WALL_BLOCK / 32][WALL_CHUNKS];
+    u32 chunk[WALL_BLOCK / 32][ROW_CHUNKS];  // RowTags' tables
 };
 
 // The walls' walk over the warp-row walk (RowCursor, common.cuh), for
@@ -120,18 +117,15 @@ __device__ __forceinline__ void wall_walk_rows(const P& p, const Grid& g, const 
     const int tid = threadIdx.x, lane = tid & 31, wp = tid >> 5;
     RowCursor c;
     rows_init(c, wall);
-    int cnt = 0, nchunk = 0;
-    u32 chunk0 = 0;
+    int cnt = 0;
+    RowTags tags;
+    rowtags_reset(tags);
     bool done = false;
     while (!done) {
         for (;;) {
             if (!rows_next(c, g, cell_start, xw, yw, zw)) { done = true; break; }
-            if (nchunk == 0 || c.base + 32u > chunk0 + WALL_CHUNK) {
-                if (nchunk == WALL_CHUNKS) break;
-                chunk0 = c.base;
-                if (lane == 0) sm.chunk[wp][nchunk] = c.base;
-                ++nchunk;
-            }
+            u32 tag;
+            if (!rowtags_tile(tags, sm.chunk[wp], lane, c.base, tag)) break;
             const u32 j = c.base + (u32)lane;
             float4 t = make_float4(0.0f, 0.0f, 0.0f, -1.0f);
             if (j < c.e0) {
@@ -144,7 +138,6 @@ __device__ __forceinline__ void wall_walk_rows(const P& p, const Grid& g, const 
             sm.tile[tid] = t;
             __syncwarp();
             const int m = (int)min(32u, c.e0 - c.base);
-            const u32 tag = ((u32)(nchunk - 1) << WALL_OFF_BITS) | (c.base - chunk0);
             if (c.mine) {
                 const float4* tl = &sm.tile[tid & ~31];
                 unsigned short* const list = &sm.list[0][0];
@@ -170,11 +163,11 @@ __device__ __forceinline__ void wall_walk_rows(const P& p, const Grid& g, const 
         __syncwarp();
         for (int b = 0; b < cnt; ++b) {
             u32 e = sm.list[b][tid];
-            int j = (int)(sm.chunk[wp][e >> WALL_OFF_BITS] + (e & (WALL_CHUNK - 1)));
+            int j = (int)rowtags_index(sm.chunk[wp], e);
             wall_pair(p, g, ph, xw, yw, zw, hw, a, j);
         }
         cnt = 0;
-        nchunk = 0;
+        rowtags_reset(tags);
         __syncwarp();
     }
 }

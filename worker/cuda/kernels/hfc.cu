@@ -292,23 +292,18 @@ __device__ __forceinline__ void hfc_walk_lanes(const P& p, const Grid& g, const 
 // Each lane keeps its accepted candidates in a list, and the pair body
 // runs over the lists once at the end, or earlier where some list could
 // overflow. A lane's neighbours come in the per-lane walk's order, so the
-// sums match the CPU's term for term. List entries are 16 bits: a chunk
-// number and an offset below 2^11 from that chunk's first index (chunks
-// are registered as the walk reaches them, at most 32 per list).
+// sums match the CPU's term for term. List entries are 16 bits (RowTags).
 
 // Entries a lane's list holds (u16 each).
 #ifndef HFC_LIST
 #define HFC_LIST 128
 #endif
 #define HFC_WARPS (HFC_BLOCK / 32)
-#define HFC_OFF_BITS 11
-#define HFC_CHUNK (1u << HFC_OFF_BITS)
-#define HFC_CHUNKS (1 << (16 - HFC_OFF_BITS))
 
 struct RowWalkSmem {
     unsigned short list[HFC_LIST][HFC_BLOCK];
     float4 tile[HFC_BLOCK];          // each warp's 32 candidates: x, y, z, h
-    u32 chunk[HFC_WARPS][HFC_CHUNKS];
+    u32 chunk[HFC_WARPS][ROW_CHUNKS];  // RowTags' tables
 };
 
 // Tests the 32 (or m) candidates of the warp's tile against this lane's
@@ -357,18 +352,14 @@ __device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const P
     // lane's list is its own), so the pair body runs in one place: when
     // some list could overflow or the chunk table is full, and at the end.
     int cnt = 0;         // this lane's list entries
-    int nchunk = 0;      // chunks registered
-    u32 chunk0 = 0;      // the newest chunk's first index
+    RowTags tags;
+    rowtags_reset(tags);
     bool done = false;
     while (!done) {
         for (;;) {
             if (!rows_next(c, g, cell_start, S.xi, S.yi, S.zi)) { done = true; break; }
-            if (nchunk == 0 || c.base + 32u > chunk0 + HFC_CHUNK) {
-                if (nchunk == HFC_CHUNKS) break;
-                chunk0 = c.base;
-                if (lane == 0) sm.chunk[w][nchunk] = c.base;
-                ++nchunk;
-            }
+            u32 tag;
+            if (!rowtags_tile(tags, sm.chunk[w], lane, c.base, tag)) break;
             const u32 j = c.base + (u32)lane;
             float4 t = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
             if (j < c.e0) {
@@ -379,7 +370,6 @@ __device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const P
             sm.tile[tid] = t;
             __syncwarp();
             const int m = (int)min(32u, c.e0 - c.base);
-            const u32 tag = ((u32)(nchunk - 1) << HFC_OFF_BITS) | (c.base - chunk0);
             if (c.mine) {
                 if (var_h) hfc_rows_test<true>(sm, S, m, tag, cnt);
                 else hfc_rows_test<false>(sm, S, m, tag, cnt);
@@ -391,11 +381,11 @@ __device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const P
         __syncwarp();
         for (int b = 0; b < cnt; ++b) {
             u32 e = sm.list[b][tid];
-            int j = (int)(sm.chunk[w][e >> HFC_OFF_BITS] + (e & (HFC_CHUNK - 1)));
+            int j = (int)rowtags_index(sm.chunk[w], e);
             hfc_pair<false>(p, g, ph, S, A, j);
         }
         cnt = 0;
-        nchunk = 0;
+        rowtags_reset(tags);
         __syncwarp();
     }
 }

@@ -18,11 +18,12 @@ fn compiler() -> Option<String> {
     ok.then_some(cxx)
 }
 
-fn build_and_run(cxx: &str, src: &Path, out_dir: &Path, trim: u32) -> String {
-    let bin = out_dir.join(format!("walk-trim{trim}"));
+fn build_and_run(cxx: &str, src: &Path, out_dir: &Path, trim: u32, defines: &[&str]) -> String {
+    let bin = out_dir.join(format!("walk-trim{trim}-{}", defines.join("-")));
     let build = Command::new(cxx)
         .args(["-std=c++20", "-O1", "-pthread"])
         .arg(format!("-DNBR_TRIM={trim}"))
+        .args(defines.iter().map(|d| format!("-D{d}")))
         .arg("-o")
         .arg(&bin)
         .arg(src)
@@ -55,10 +56,18 @@ fn the_device_neighbour_walk_finds_the_cpu_neighbours_in_order() {
     let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/host/walk.cpp");
     let out_dir = std::env::temp_dir().join(format!("aerosph-walk-{}", std::process::id()));
     std::fs::create_dir_all(&out_dir).unwrap_or_else(|e| panic!("{}: {e}", out_dir.display()));
+    // The kernels' chunking, and chunks of 64 candidates in a table of 2,
+    // so that lists are also run because the table is full.
+    let chunkings: [&[&str]; 2] = [&[], &["ROW_OFF_BITS=6", "ROW_CHUNKS=2"]];
     for trim in [0, 1] {
-        let line = build_and_run(&cxx, &src, &out_dir, trim);
-        eprint!("{line}");
-        assert!(line.contains(" 0 failures"), "{line}");
+        for defines in chunkings {
+            let line = build_and_run(&cxx, &src, &out_dir, trim, defines);
+            eprint!("{line}");
+            assert!(line.contains(" 0 failures"), "{line}");
+            if !defines.is_empty() {
+                assert!(!line.contains("(0 on a full chunk table"), "{line}");
+            }
+        }
     }
     let _ = std::fs::remove_dir_all(&out_dir);
 }

@@ -84,13 +84,16 @@ fn every_tuning_variant_compiles() {
         "HFC_BATCH=64",
         "NBR_TRIM=0",
         "HFC_MIN_BLOCKS=1",
-        "ROW_WALK=0",
+        "ROW_WALK=1",
         "HFC_LIST=64",
         "HFC_FAST_MATH=1",
+        "ROW_WALK=1,HFC_FAST_MATH=1,HFC_LIST=96",
     ];
     for v in variants {
+        // A sweep entry may set several macros, comma-separated.
+        let defines: Vec<String> = v.split(',').map(String::from).collect();
         for src in [&kernels::DC, &kernels::HFC] {
-            let ptx = compile::compile_variant(src, "compute_90", &[v.to_string()])
+            let ptx = compile::compile_variant(src, "compute_90", &defines)
                 .unwrap_or_else(|e| panic!("{} with {v}: {e}", src.file));
             assert!(ptx.contains(".entry"), "{} with {v}: no kernels", src.file);
         }

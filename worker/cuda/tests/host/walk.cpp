@@ -8,7 +8,8 @@
 // - the warp-row walk (RowCursor, rows_next) on the grids with no
 //   periodic axis, each warp of 32 consecutive sorted particles run as
 //   32 threads, a random subset of them walking (as gas, or wall, lanes
-//   among others).
+//   among others), listing what they accept by RowTags' 16-bit tags and
+//   decoding the lists as hfc_walk_rows does.
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -53,6 +54,7 @@ static inline unsigned __ballot_sync(unsigned, bool p) {
     });
 }
 static inline bool __any_sync(unsigned mask, bool p) { return __ballot_sync(mask, p) != 0; }
+static inline void __syncwarp() { t_warp->bar.arrive_and_wait(); }
 static inline int __shfl_sync(unsigned, int v, int src) {
     return (int)warp_exchange(v, [src](const long long* s) { return s[src]; });
 }
@@ -62,6 +64,12 @@ static inline int __shfl_xor_sync(unsigned, int v, int o) {
 }
 
 #include "../../kernels/common.cuh"
+
+// The list length of the emulated walk (HFC_LIST's role): short, so that
+// the lists are run mid-walk often.
+#ifndef ROW_LIST
+#define ROW_LIST 40
+#endif
 
 static unsigned long long rng = 0x9e3779b97f4a7c15ull;
 static double uni() {
@@ -89,7 +97,7 @@ static std::vector<int> axis_list(const Grid& g, int a, int home) {
 int main() {
     int failures = 0;
     long long ref_cand = 0, walked = 0, pairs = 0, particles = 0;
-    long long row_lanes = 0, row_tested = 0;
+    long long row_lanes = 0, row_tested = 0, flushes = 0, tables_full = 0;
     const int dim_choices[] = {1, 2, 3, 4, 7};
     for (int cfg = 0; cfg < 300; ++cfg) {
         Grid g;
@@ -188,7 +196,8 @@ int main() {
             Warp warp;
             std::vector<std::vector<int>> got(32);
             std::vector<char> active(32);
-            std::vector<long long> tested(32, 0);
+            std::vector<long long> tested(32, 0), oversized(32, 0);
+            u32 table[ROW_CHUNKS];
             for (int l = 0; l < 32; ++l) active[l] = w0 + l < n && uni() < 0.2 + 0.8 * share;
             std::vector<std::thread> lanes;
             for (int l = 0; l < 32; ++l) {
@@ -196,16 +205,41 @@ int main() {
                     t_warp = &warp;
                     t_lane = l;
                     int i = active[l] ? w0 + l : 0;
+                    // As hfc_walk_rows: accepted candidates listed by
+                    // their 16-bit tags, the lists run (decoded) when one
+                    // could overflow or the chunk table is full, and at
+                    // the end.
                     RowCursor c;
                     rows_init(c, active[l]);
-                    while (rows_next(c, g, start.data(), x[i], y[i], z[i])) {
-                        if (c.mine) {
-                            for (u32 j = c.base; j < c.e0 && j < c.base + 32u; ++j) {
-                                ++tested[l];
-                                if (accepted(i, (int)j)) got[l].push_back((int)j);
+                    RowTags tags;
+                    rowtags_reset(tags);
+                    std::vector<u32> list;
+                    bool done = false;
+                    while (!done) {
+                        for (;;) {
+                            if (!rows_next(c, g, start.data(), x[i], y[i], z[i])) { done = true; break; }
+                            u32 tag;
+                            if (!rowtags_tile(tags, table, l, c.base, tag)) {
+                                if (l == 0) ++tables_full;
+                                break;
                             }
+                            if (c.mine) {
+                                for (u32 j = c.base; j < c.e0 && j < c.base + 32u; ++j) {
+                                    ++tested[l];
+                                    u32 e = tag + (j - c.base);
+                                    if (e > 0xffffu) ++oversized[l];
+                                    if (accepted(i, (int)j)) list.push_back(e);
+                                }
+                            }
+                            c.base += 32u;
+                            if (__any_sync(0xffffffffu, (int)list.size() > ROW_LIST - 32)) break;
                         }
-                        c.base += 32u;
+                        __syncwarp();
+                        for (u32 e : list) got[l].push_back((int)rowtags_index(table, e));
+                        if (l == 0) ++flushes;
+                        list.clear();
+                        rowtags_reset(tags);
+                        __syncwarp();
                     }
                 });
             }
@@ -214,7 +248,7 @@ int main() {
                 if (!active[l]) continue;
                 ++row_lanes;
                 row_tested += tested[l];
-                if (got[l] != want_all[w0 + l] && failures++ < 10) {
+                if ((got[l] != want_all[w0 + l] || oversized[l]) && failures++ < 10) {
                     int i = w0 + l;
                     fprintf(stderr, "config %d particle %d (%g %g %g), row walk: want %zu neighbours, got %zu; dims %d %d %d\n",
                             cfg, i, x[i], y[i], z[i], want_all[i].size(), got[l].size(), g.dims[0], g.dims[1], g.dims[2]);
@@ -223,7 +257,9 @@ int main() {
         }
     }
     printf("NBR_TRIM=%d: %lld particles, %lld neighbours, %lld candidates in the 27 cells, %lld walked; "
-           "row walk: %lld lanes, %lld tests; %d failures\n",
-           NBR_TRIM, particles, pairs, ref_cand, walked, row_lanes, row_tested, failures);
+           "row walk: %lld lanes, %lld tests, %lld list runs (%lld on a full chunk table; %d-candidate "
+           "chunks, %d a table); %d failures\n",
+           NBR_TRIM, particles, pairs, ref_cand, walked, row_lanes, row_tested, flushes, tables_full,
+           (int)ROW_CHUNK, (int)ROW_CHUNKS, failures);
     return failures == 0 ? 0 : 1;
 }
