@@ -29,6 +29,10 @@ for v in "$@"; do
     { printf '{"defines":"%s","report":' "$v"; tr -d '\n' < "$LOGS/sweep-$k.json"; echo '}'; } >> "$OUT/sweep.jsonl"
   fi
   echo "variant $k [${v:-defaults}] exit $rc: $row" | tee -a "$OUT/sweep.txt"
+  # A failed variant's reason, since its log stays on the GPU machine.
+  if [ "$rc" != 0 ]; then
+    grep -v " INFO " "$LOGS/sweep-$k.log" | grep -E 'FAILED|error' | head -n 2 | sed 's/^/  /' | tee -a "$OUT/sweep.txt"
+  fi
   rate=$(echo "$row" | awk '{print $3}')
   if [ "$rc" = 0 ] && [ -n "$rate" ] && awk -v a="$rate" -v b="$best_rate" 'BEGIN{exit !(a > b)}'; then
     best_rate=$rate
