@@ -14,7 +14,8 @@
 #      stalls, occupancy, scheduler, instruction mix, the source lines
 #      that stall most) in its place
 # The default timeouts add up to 570 s, under the device tool's 600 s per
-# command (VARIANTS is space-separated; each variant may not contain spaces).
+# command (VARIANTS is space-separated; a variant may set several macros,
+# comma-separated; the default sweeps ROW_WALK=1, HFC_FAST_MATH=1 and both).
 # Run from the repository root on the GPU machine:
 #   OUT=$OUT BASE=target-carry/aerosph-worker-base bench/gpu/session.sh target-carry/aerosph-worker
 set -uo pipefail
