@@ -6,14 +6,16 @@
 #   2. sweep.txt    kernel variants at 4 M on the stadium (+ a baseline
 #      sweep.jsonl  binary's rate on the same card, if BASE is given)
 #   3. bench.json   the table at ~1/4/16/32 M with the fastest variant,
-#      bench.log    the CPU's rate and snapshot costs in the same run
+#      bench.log    the CPU's rate in the same run (snapshot costs with
+#                   SNAPSHOT_REPS=1: ~30 s more, past BENCH_TIMEOUT's 170)
 #   4. verify.log   CPU/CUDA cross-check of every case (+ verify.json)
-#   5. orifice.json the orifice case on the GPU (its stage times), or,
+#   5. orifice.json with ORIFICE_TIMEOUT=60, the orifice case on the GPU
+#                   (its stage times; verify runs it too), or,
 #      with NCU=1, ncu.txt: Nsight Compute's view of one hfc_rates launch
 #      at 4 M with the fastest variant (speed of light, memory, warp
 #      stalls, occupancy, scheduler, instruction mix, the source lines
 #      that stall most) in its place
-# The default timeouts add up to 570 s, under the device tool's 600 s per
+# The default timeouts add up to 530 s, under the device tool's 600 s per
 # command (VARIANTS is space-separated; a variant may set several macros,
 # comma-separated; the default sweeps ROW_WALK=1, HFC_FAST_MATH=1 and both).
 # Run from the repository root on the GPU machine:
@@ -39,9 +41,9 @@ OUT=$OUT SWEEP_TIMEOUT=${SWEEP_TIMEOUT:-40} bench/gpu/sweep.sh "$BIN" "" ${VARIA
 best=$(grep '^best \[' "$OUT/sweep.txt" | tail -1 | sed 's/^best \[\(.*\)\].*/\1/')
 export AEROSPH_CUDA_DEFINES="$best"
 echo "table and verify with AEROSPH_CUDA_DEFINES=[$best]" | tee -a "$OUT/sweep.txt"
-timeout "${BENCH_TIMEOUT:-150}" "$BIN" bench --backend cuda --case stadium \
+timeout "${BENCH_TIMEOUT:-170}" "$BIN" bench --backend cuda --case stadium \
   --particles "${SIZES:-1000000,4000000,16000000,33554432}" --steps "${STEPS:-20}" \
-  --cpu-particles 1000000 --cpu-steps 3 --snapshot-reps "${SNAPSHOT_REPS:-1}" \
+  --cpu-particles 1000000 --cpu-steps 3 --snapshot-reps "${SNAPSHOT_REPS:-0}" \
   --out "$OUT/bench.json" > "$OUT/bench.log" 2>&1
 echo "bench exit $?" >> "$OUT/bench.log"
 timeout "${VERIFY_TIMEOUT:-200}" "$BIN" verify --backends cpu,cuda --steps 10 --out "$OUT/verify.json" > "$OUT/verify.log" 2>&1
@@ -57,7 +59,7 @@ if [ -n "${NCU:-}" ]; then
   echo "ncu exit $?" >> "$OUT/ncu.txt"
   ORIFICE_TIMEOUT=0
 fi
-[ "${ORIFICE_TIMEOUT:-60}" != 0 ] && timeout "${ORIFICE_TIMEOUT:-60}" "$BIN" case orifice --backend cuda --out /tmp/aerosph-orifice > /dev/null 2>&1
+[ "${ORIFICE_TIMEOUT:-0}" != 0 ] && timeout "${ORIFICE_TIMEOUT:-0}" "$BIN" case orifice --backend cuda --out /tmp/aerosph-orifice > /dev/null 2>&1
 echo "orifice exit $?"
 cp /tmp/aerosph-orifice/summary.json "$OUT/orifice.json" 2>/dev/null
 echo "=== sweep ==="; cat "$OUT/sweep.txt"
