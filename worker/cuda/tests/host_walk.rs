@@ -5,39 +5,17 @@
 //! with and without the trimming of far cells. No GPU needed, only a C++ compiler
 //! (`$CXX`, else `c++`); where there is none the test says so and skips.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod support;
 
-fn compiler() -> Option<String> {
-    let cxx = std::env::var("CXX").unwrap_or_else(|_| "c++".into());
-    let ok = Command::new(&cxx)
-        .arg("--version")
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    ok.then_some(cxx)
-}
+use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 fn build_and_run(cxx: &str, src: &Path, out_dir: &Path, trim: u32, defines: &[&str]) -> String {
     let bin = out_dir.join(format!("walk-trim{trim}-{}", defines.join("-")));
-    let build = Command::new(cxx)
-        .args(["-std=c++20", "-O1", "-pthread"])
-        .arg(format!("-DNBR_TRIM={trim}"))
-        .args(defines.iter().map(|d| format!("-D{d}")))
-        .arg("-o")
-        .arg(&bin)
-        .arg(src)
-        .output()
-        .unwrap_or_else(|e| panic!("running {cxx}: {e}"));
-    assert!(
-        build.status.success(),
-        "{cxx} failed on {}:\n{}",
-        src.display(),
-        String::from_utf8_lossy(&build.stderr)
-    );
-    let run = Command::new(&bin)
-        .output()
-        .unwrap_or_else(|e| panic!("running {}: {e}", bin.display()));
+    let mut all = vec![format!("NBR_TRIM={trim}")];
+    all.extend(defines.iter().map(|d| d.to_string()));
+    support::build(cxx, src, &bin, &all);
+    let run = support::run(&bin, &[], Duration::from_secs(300));
     let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
     assert!(
         run.status.success(),
@@ -49,7 +27,7 @@ fn build_and_run(cxx: &str, src: &Path, out_dir: &Path, trim: u32, defines: &[&s
 
 #[test]
 fn the_device_neighbour_walk_finds_the_cpu_neighbours_in_order() {
-    let Some(cxx) = compiler() else {
+    let Some(cxx) = support::compiler() else {
         eprintln!("SKIPPED: no C++ compiler ($CXX or c++) to build tests/host/walk.cpp");
         return;
     };

@@ -1,0 +1,64 @@
+//! Building and running the host programs of `tests/host/` (kernel code
+//! compiled as plain C++ with `host/cuda_shim.h`).
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// The C++ compiler (`$CXX`, else `c++`), if it runs.
+pub fn compiler() -> Option<String> {
+    let cxx = std::env::var("CXX").unwrap_or_else(|_| "c++".into());
+    let ok = Command::new(&cxx)
+        .arg("--version")
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    ok.then_some(cxx)
+}
+
+/// Compiles `src` with `-D` for each of `defines` into `bin`.
+pub fn build(cxx: &str, src: &Path, bin: &Path, defines: &[String]) {
+    let out = Command::new(cxx)
+        .args(["-std=c++20", "-O1", "-pthread"])
+        .args(defines.iter().map(|d| format!("-D{d}")))
+        .arg("-o")
+        .arg(bin)
+        .arg(src)
+        .output()
+        .unwrap_or_else(|e| panic!("running {cxx}: {e}"));
+    assert!(
+        out.status.success(),
+        "{cxx} failed on {}:\n{}",
+        src.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Runs `bin` with `args`, killed after `limit` (an emulated warp whose
+/// lanes disagree on a vote waits at its barrier for ever).
+pub fn run(bin: &Path, args: &[&Path], limit: Duration) -> Output {
+    let mut child = Command::new(bin)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("running {}: {e}", bin.display()));
+    let t0 = Instant::now();
+    loop {
+        match child.try_wait() {
+            Ok(Some(_)) => break,
+            Ok(None) if t0.elapsed() > limit => {
+                let _ = child.kill();
+                panic!(
+                    "{} ran past {limit:?} (a warp stuck at a vote?)",
+                    bin.display()
+                );
+            }
+            Ok(None) => std::thread::sleep(Duration::from_millis(50)),
+            Err(e) => panic!("waiting for {}: {e}", bin.display()),
+        }
+    }
+    child
+        .wait_with_output()
+        .unwrap_or_else(|e| panic!("reading {}: {e}", bin.display()))
+}
