@@ -10,7 +10,9 @@
 // candidates with the cheap distance test and stores up to HFC_BATCH
 // accepted indices in shared memory, then evaluates the pair body over
 // that batch; lanes of a warp hold batches of about the same size, so the
-// body runs ~neighbours times, not ~candidates times.
+// body runs ~neighbours times, not ~candidates times. With ROW_WALK=1 the
+// candidates come from the warp-row walk instead (below, and common.cuh),
+// where no axis is periodic.
 
 // Threads per block: must match the launch in src/backend.rs.
 #define HFC_BLOCK 128
@@ -29,8 +31,9 @@
 // 1: the pair body's reciprocals and square roots by the hardware's
 // approximations (MUFU, ~2 ulp) instead of the correctly rounded
 // sequences (~8 instructions and a slow-path branch each); the sums then
-// differ from the CPU's in the last bits of each term, not only in their
-// order. 0: every operation rounds as on the CPU.
+// differ from the CPU's in the last bits of each term. 0: every operation
+// rounds as on the CPU. On an H200 at 1.16 M it made HFC 11 % faster, in
+// one unverified run (bench/results/gpu-2026-12-13-h200-rows).
 #ifndef HFC_FAST_MATH
 #define HFC_FAST_MATH 0
 #endif
