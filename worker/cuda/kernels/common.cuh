@@ -542,6 +542,51 @@ __device__ __forceinline__ u32 rowtags_index(const u32* table, u32 e) {
     return table[e >> ROW_OFF_BITS] + (e & (ROW_CHUNK - 1u));
 }
 
+// A row walk whose lanes list what they accept and run the terms over the
+// lists (HFC and the walls' DC). Each step the warp loads 32 candidates
+// into `tile` (this block's, one float4 per thread: load(j) for a
+// candidate, `pad` past the row's end), and the walking lanes test them:
+// test(the warp's 32 tile entries, m valid, their first tag, cnt) appends
+// the accepted candidates' tags to the lane's list (`list`: this block's,
+// entry b of thread t at b * BLOCK + t) and counts them in cnt. When some
+// list could overflow within the next tile, the chunk table is full, or
+// the walk is done, every lane runs pair(j) over its list, in order, and
+// the lists start again. The terms of a candidate thus run once per
+// neighbour, in the per-lane walk's order. Called by the whole warp.
+template <int LIST, int BLOCK, class Load, class Test, class Pair>
+__device__ __forceinline__ void row_walk_lists(const Grid& g, const u32* __restrict__ cell_start,
+                                               bool active, float x, float y, float z,
+                                               float4* tile, const unsigned short* list, u32* table,
+                                               float4 pad, Load load, Test test, Pair pair) {
+    const int tid = threadIdx.x, lane = tid & 31;
+    RowCursor c;
+    rows_init(c, active);
+    int cnt = 0;
+    RowTags tags;
+    rowtags_reset(tags);
+    bool done = false;
+    while (!done) {
+        for (;;) {
+            if (!rows_next(c, g, cell_start, x, y, z)) { done = true; break; }
+            u32 tag;
+            if (!rowtags_tile(tags, table, lane, c.base, tag)) break;
+            const u32 j = c.base + (u32)lane;
+            const float4 t = j < c.e0 ? load(j) : pad;
+            __syncwarp();   // the previous tile's readers are done
+            tile[tid] = t;
+            __syncwarp();
+            if (c.mine) test(&tile[tid & ~31], (int)min(32u, c.e0 - c.base), tag, cnt);
+            c.base += 32u;
+            if (__any_sync(0xffffffffu, cnt > LIST - 32)) break;
+        }
+        __syncwarp();   // lane 0's chunk table entries are visible
+        for (int b = 0; b < cnt; ++b) pair((int)rowtags_index(table, list[b * BLOCK + tid]));
+        cnt = 0;
+        rowtags_reset(tags);
+        __syncwarp();   // the lists and the table are free again
+    }
+}
+
 __device__ __forceinline__ double warp_sum_d(double v) {
     for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
     return v;

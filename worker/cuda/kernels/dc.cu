@@ -114,62 +114,34 @@ struct WallRowSmem {
 __device__ __forceinline__ void wall_walk_rows(const P& p, const Grid& g, const Phys& ph,
                                                const u32* __restrict__ cell_start, WallRowSmem& sm,
                                                bool wall, float xw, float yw, float zw, float hw, WallAcc& a) {
-    const int tid = threadIdx.x, lane = tid & 31, wp = tid >> 5;
-    RowCursor c;
-    rows_init(c, wall);
-    int cnt = 0;
-    RowTags tags;
-    rowtags_reset(tags);
-    bool done = false;
-    while (!done) {
-        for (;;) {
-            if (!rows_next(c, g, cell_start, xw, yw, zw)) { done = true; break; }
-            u32 tag;
-            if (!rowtags_tile(tags, sm.chunk[wp], lane, c.base, tag)) break;
-            const u32 j = c.base + (u32)lane;
-            float4 t = make_float4(0.0f, 0.0f, 0.0f, -1.0f);
-            if (j < c.e0) {
-                float4 q = ld4(p.x, (int)j);
-                u8 kj = p.kind[j];
-                bool moving = kj != T_FIXED && kj != T_DEAD;
-                t = make_float4(q.x, q.y, q.z, moving ? h_of(p, ph, (int)j) : -1.0f);
-            }
-            __syncwarp();
-            sm.tile[tid] = t;
-            __syncwarp();
-            const int m = (int)min(32u, c.e0 - c.base);
-            if (c.mine) {
-                const float4* tl = &sm.tile[tid & ~31];
-                unsigned short* const list = &sm.list[0][0];
-                int slot = cnt * WALL_BLOCK + tid;
+    unsigned short* const list = &sm.list[0][0];
+    row_walk_lists<WALL_LIST, WALL_BLOCK>(
+        g, cell_start, wall, xw, yw, zw, sm.tile, list, sm.chunk[threadIdx.x >> 5],
+        make_float4(0.0f, 0.0f, 0.0f, -1.0f),
+        [&](u32 j) {
+            float4 q = ld4(p.x, (int)j);
+            u8 kj = p.kind[j];
+            bool moving = kj != T_FIXED && kj != T_DEAD;
+            return make_float4(q.x, q.y, q.z, moving ? h_of(p, ph, (int)j) : -1.0f);
+        },
+        [&](const float4* t, int m, u32 tag, int& cnt) {
+            int slot = cnt * WALL_BLOCK + (int)threadIdx.x;
 #pragma unroll 4
-                for (int k = 0; k < m; ++k) {
-                    float4 q = tl[k];
-                    float hij = 0.5f * (hw + q.w);
-                    float d0 = xw - q.x, d1 = yw - q.y, d2 = zw - q.z;
-                    float r2 = d0 * d0 + d1 * d1 + d2 * d2;
-                    // As wall_pair's test (a candidate that is not moving
-                    // has h = −1 here).
-                    if (q.w >= 0.0f && r2 < 4.0f * hij * hij) {
-                        list[slot] = (unsigned short)(tag + (u32)k);
-                        slot += WALL_BLOCK;
-                    }
+            for (int k = 0; k < m; ++k) {
+                float4 q = t[k];
+                float hij = 0.5f * (hw + q.w);
+                float d0 = xw - q.x, d1 = yw - q.y, d2 = zw - q.z;
+                float r2 = d0 * d0 + d1 * d1 + d2 * d2;
+                // As wall_pair's test (a candidate that is not moving has
+                // h = −1 here).
+                if (q.w >= 0.0f && r2 < 4.0f * hij * hij) {
+                    list[slot] = (unsigned short)(tag + (u32)k);
+                    slot += WALL_BLOCK;
                 }
-                cnt = (slot - tid) / WALL_BLOCK;
             }
-            c.base += 32u;
-            if (__any_sync(0xffffffffu, cnt > WALL_LIST - 32)) break;
-        }
-        __syncwarp();
-        for (int b = 0; b < cnt; ++b) {
-            u32 e = sm.list[b][tid];
-            int j = (int)rowtags_index(sm.chunk[wp], e);
-            wall_pair(p, g, ph, xw, yw, zw, hw, a, j);
-        }
-        cnt = 0;
-        rowtags_reset(tags);
-        __syncwarp();
-    }
+            cnt = (slot - (int)threadIdx.x) / WALL_BLOCK;
+        },
+        [&](int j) { wall_pair(p, g, ph, xw, yw, zw, hw, a, j); });
 }
 
 extern "C" __global__ void __launch_bounds__(WALL_BLOCK)

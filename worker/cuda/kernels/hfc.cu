@@ -309,17 +309,16 @@ struct RowWalkSmem {
     u32 chunk[HFC_WARPS][ROW_CHUNKS];  // RowTags' tables
 };
 
-// Tests the 32 (or m) candidates of the warp's tile against this lane's
+// Tests the m candidates of the warp's tile `t` against this lane's
 // particle and lists the accepted ones. VAR_H: h per particle (the tile's
 // w), else every h is S.hi.
 template <bool VAR_H>
-__device__ __forceinline__ void hfc_rows_test(RowWalkSmem& sm, const HfcSelf& S, int m, u32 tag, int& cnt) {
+__device__ __forceinline__ void hfc_rows_test(unsigned short* list, const HfcSelf& S, const float4* t,
+                                              int m, u32 tag, int& cnt) {
     const int tid = threadIdx.x;
-    const float4* t = &sm.tile[tid & ~31];
     const float lim_u = 4.0f * S.hi * S.hi;
     // The next free slot, stepped by a row of the list (an accepted
     // candidate then costs a store and an add).
-    unsigned short* const list = &sm.list[0][0];
     int slot = cnt * HFC_BLOCK + tid;
 #pragma unroll 4
     for (int k = 0; k < m; ++k) {
@@ -347,50 +346,20 @@ __device__ __forceinline__ void hfc_rows_test(RowWalkSmem& sm, const HfcSelf& S,
 __device__ __forceinline__ void hfc_walk_rows(const P& p, const Grid& g, const Phys& ph,
                                               const u32* __restrict__ cell_start, RowWalkSmem& sm,
                                               bool gas, const HfcSelf& S, HfcAcc& A) {
-    const int tid = threadIdx.x, lane = tid & 31, w = tid >> 5;
     const bool var_h = p.h != nullptr;
-    RowCursor c;
-    rows_init(c, gas);
-    // A group's lists need not be run before the next group walks (each
-    // lane's list is its own), so the pair body runs in one place: when
-    // some list could overflow or the chunk table is full, and at the end.
-    int cnt = 0;         // this lane's list entries
-    RowTags tags;
-    rowtags_reset(tags);
-    bool done = false;
-    while (!done) {
-        for (;;) {
-            if (!rows_next(c, g, cell_start, S.xi, S.yi, S.zi)) { done = true; break; }
-            u32 tag;
-            if (!rowtags_tile(tags, sm.chunk[w], lane, c.base, tag)) break;
-            const u32 j = c.base + (u32)lane;
-            float4 t = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
-            if (j < c.e0) {
-                float4 q = ld4(p.x, (int)j);
-                t = make_float4(q.x, q.y, q.z, var_h ? __ldg(&p.h[j]) : 0.0f);
-            }
-            __syncwarp();   // the previous tile's readers are done
-            sm.tile[tid] = t;
-            __syncwarp();
-            const int m = (int)min(32u, c.e0 - c.base);
-            if (c.mine) {
-                if (var_h) hfc_rows_test<true>(sm, S, m, tag, cnt);
-                else hfc_rows_test<false>(sm, S, m, tag, cnt);
-            }
-            c.base += 32u;
-            if (__any_sync(0xffffffffu, cnt > HFC_LIST - 32)) break;
-        }
-        // The pair body over each lane's list (the only place it runs).
-        __syncwarp();
-        for (int b = 0; b < cnt; ++b) {
-            u32 e = sm.list[b][tid];
-            int j = (int)rowtags_index(sm.chunk[w], e);
-            hfc_pair<false>(p, g, ph, S, A, j);
-        }
-        cnt = 0;
-        rowtags_reset(tags);
-        __syncwarp();
-    }
+    unsigned short* const list = &sm.list[0][0];
+    row_walk_lists<HFC_LIST, HFC_BLOCK>(
+        g, cell_start, gas, S.xi, S.yi, S.zi, sm.tile, list, sm.chunk[threadIdx.x >> 5],
+        make_float4(0.0f, 0.0f, 0.0f, 0.0f),
+        [&](u32 j) {
+            float4 q = ld4(p.x, (int)j);
+            return make_float4(q.x, q.y, q.z, var_h ? __ldg(&p.h[j]) : 0.0f);
+        },
+        [&](const float4* t, int m, u32 tag, int& cnt) {
+            if (var_h) hfc_rows_test<true>(list, S, t, m, tag, cnt);
+            else hfc_rows_test<false>(list, S, t, m, tag, cnt);
+        },
+        [&](int j) { hfc_pair<false>(p, g, ph, S, A, j); });
 }
 
 union HfcSmem {

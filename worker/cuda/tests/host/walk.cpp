@@ -9,7 +9,8 @@
 //   periodic axis, each warp of 32 consecutive sorted particles run as
 //   32 threads, a random subset of them walking (as gas, or wall, lanes
 //   among others), listing what they accept by RowTags' 16-bit tags and
-//   decoding the lists as hfc_walk_rows does.
+//   decoding the lists as row_walk_lists does (the kernels themselves,
+//   which call it, are run by row_kernels.cpp).
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -158,7 +159,7 @@ int main() {
                     t_warp = &warp;
                     t_lane = l;
                     int i = active[l] ? w0 + l : 0;
-                    // As hfc_walk_rows: accepted candidates listed by
+                    // As row_walk_lists: accepted candidates listed by
                     // their 16-bit tags, the lists run (decoded) when one
                     // could overflow or the chunk table is full, and at
                     // the end.
