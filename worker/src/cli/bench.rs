@@ -465,7 +465,7 @@ fn warp_model(args: &Args) -> anyhow::Result<()> {
         );
         for compact in [false, true] {
             let members = warps::sample_members(&sorted, compact, 4000);
-            let warps = warps::sample(&sorted, compact, 4000);
+            let warps = warps::walks(&sorted, &members);
             let mut tallies: Vec<(String, warps::Tally)> = warps::model(&warps, &schedules)
                 .into_iter()
                 .map(|(s, t)| (s.to_string(), t))

@@ -203,13 +203,10 @@ pub fn run(schedule: Schedule, lanes: &[Lane]) -> Tally {
     t
 }
 
-/// The sampled warps of a case: lanes of 32 consecutive particles of the
-/// sorted order (`compact`: of 32 consecutive gas particles), at most
-/// `max_warps` of them spread over the live range. Warps without a gas
-/// particle are left out, as the kernel returns from them at once.
-pub fn sample(sorted: &Sorted, compact: bool, max_warps: usize) -> Vec<Vec<Lane>> {
-    sample_members(sorted, compact, max_warps)
-        .into_iter()
+/// Each lane's walk, for warps of sorted particles (`sample_members`).
+pub fn walks(sorted: &Sorted, warps: &[Vec<usize>]) -> Vec<Vec<Lane>> {
+    warps
+        .iter()
         .map(|members| {
             members
                 .iter()
@@ -229,8 +226,11 @@ pub fn sample(sorted: &Sorted, compact: bool, max_warps: usize) -> Vec<Vec<Lane>
         .collect()
 }
 
-/// The sampled warps' particles (sorted indices), as `sample` picks them:
-/// warps without a gas particle are left out.
+/// The sampled warps of a case, as sorted indices: 32 consecutive
+/// particles of the sorted order (`compact`: 32 consecutive gas
+/// particles), at most `max_warps` warps spread over the live range.
+/// Warps without a gas particle are left out, as the kernel returns from
+/// them at once.
 pub fn sample_members(sorted: &Sorted, compact: bool, max_warps: usize) -> Vec<Vec<usize>> {
     let live = sorted.live();
     let members: Vec<usize> = if compact {
