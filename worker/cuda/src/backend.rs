@@ -9,7 +9,7 @@
 use crate::device::Gpu;
 use crate::download::{DownloadStats, Downloader, Writes};
 use crate::error::CudaError;
-use crate::launch::{BLOCK, WALL_BLOCK, cover};
+use crate::launch::{BLOCK, HFC_BLOCK, WALL_BLOCK, cover, cover_by};
 use crate::params::{
     DIAG_WORDS, DiagWords, GridArg, InsertArg, PARTIAL_WORDS, PhysArg, RED_BLOCKS, RED_THREADS,
 };
@@ -463,14 +463,8 @@ impl Backend for CudaBackend {
         let n = run.st.n;
         let ni = n as i32;
         let ptrs = run.st.ptrs(s);
-        // dc_walls' blocks are WALL_BLOCK (dc.cu) threads: its warp-row
-        // walk sizes its shared memory by them.
-        let walls = LaunchConfig {
-            grid_dim: ((n as u32).div_ceil(WALL_BLOCK).max(1), 1, 1),
-            block_dim: (WALL_BLOCK, 1, 1),
-            shared_mem_bytes: 0,
-        };
-        for (name, cfg) in [("dc_eos", cover(n)), ("dc_walls", walls)] {
+        // dc_walls' warp-row walk sizes its shared memory by its block.
+        for (name, cfg) in [("dc_eos", cover(n)), ("dc_walls", cover_by(n, WALL_BLOCK))] {
             // SAFETY: argument list matches dc.cu's kernels.
             unsafe {
                 s.launch_builder(gpu.func(name)?)
@@ -497,11 +491,7 @@ impl Backend for CudaBackend {
         let n = run.st.n;
         let ni = n as i32;
         let ptrs = run.st.ptrs(s);
-        let cfg = LaunchConfig {
-            grid_dim: ((n as u32).div_ceil(128).max(1), 1, 1),
-            block_dim: (128, 1, 1),
-            shared_mem_bytes: 0,
-        };
+        let cfg = cover_by(n, HFC_BLOCK);
         // SAFETY: argument list matches hfc_rates.
         unsafe {
             s.launch_builder(gpu.func("hfc_rates")?)

@@ -9,12 +9,21 @@ pub const BLOCK: u32 = 256;
 /// Threads per block of dc_walls (matches `WALL_BLOCK` in dc.cu).
 pub const WALL_BLOCK: u32 = 128;
 
-/// A 1-D launch covering `n` items.
+/// Threads per block of hfc_rates (matches `HFC_BLOCK` in hfc.cu).
+pub const HFC_BLOCK: u32 = 128;
+
+/// A 1-D launch covering `n` items with blocks of `BLOCK` threads.
 pub fn cover(n: usize) -> LaunchConfig {
-    let blocks = (n as u32).div_ceil(BLOCK).max(1);
+    cover_by(n, BLOCK)
+}
+
+/// A 1-D launch covering `n` items with blocks of `threads` (for kernels
+/// whose shared memory is sized by their own block).
+pub fn cover_by(n: usize, threads: u32) -> LaunchConfig {
+    let blocks = (n as u32).div_ceil(threads).max(1);
     LaunchConfig {
         grid_dim: (blocks, 1, 1),
-        block_dim: (BLOCK, 1, 1),
+        block_dim: (threads, 1, 1),
         shared_mem_bytes: 0,
     }
 }
