@@ -17,7 +17,8 @@
 #      that stall most) in its place
 # The default timeouts add up to 530 s, under the device tool's 600 s per
 # command (VARIANTS is space-separated; a variant may set several macros,
-# comma-separated; the default sweeps ROW_WALK=1, HFC_FAST_MATH=1 and both).
+# comma-separated; the default sweeps the defaults against HFC_FAST_MATH=0,
+# ROW_WALK=0 and both off, the walk and arithmetic of before).
 # Run from the repository root on the GPU machine:
 #   OUT=$OUT BASE=target-carry/aerosph-worker-base bench/gpu/session.sh target-carry/aerosph-worker
 set -uo pipefail
@@ -37,7 +38,7 @@ for base in ${BASE:-}; do
   echo "baseline $base exit $?: $(grep -E '^cuda ' /tmp/aerosph-base.log | head -1)" | tee -a "$OUT/sweep.txt"
 done
 # shellcheck disable=SC2086
-OUT=$OUT SWEEP_TIMEOUT=${SWEEP_TIMEOUT:-40} bench/gpu/sweep.sh "$BIN" "" ${VARIANTS:-ROW_WALK=1 HFC_FAST_MATH=1 ROW_WALK=1,HFC_FAST_MATH=1}
+OUT=$OUT SWEEP_TIMEOUT=${SWEEP_TIMEOUT:-40} bench/gpu/sweep.sh "$BIN" "" ${VARIANTS:-HFC_FAST_MATH=0 ROW_WALK=0 ROW_WALK=0,HFC_FAST_MATH=0}
 best=$(grep '^best \[' "$OUT/sweep.txt" | tail -1 | sed 's/^best \[\(.*\)\].*/\1/')
 export AEROSPH_CUDA_DEFINES="$best"
 echo "table and verify with AEROSPH_CUDA_DEFINES=[$best]" | tee -a "$OUT/sweep.txt"

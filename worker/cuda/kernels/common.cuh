@@ -414,14 +414,12 @@ __device__ __forceinline__ void face_dist2_open(const Grid& g, int a, float x, f
 // distance test.
 //
 // 1: HFC and the walls' DC walk by warp rows where no axis is periodic;
-// 0: by lane on every grid. Off by default until measured on a GPU: its
-// first run (H200, bench/results/gpu-2026-12-13-h200-rows) failed with an
-// illegal address, from list tags that went negative when a second group
-// of lanes walked rows below the newest chunk (fixed in rowtags_tile,
-// and now covered by tests/host/walk.cpp), and no GPU was left to run it
-// again.
+// 0: by lane on every grid. On an H200 at 4.33 M on the stadium
+// (bench/results/gpu-2026-12-13-h200-rows2) it took HFC from 11.16 to
+// 6.25 ms and the walls' DC from 0.97 to 0.62 ms (3.25e8 to 5.38e8
+// particle-steps/s), and the CPU/CUDA cross-check passed.
 #ifndef ROW_WALK
-#define ROW_WALK 0
+#define ROW_WALK 1
 #endif
 
 // All state but `pending` and `mine` is warp-uniform; every call must be

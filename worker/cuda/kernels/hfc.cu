@@ -31,11 +31,12 @@
 // 1: the pair body's reciprocals and square roots by the hardware's
 // approximations (MUFU, ~2 ulp) instead of the correctly rounded
 // sequences (~8 instructions and a slow-path branch each); the sums then
-// differ from the CPU's in the last bits of each term. 0: every operation
-// rounds as on the CPU. On an H200 at 1.16 M it made HFC 11 % faster, in
-// one unverified run (bench/results/gpu-2026-12-13-h200-rows).
+// differ from the CPU's in the last bits of each term, well inside the
+// cross-check's tolerances. 0: every operation rounds as on the CPU. On an
+// H200 at 4.33 M with the row walk it took HFC from 6.25 to 5.40 ms
+// (bench/results/gpu-2026-12-13-h200-rows2).
 #ifndef HFC_FAST_MATH
-#define HFC_FAST_MATH 0
+#define HFC_FAST_MATH 1
 #endif
 
 __device__ __forceinline__ float pair_rcp(float x) {

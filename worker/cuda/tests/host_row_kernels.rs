@@ -26,7 +26,11 @@ fn both_walks_give_the_kernels_bit_identical_rates() {
     for walk in [0, 1] {
         let bin = dir.join(format!("row-kernels-{walk}"));
         let dump = dir.join(format!("state-{walk}.bin"));
-        support::build(&cxx, &src, &bin, &[format!("ROW_WALK={walk}")]);
+        // The host has no MUFU approximations (the shim divides exactly), and
+        // the walks, not the arithmetic, are compared: both builds round as
+        // the CPU does.
+        let defines = [format!("ROW_WALK={walk}"), "HFC_FAST_MATH=0".into()];
+        support::build(&cxx, &src, &bin, &defines);
         let out = support::run(&bin, &[&dump], Duration::from_secs(300));
         let line = String::from_utf8_lossy(&out.stdout).into_owned();
         assert!(

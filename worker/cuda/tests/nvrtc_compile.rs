@@ -84,10 +84,11 @@ fn every_tuning_variant_compiles() {
         "HFC_BATCH=64",
         "NBR_TRIM=0",
         "HFC_MIN_BLOCKS=1",
-        "ROW_WALK=1",
+        "ROW_WALK=0",
         "HFC_LIST=64",
-        "HFC_FAST_MATH=1",
-        "ROW_WALK=1,HFC_FAST_MATH=1,HFC_LIST=96",
+        "HFC_FAST_MATH=0",
+        "ROW_WALK=0,HFC_FAST_MATH=0",
+        "HFC_FAST_MATH=0,HFC_LIST=96",
     ];
     for v in variants {
         // A sweep entry may set several macros, comma-separated.

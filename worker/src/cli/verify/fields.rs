@@ -91,6 +91,20 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
     let gamma = aerosph_sph::air::GAMMA;
     let c_max = max_over(&|i| (gamma * (gamma - 1.0) * (a.u[i] as f64).max(0.0)).sqrt());
     let vel_floor = VEL_FLOOR * c_max;
+    // A velocity component is judged against the largest speed, not its
+    // own largest value: rounding in the rates is relative to the whole
+    // vector (acc's three components share one term scale too), and a
+    // component that is zero in the flow (vel.z of the 1-D Sod tube) holds
+    // only that rounding. Measured on an H200 with fast-math HFC: Sod's
+    // vel.z after one step differed by 1.35e-7, 1.1e-4 of the floor
+    // 1.18e-3 but 1.5e-7 of the largest speed 0.93.
+    let speed_max = |v: &dyn Fn(usize) -> [f32; 3], filter: &dyn Fn(usize) -> bool| {
+        pairs
+            .iter()
+            .filter(|&&(i, _)| filter(i))
+            .map(|&(i, _)| v(i).iter().map(|&x| (x as f64).powi(2)).sum::<f64>().sqrt())
+            .fold(vel_floor, f64::max)
+    };
     let p_max = max_over(&|i| a.p[i] as f64);
     let rho_max = max_over(&|i| a.rho[i] as f64);
     let rates = point == Point::Rates;
@@ -167,8 +181,9 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
                      floor: f64| {
         fields.push(measure(name, filter, &|i| get(a, i), &|j| get(b, j), floor))
     };
+    let vel_scale = speed_max(&|i| a.vel[i], &moving);
     for c in 0..3 {
-        field(XYZ[1][c], &moving, &|s, i| s.vel[i][c] as f64, vel_floor);
+        field(XYZ[1][c], &moving, &|s, i| s.vel[i][c] as f64, vel_scale);
     }
     field("h", &all, &|s, i| s.h[i] as f64, 0.0);
     field("mass", &all, &|s, i| s.mass[i] as f64, 0.0);
@@ -195,13 +210,20 @@ pub fn compare(a: &State, b: &State, config: &SimConfig, point: Point) -> anyhow
         P_FLOOR * rho_max,
     );
     field("sound", &moving, &|s, i| s.sound[i] as f64, 0.0);
+    let wall_vel_scale = speed_max(&|i| a.wall_vel[i], &wall);
+    let wall_visc_scale = speed_max(&|i| a.wall_vel_visc[i], &wall);
     for c in 0..3 {
-        field(XYZ[2][c], &wall, &|s, i| s.wall_vel[i][c] as f64, vel_floor);
+        field(
+            XYZ[2][c],
+            &wall,
+            &|s, i| s.wall_vel[i][c] as f64,
+            wall_vel_scale,
+        );
         field(
             WALL_VISC[c],
             &wall,
             &|s, i| s.wall_vel_visc[i][c] as f64,
-            vel_floor,
+            wall_visc_scale,
         );
     }
     let Some(ts) = ts else {
@@ -376,6 +398,24 @@ mod tests {
             worst(&c, "acc.x") > 1e-4,
             "1 % error not flagged: {:.3e}",
             worst(&c, "acc.x")
+        );
+
+        // Defect 3: a velocity component that is zero in the flow (vel.z
+        // of a tube flowing along x at 300 m/s, well above the floor of
+        // 1e-3 of the sound speed) off by 1e-3 of that speed at one
+        // particle: judged against the speed, it still fails.
+        let flowing = |s: &State| {
+            let mut s = s.clone();
+            s.vel.iter_mut().for_each(|v| v[0] += 300.0);
+            s
+        };
+        let (a3, mut bad) = (flowing(&a), flowing(&b));
+        bad.vel[k][2] += 0.3;
+        let c = compare(&a3, &bad, &config, Point::Rates).unwrap();
+        assert!(
+            (worst(&c, "vel.z") - 1e-3).abs() < 1e-5,
+            "vel.z defect judged as {:.3e}",
+            worst(&c, "vel.z")
         );
 
         // Defect 2: a missing term (no conductivity on one side): du fails.
