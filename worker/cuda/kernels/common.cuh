@@ -389,18 +389,6 @@ __device__ __forceinline__ int warp_max_i(int v) {
 #endif
 }
 
-// Squared distance from a coordinate to the faces of its cell (−1 and +1
-// along axis a); 0 where the coordinate lies outside the grid (clamped to
-// an edge cell), so that nothing is trimmed there.
-__device__ __forceinline__ void face_dist2_open(const Grid& g, int a, float x, float& lo2, float& hi2) {
-    float t = (x - g.origin[a]) / g.cell[a];
-    float k = floorf(t);
-    if (k < 0.0f || k > (float)(g.dims[a] - 1)) { lo2 = 0.0f; hi2 = 0.0f; return; }
-    float f = t - k;
-    float lo = f * g.cell[a], hi = (1.0f - f) * g.cell[a];
-    lo2 = lo * lo; hi2 = hi * hi;
-}
-
 // The warp-row walk (hfc_rates and dc_walls on grids with no periodic
 // axis). The lanes of a warp whose particles share one cell row (same
 // cell y and z; the sorted order keeps them together) walk the union of
@@ -444,11 +432,13 @@ __device__ __forceinline__ void rows_init(RowCursor& c, bool active) {
 }
 
 // Squared distance from coordinate x to its cell's face on side d (−1 or
-// +1) along axis a, 0 for d = 0.
+// +1) along axis a, 0 for d = 0. (face_dist2 of a non-periodic axis: 0
+// where the coordinate lies outside the grid, so nothing is trimmed
+// there; the row walk runs only where no axis is periodic.)
 __device__ __forceinline__ float face_side2(const Grid& g, int a, float x, int d) {
     if (d == 0) return 0.0f;
     float lo2, hi2;
-    face_dist2_open(g, a, x, lo2, hi2);
+    face_dist2(g, a, x, lo2, hi2);
     return d < 0 ? lo2 : hi2;
 }
 
@@ -487,7 +477,7 @@ __device__ __forceinline__ bool rows_next(RowCursor& c, const Grid& g, const u32
         const float eyz = face_side2(g, 2, z, dz) + face_side2(g, 1, y, dy);
         if (!__any_sync(FULL, c.mine && eyz < r2max)) continue;
         float xlo, xhi;
-        face_dist2_open(g, 0, x, xlo, xhi);
+        face_dist2(g, 0, x, xlo, xhi);
         int xs = c.xmin, xe = c.xmax;
         if (xs > 0 && __any_sync(FULL, c.mine && hx == c.xmin && eyz + xlo < r2max)) --xs;
         if (xe < g.dims[0] - 1 && __any_sync(FULL, c.mine && hx == c.xmax && eyz + xhi < r2max)) ++xe;
