@@ -1,27 +1,15 @@
 // SP: cell index, counting sort by cell with prefix sums, cell ranges,
 // reorder of the state (seed paper §2.4, Fig. 6).
 
-// Cell of each particle; live particles get their rank inside the cell
-// from the histogram's atomics (made stable afterwards by sp_stable_cells),
-// dead ones a flag whose prefix sum gives their rank in index order. Dead
-// particles go to the extra cell n_cells, so they sort to the end and no
-// neighbour query sees them.
+// Cell of each particle (the sort's key; dead particles get the extra
+// cell n_cells, so they sort to the end and no neighbour query sees them)
+// and the count per cell, whose prefix sum is the cell starts.
 extern "C" __global__ void sp_count(int n, P p, Grid g, u32* __restrict__ cell,
-                                    u32* __restrict__ rank,
-                                    u32* __restrict__ dead_flag,
                                     u32* __restrict__ count) {
     int i = blockIdx.x * blockDim.x + threadIdx.x;
     if (i >= n) return;
-    u32 c;
-    if (p.kind[i] == T_DEAD) {
-        c = (u32)g.n_cells;
-        dead_flag[i] = 1u;
-        atomicAdd(&count[c], 1u);
-    } else {
-        c = (u32)cell_of(g, p.x[i], p.y[i], p.z[i]);
-        dead_flag[i] = 0u;
-        rank[i] = atomicAdd(&count[c], 1u);
-    }
+    u32 c = p.kind[i] == T_DEAD ? (u32)g.n_cells : (u32)cell_of(g, p.x[i], p.y[i], p.z[i]);
+    atomicAdd(&count[c], 1u);
     cell[i] = c;
 }
 
@@ -111,36 +99,80 @@ extern "C" __global__ void scan_add(int n, u32* __restrict__ out,
     out[i] += offsets[i / SCAN_ITEMS];
 }
 
-// order[new position] = old index: cell start + rank (dead particles:
-// their number among the dead before them, so they keep index order).
-extern "C" __global__ void sp_order(int n, const u32* __restrict__ cell,
-                                    const u32* __restrict__ rank,
-                                    const u32* __restrict__ dead_before,
-                                    const u32* __restrict__ cell_start, int n_cells,
-                                    u32* __restrict__ order) {
-    int i = blockIdx.x * blockDim.x + threadIdx.x;
-    if (i >= n) return;
-    u32 c = cell[i];
-    u32 r = (c == (u32)n_cells) ? dead_before[i] : rank[i];
-    order[cell_start[c] + r] = (u32)i;
+// The order (new position -> old index) by a stable LSD radix sort of the
+// cells, RADIX_BITS a pass: the CPU's counting sort keeps index order
+// inside a cell, and so must this, so that both backends sum neighbours
+// in the same order. (Ranks from the histogram's atomics are not stable,
+// and sorting each cell's entries afterwards costs m^2 in a cell of m:
+// the orifice's jet grows h until the grid is 2 x 2 x 2, ~1000 a cell.)
+// Each pass: sp_radix_count histograms each block's RADIX_ITEMS keys by
+// digit, digit-major (hist[digit * blocks + block]), an exclusive scan
+// of that turns it into every (digit, block)'s first slot, and
+// sp_radix_scatter places each key there plus its rank among the
+// block's earlier keys of the same digit.
+#define RADIX_BITS 8
+#define RADIX_BINS (1 << RADIX_BITS)
+#define RADIX_THREADS RADIX_BINS
+#define RADIX_CHUNKS 16
+#define RADIX_ITEMS (RADIX_THREADS * RADIX_CHUNKS)
+#define RADIX_WARPS (RADIX_THREADS / 32)
+
+extern "C" __global__ void __launch_bounds__(RADIX_THREADS)
+sp_radix_count(int n, const u32* __restrict__ keys, int shift, int blocks, u32* __restrict__ hist) {
+    __shared__ u32 bins[RADIX_BINS];
+    const int tid = threadIdx.x;
+    bins[tid] = 0u;
+    __syncthreads();
+    const int base = blockIdx.x * RADIX_ITEMS;
+    for (int k = tid; k < RADIX_ITEMS; k += RADIX_THREADS) {
+        const int i = base + k;
+        if (i < n) atomicAdd(&bins[(keys[i] >> shift) & (RADIX_BINS - 1)], 1u);
+    }
+    __syncthreads();
+    hist[tid * blocks + blockIdx.x] = bins[tid];
 }
 
-// The CPU's counting sort is stable (index order inside a cell); the
-// atomics are not. Sorting each cell's few entries restores the CPU's
-// order exactly, so both backends sum neighbours in the same order.
-extern "C" __global__ void sp_stable_cells(int n_cells, const u32* __restrict__ cell_start,
-                                           u32* __restrict__ order) {
-    int c = blockIdx.x * blockDim.x + threadIdx.x;
-    if (c >= n_cells) return;
-    u32 s = cell_start[c], e = cell_start[c + 1];
-    for (u32 a = s + 1; a < e; ++a) {
-        u32 v = order[a];
-        u32 b = a;
-        while (b > s && order[b - 1] > v) {
-            order[b] = order[b - 1];
-            --b;
+// One pass's scatter. The block takes its keys RADIX_THREADS at a time in
+// index order (thread t the t-th); a key's rank in the block is the
+// count of its digit in the block's earlier chunks (next), in the
+// chunk's earlier warps (warp_count) and in its warp's lower lanes (the
+// peers __match_any_sync finds). vals_in null: the values are the
+// indices (the first pass); keys_out null: the keys are not needed again
+// (the last pass).
+extern "C" __global__ void __launch_bounds__(RADIX_THREADS)
+sp_radix_scatter(int n, const u32* __restrict__ keys_in, const u32* __restrict__ vals_in,
+                 int shift, int blocks, const u32* __restrict__ first,
+                 u32* __restrict__ keys_out, u32* __restrict__ vals_out) {
+    __shared__ u32 next[RADIX_BINS];
+    __shared__ u32 warp_count[RADIX_WARPS][RADIX_BINS];
+    const int tid = threadIdx.x, lane = tid & 31, warp = tid >> 5;
+    next[tid] = first[tid * blocks + blockIdx.x];
+    const int base = blockIdx.x * RADIX_ITEMS;
+    for (int chunk = 0; chunk < RADIX_CHUNKS; ++chunk) {
+        const int start = base + chunk * RADIX_THREADS;
+        if (start >= n) break;   // block-uniform
+        for (int w = 0; w < RADIX_WARPS; ++w) warp_count[w][tid] = 0u;
+        __syncthreads();
+        const int i = start + tid;
+        const bool valid = i < n;
+        const u32 key = valid ? keys_in[i] : 0u;
+        // Past the end: a digit no key has, so no valid lane counts it.
+        const u32 d = valid ? (key >> shift) & (RADIX_BINS - 1) : (u32)RADIX_BINS;
+        const u32 peers = __match_any_sync(0xffffffffu, d);
+        const u32 below = (u32)__popc(peers & ((1u << lane) - 1u));
+        if (valid && below == 0u) warp_count[warp][d] = (u32)__popc(peers);
+        __syncthreads();
+        if (valid) {
+            u32 pos = next[d] + below;
+            for (int w = 0; w < warp; ++w) pos += warp_count[w][d];
+            vals_out[pos] = vals_in ? vals_in[i] : (u32)i;
+            if (keys_out) keys_out[pos] = key;
         }
-        order[b] = v;
+        __syncthreads();   // every lane has read next and warp_count
+        u32 total = 0u;
+        for (int w = 0; w < RADIX_WARPS; ++w) total += warp_count[w][tid];
+        next[tid] += total;
+        __syncthreads();   // before the next chunk clears warp_count
     }
 }
 

@@ -1,10 +1,10 @@
-//! SP on the device: counting sort of the particles by cell, the same
-//! algorithm as aerosph_sph::grid::CellGrid::sort. Histogram per cell (with
-//! each particle's rank from the atomics), exclusive prefix sum of the
-//! counts (cell starts; a cell's end is the next start), the order array
-//! (new position → old index), each cell's few entries sorted so the order
-//! is the CPU's stable one, then every persistent field gathered through
-//! the order into a scratch array that is swapped in.
+//! SP on the device: the particles sorted by cell into the order of
+//! aerosph_sph::grid::CellGrid::sort (stable: index order inside a cell).
+//! Cell of each particle and the count per cell, exclusive prefix sum of
+//! the counts (cell starts; a cell's end is the next start), the order
+//! array (new position → old index) by a stable LSD radix sort of the
+//! cells, 8 bits a pass (sp.cu), then every persistent field gathered
+//! through the order into a scratch array that is swapped in.
 
 use crate::device::Gpu;
 use crate::error::CudaError;
@@ -16,6 +16,23 @@ use cudarc::driver::{CudaSlice, CudaViewMut, LaunchConfig, PushKernelArg};
 /// Items one `scan_blocks` block handles (SCAN_ITEMS in sp.cu).
 const SCAN_ITEMS: usize = 4096;
 const SCAN_THREADS: u32 = 1024;
+
+/// Keys one radix block handles, its threads, and the bits of a pass
+/// (RADIX_ITEMS, RADIX_THREADS, RADIX_BITS in sp.cu).
+const RADIX_ITEMS: usize = 4096;
+const RADIX_THREADS: u32 = 256;
+const RADIX_BITS: u32 = 8;
+
+/// Blocks of a radix pass over `n` keys.
+fn radix_blocks(n: usize) -> usize {
+    n.div_ceil(RADIX_ITEMS).max(1)
+}
+
+/// Radix passes for keys up to `max_key` (at least one).
+pub fn radix_passes(max_key: u32) -> u32 {
+    let bits = 32 - max_key.leading_zeros();
+    bits.div_ceil(RADIX_BITS).max(1)
+}
 
 /// Block sums of each level of a scan of up to `len` items; the last level
 /// has one entry.
@@ -56,6 +73,10 @@ pub struct CellSort {
     cell_levels: ScanLevels,
     /// For scans over the particles (dead flags).
     pub particle_levels: ScanLevels,
+    /// A radix pass's counts per (digit, block), digit-major, scanned in
+    /// place into each one's first slot.
+    radix_hist: CudaSlice<u32>,
+    radix_levels: ScanLevels,
     capacity_cells: usize,
 }
 
@@ -73,6 +94,8 @@ impl CellSort {
             cell_start: alloc(m, "cell starts")?,
             cell_levels: ScanLevels::new(gpu, m)?,
             particle_levels: ScanLevels::new(gpu, n)?,
+            radix_hist: alloc(radix_hist_len(n), "radix histogram")?,
+            radix_levels: ScanLevels::new(gpu, radix_hist_len(n))?,
             capacity_cells: m,
         })
     }
@@ -101,6 +124,8 @@ impl CellSort {
             + self.cell_start.num_bytes()
             + self.cell_levels.bytes()
             + self.particle_levels.bytes()
+            + self.radix_hist.num_bytes()
+            + self.radix_levels.bytes()
     }
 
     /// The whole SP stage on `st`.
@@ -114,21 +139,19 @@ impl CellSort {
         s.memset_zeros(&mut self.count)
             .map_err(CudaError::driver("clear cell counts"))?;
         // Scratch (all dead between US and HFC), in the n-float quarters
-        // of `rates`: order = R0, cell = R1, rank = R2, dead flags = R3.
+        // of `rates` R0..R3 (radix_route): the order ends in R0.
         {
-            let (mut order, mut r123) = st.rates.split_at_mut(n);
-            let (mut cell, mut r23) = r123.split_at_mut(n);
-            let (mut rank, mut r3) = r23.split_at_mut(n);
-            let (mut dead, _) = r3.split_at_mut(n);
-            // SAFETY: argument list matches sp_count; every array holds n items.
+            let (r0, mut r123) = st.rates.split_at_mut(n);
+            let (mut r1, mut r23) = r123.split_at_mut(n);
+            let (r2, r3) = r23.split_at_mut(n);
+            // SAFETY: argument list matches sp_count; `cell` holds n items,
+            // `count` n_cells + 2.
             unsafe {
                 s.launch_builder(gpu.func("sp_count")?)
                     .arg(&ni)
                     .arg(&ptrs)
                     .arg(&self.grid)
-                    .arg(&mut cell)
-                    .arg(&mut rank)
-                    .arg(&mut dead)
+                    .arg(&mut r1)
                     .arg(&mut self.count)
                     .launch(cover(n))
             }
@@ -140,29 +163,66 @@ impl CellSort {
                 m,
                 &mut self.cell_levels.0,
             )?;
-            scan_in_place(gpu, &mut dead, n, &mut self.particle_levels.0)?;
-            // SAFETY: argument list matches sp_order.
-            unsafe {
-                s.launch_builder(gpu.func("sp_order")?)
-                    .arg(&ni)
-                    .arg(&mut cell)
-                    .arg(&mut rank)
-                    .arg(&mut dead)
-                    .arg(&self.cell_start)
-                    .arg(&n_cells)
-                    .arg(&mut order)
-                    .launch(cover(n))
+            let passes = radix_passes(n_cells as u32);
+            let blocks = radix_blocks(n);
+            let bi = blocks as i32;
+            let hist_len = RADIX_BINS * blocks;
+            let cfg = LaunchConfig {
+                grid_dim: (blocks as u32, 1, 1),
+                block_dim: (RADIX_THREADS, 1, 1),
+                shared_mem_bytes: 0,
+            };
+            let mut quarters = [r0, r1, r2, r3];
+            for pass in 0..passes {
+                let shift = (pass * RADIX_BITS) as i32;
+                let last = pass + 1 == passes;
+                let route = radix_route(pass, passes);
+                let [keys_in, keys_out, vals_in, vals_out] = quarters
+                    .get_disjoint_mut([
+                        route.keys_in,
+                        route.keys_out,
+                        route.vals_in,
+                        route.vals_out,
+                    ])
+                    .map_err(|e| CudaError::Invalid(format!("radix route {route:?}: {e}")))?;
+                // SAFETY: argument list matches sp_radix_count; `radix_hist`
+                // holds RADIX_BINS entries per block.
+                unsafe {
+                    s.launch_builder(gpu.func("sp_radix_count")?)
+                        .arg(&ni)
+                        .arg(&mut *keys_in)
+                        .arg(&shift)
+                        .arg(&bi)
+                        .arg(&mut self.radix_hist)
+                        .launch(cfg)
+                }
+                .map_err(CudaError::driver("launch sp_radix_count"))?;
+                scan_in_place_u32(
+                    gpu,
+                    &mut self.radix_hist,
+                    hist_len,
+                    &mut self.radix_levels.0,
+                )?;
+                let null: u64 = 0;
+                let mut b = s.launch_builder(gpu.func("sp_radix_scatter")?);
+                b.arg(&ni).arg(&mut *keys_in);
+                if pass == 0 {
+                    b.arg(&null);
+                } else {
+                    b.arg(&mut *vals_in);
+                }
+                b.arg(&shift).arg(&bi).arg(&self.radix_hist);
+                if last {
+                    b.arg(&null);
+                } else {
+                    b.arg(&mut *keys_out);
+                }
+                b.arg(&mut *vals_out);
+                // SAFETY: argument list matches sp_radix_scatter (a null
+                // pointer where the kernel takes none); keys and values hold
+                // n items, `radix_hist` the scanned counts of this pass.
+                unsafe { b.launch(cfg) }.map_err(CudaError::driver("launch sp_radix_scatter"))?;
             }
-            .map_err(CudaError::driver("launch sp_order"))?;
-            // SAFETY: argument list matches sp_stable_cells; one thread per live cell.
-            unsafe {
-                s.launch_builder(gpu.func("sp_stable_cells")?)
-                    .arg(&n_cells)
-                    .arg(&self.cell_start)
-                    .arg(&mut order)
-                    .launch(cover(n_cells as usize))
-            }
-            .map_err(CudaError::driver("launch sp_stable_cells"))?;
         }
         self.gather_all(gpu, st)
     }
@@ -250,6 +310,40 @@ impl CellSort {
         Ok(())
     }
 }
+
+/// Which quarters of `rates` (0..4) a radix pass reads and writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct RadixRoute {
+    keys_in: usize,
+    keys_out: usize,
+    vals_in: usize,
+    vals_out: usize,
+}
+
+/// The keys start in R1 and go back and forth to R3; the values go
+/// between R0 and R2 such that the last pass writes R0 (the order the
+/// gathers read). The first pass reads no values (they are the indices).
+fn radix_route(pass: u32, passes: u32) -> RadixRoute {
+    let (keys_in, keys_out) = if pass % 2 == 0 { (1, 3) } else { (3, 1) };
+    let (vals_in, vals_out) = if (passes - 1 - pass) % 2 == 0 {
+        (2, 0)
+    } else {
+        (0, 2)
+    };
+    RadixRoute {
+        keys_in,
+        keys_out,
+        vals_in,
+        vals_out,
+    }
+}
+
+/// Entries of the radix histogram for `n` keys.
+fn radix_hist_len(n: usize) -> usize {
+    RADIX_BINS * radix_blocks(n)
+}
+
+const RADIX_BINS: usize = 1 << RADIX_BITS;
 
 /// Exclusive prefix sum of `input[..len]` into `out`, by levels of
 /// `SCAN_ITEMS`: scan blocks, scan the block sums (in place, recursively),
@@ -375,5 +469,43 @@ fn scan_cfg(len: usize) -> LaunchConfig {
         grid_dim: (len.div_ceil(SCAN_ITEMS).max(1) as u32, 1, 1),
         block_dim: (SCAN_THREADS, 1, 1),
         shared_mem_bytes: 0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn radix_passes_cover_every_key_bit() {
+        assert_eq!(radix_passes(0), 1);
+        assert_eq!(radix_passes(8), 1);
+        assert_eq!(radix_passes(255), 1);
+        assert_eq!(radix_passes(256), 2);
+        assert_eq!(radix_passes(140_000), 3);
+        assert_eq!(radix_passes(u32::MAX), 4);
+    }
+
+    /// Every pass reads what the one before wrote, never the quarter it
+    /// writes, and the order ends in R0 for any number of passes.
+    #[test]
+    fn radix_routes_chain_and_end_in_r0() {
+        for passes in 1..=4 {
+            let mut keys_at = 1;
+            let mut vals_at = None;
+            for pass in 0..passes {
+                let r = radix_route(pass, passes);
+                assert_eq!(r.keys_in, keys_at, "pass {pass} of {passes}: keys");
+                if let Some(v) = vals_at {
+                    assert_eq!(r.vals_in, v, "pass {pass} of {passes}: values");
+                }
+                let mut q = [r.keys_in, r.keys_out, r.vals_in, r.vals_out];
+                q.sort();
+                assert_eq!(q, [0, 1, 2, 3], "pass {pass} of {passes}: {r:?}");
+                keys_at = r.keys_out;
+                vals_at = Some(r.vals_out);
+            }
+            assert_eq!(vals_at, Some(0), "{passes} passes");
+        }
     }
 }

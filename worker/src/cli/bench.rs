@@ -131,6 +131,8 @@ struct NeighbourStats {
     cells27: f64,
     walked: f64,
     neighbours: f64,
+    /// Radix passes of the CUDA sort for this grid's cells.
+    sort_passes: u32,
 }
 
 fn neighbour_stats(sim: &Simulation) -> Result<NeighbourStats, SolverError> {
@@ -154,6 +156,7 @@ fn neighbour_stats(sim: &Simulation) -> Result<NeighbourStats, SolverError> {
         cells27: cand as f64 / n,
         walked: walked as f64 / n,
         neighbours: neigh as f64 / n,
+        sort_passes: aerosph_cuda::sort::radix_passes(sorted.grid.n_cells() as u32),
     })
 }
 
@@ -169,20 +172,27 @@ struct StageCount {
 /// it does, from the kernels in worker/cuda/kernels. Neighbour loads are
 /// counted as cache hits (consecutive threads share their cells), so HFC's
 /// bytes are its own particle's fields only.
-fn counts(candidates: f64, neighbours: f64, fixed_fraction: f64) -> [StageCount; 5] {
+fn counts(
+    candidates: f64,
+    neighbours: f64,
+    fixed_fraction: f64,
+    sort_passes: u32,
+) -> [StageCount; 5] {
     // BC: nothing on most steps (an inflow row every few steps).
     let bc = StageCount {
         bytes: 0.0,
         ops: 0.0,
     };
-    // SP: count (x y z kind → cell rank flag: 13 + 12), cell scan (~0),
-    // dead-flag scan (8), order (cell rank flag → order: 12 + 4), stable
-    // cells (order 8), gathers of the 8 single f32 fields (each: order 4 +
-    // source 4 + destination 4) and of the 4 float4 groups (order 4 +
-    // source 16 + destination 16), the order moved (8), kind/flags
-    // (2 + 4 + 4 + 2).
+    // SP: count (x y z kind → cell: 13 + 4), cell scan (~0), the radix
+    // passes (each: histogram reads the key (4), the scatter reads key and
+    // value and writes both (16), less the first pass's value read and
+    // the last pass's key write: 20 P − 8), gathers of the 8 single f32
+    // fields (each: order 4 + source 4 + destination 4) and of the 4 float4
+    // groups (order 4 + source 16 + destination 16), the order moved (8),
+    // kind/flags (2 + 4 + 4 + 2).
+    let radix = 20.0 * f64::from(sort_passes) - 8.0;
     let sp = StageCount {
-        bytes: 25.0 + 8.0 + 16.0 + 8.0 + 8.0 * 12.0 + 4.0 * 36.0 + 8.0 + 12.0,
+        bytes: 17.0 + radix + 8.0 * 12.0 + 4.0 * 36.0 + 8.0 + 12.0,
         ops: 30.0,
     };
     // DC (continuity): dc_eos reads kind z rho u div vort shear (25), writes
@@ -387,7 +397,7 @@ fn time_one(
         stage_ms,
         bytes_per_particle: bytes_pp,
         driver_bytes_per_particle: driver_pp,
-        counts: counts(nb.walked, nb.neighbours, fixed),
+        counts: counts(nb.walked, nb.neighbours, fixed, nb.sort_passes),
         candidates: nb.walked,
         candidates_27: nb.cells27,
         neighbours: nb.neighbours,

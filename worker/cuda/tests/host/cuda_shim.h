@@ -22,7 +22,7 @@ static inline unsigned min(unsigned a, unsigned b) { return a < b ? a : b; }
 static inline float __fdividef(float a, float b) { return a / b; }
 struct Dim3 { unsigned x, y, z; };
 // Set by the host launcher for each emulated thread.
-static thread_local Dim3 threadIdx = {0, 0, 0}, blockIdx = {0, 0, 0}, blockDim = {1, 1, 1};
+static thread_local Dim3 threadIdx = {0, 0, 0}, blockIdx = {0, 0, 0}, blockDim = {1, 1, 1}, gridDim = {1, 1, 1};
 template <class T> static inline T __ldg(const T* p) { return *p; }
 static inline int min(int a, int b) { return a < b ? a : b; }
 static inline int max(int a, int b) { return a > b ? a : b; }
@@ -70,6 +70,35 @@ static inline double __shfl_down_sync(unsigned mask, double v, int o) {
     memcpy(&v, &bits, sizeof v);
     return v;
 }
+static inline float __shfl_down_sync(unsigned mask, float v, int o) {
+    return (float)__shfl_down_sync(mask, (double)v, o);
+}
+static inline unsigned __shfl_up_sync(unsigned, unsigned v, int o) {
+    const int me = t_lane;
+    return (unsigned)warp_exchange(v, [me, o](const long long* s) { return me >= o ? s[me - o] : s[me]; });
+}
+// The lanes whose value equals this lane's.
+static inline unsigned __match_any_sync(unsigned, unsigned v) {
+    const int me = t_lane;
+    return (unsigned)warp_exchange(v, [me](const long long* s) {
+        long long m = 0;
+        for (int l = 0; l < 32; ++l) if (s[l] == s[me]) m |= 1ll << l;
+        return m;
+    });
+}
+static inline int __popc(unsigned x) { return __builtin_popcount(x); }
+static inline unsigned __float_as_uint(float f) { unsigned u; memcpy(&u, &f, sizeof u); return u; }
+static inline unsigned atomicAdd(unsigned* p, unsigned v) { return __atomic_fetch_add(p, v, __ATOMIC_RELAXED); }
+static inline unsigned atomicMax(unsigned* p, unsigned v) {
+    unsigned old = __atomic_load_n(p, __ATOMIC_RELAXED);
+    while (old < v && !__atomic_compare_exchange_n(p, &old, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {}
+    return old;
+}
+// A block's barrier, for launchers that run whole blocks (null otherwise:
+// kernels that never call __syncthreads need none).
+static thread_local std::barrier<>* t_block = nullptr;
+static inline void __syncthreads() { t_block->arrive_and_wait(); }
+
 static inline int __shfl_xor_sync(unsigned, int v, int o) {
     const int me = t_lane;
     return (int)warp_exchange(v, [me, o](const long long* s) { return s[me ^ o]; });
