@@ -23,7 +23,9 @@
 #endif
 // Blocks per SM the compiler must fit (caps registers); 1: no cap. 5 caps
 // HFC at ~90 registers without spills, 20 warps per SM instead of 16: 3 %
-// faster on the H100 at 4.3 M than 1 (bench/results/gpu-2026-12-13-h100-groups).
+// faster on the H100 at 4.3 M than 1 (bench/results/gpu-2026-12-13-h100-groups);
+// 6 (80 registers, no spills) is 4 % slower than 5 with the row walk
+// (bench/results/gpu-2026-12-13-h100-rows).
 #ifndef HFC_MIN_BLOCKS
 #define HFC_MIN_BLOCKS 5
 #endif
