@@ -9,20 +9,15 @@
 
 mod support;
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 #[test]
 fn the_device_sort_is_stable_like_the_cpus() {
-    let Some(cxx) = support::compiler() else {
-        eprintln!("SKIPPED: no C++ compiler ($CXX or c++) to build tests/host/radix.cpp");
+    let Some(host) = support::host_program("radix") else {
         return;
     };
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/host/radix.cpp");
-    let out_dir = std::env::temp_dir().join(format!("aerosph-radix-{}", std::process::id()));
-    std::fs::create_dir_all(&out_dir).unwrap_or_else(|e| panic!("{}: {e}", out_dir.display()));
-    let bin = out_dir.join("radix");
-    support::build(&cxx, &src, &bin, &[]);
+    let bin = host.dir.join("radix");
+    support::build(&host.cxx, &host.src, &bin, &[]);
     let run = support::run(&bin, &[], Duration::from_secs(300));
     let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
     eprint!("{stdout}");
@@ -31,5 +26,5 @@ fn the_device_sort_is_stable_like_the_cpus() {
         "the radix sort's order is not the stable one:\n{stdout}\n{}",
         String::from_utf8_lossy(&run.stderr)
     );
-    let _ = std::fs::remove_dir_all(&out_dir);
+    let _ = std::fs::remove_dir_all(&host.dir);
 }

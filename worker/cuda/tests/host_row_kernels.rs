@@ -10,18 +10,13 @@
 
 mod support;
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 #[test]
 fn both_walks_give_the_kernels_bit_identical_rates() {
-    let Some(cxx) = support::compiler() else {
-        eprintln!("SKIPPED: no C++ compiler ($CXX or c++) to build tests/host/row_kernels.cpp");
+    let Some(support::HostProgram { cxx, src, dir }) = support::host_program("row_kernels") else {
         return;
     };
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/host/row_kernels.cpp");
-    let dir = std::env::temp_dir().join(format!("aerosph-row-kernels-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
     let mut dumps = Vec::new();
     for walk in [0, 1] {
         let bin = dir.join(format!("row-kernels-{walk}"));

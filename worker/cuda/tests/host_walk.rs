@@ -7,7 +7,7 @@
 
 mod support;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 fn build_and_run(cxx: &str, src: &Path, out_dir: &Path, trim: u32, defines: &[&str]) -> String {
@@ -27,13 +27,14 @@ fn build_and_run(cxx: &str, src: &Path, out_dir: &Path, trim: u32, defines: &[&s
 
 #[test]
 fn the_device_neighbour_walk_finds_the_cpu_neighbours_in_order() {
-    let Some(cxx) = support::compiler() else {
-        eprintln!("SKIPPED: no C++ compiler ($CXX or c++) to build tests/host/walk.cpp");
+    let Some(support::HostProgram {
+        cxx,
+        src,
+        dir: out_dir,
+    }) = support::host_program("walk")
+    else {
         return;
     };
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/host/walk.cpp");
-    let out_dir = std::env::temp_dir().join(format!("aerosph-walk-{}", std::process::id()));
-    std::fs::create_dir_all(&out_dir).unwrap_or_else(|e| panic!("{}: {e}", out_dir.display()));
     // The kernels' chunking, and chunks of 64 candidates in a table of 2,
     // so that lists are also run because the table is full.
     let chunkings: [&[&str]; 2] = [&[], &["ROW_OFF_BITS=6", "ROW_CHUNKS=2"]];

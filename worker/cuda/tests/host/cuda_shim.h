@@ -9,6 +9,7 @@
 #include <string.h>
 #include <vector>
 #include <barrier>
+#include <memory>
 #include <thread>
 
 #define __device__
@@ -104,3 +105,28 @@ static inline int __shfl_xor_sync(unsigned, int v, int o) {
     return (int)warp_exchange(v, [me, o](const long long* s) { return s[me ^ o]; });
 }
 
+// Host side: runs kernel k over `blocks` blocks of `threads` threads, one
+// block at a time (so a kernel's static shared memory is the running
+// block's), each block's threads as real threads in warps of 32 with one
+// block barrier.
+template <class K> static void launch(int blocks, int threads, K k) {
+    for (int b = 0; b < blocks; ++b) {
+        std::vector<std::unique_ptr<Warp>> warps;
+        for (int w = 0; w < threads / 32; ++w) warps.emplace_back(new Warp);
+        std::barrier<> block(threads);
+        std::vector<std::thread> ts;
+        for (int t = 0; t < threads; ++t) {
+            ts.emplace_back([&, t, b] {
+                threadIdx = {(unsigned)t, 0, 0};
+                blockIdx = {(unsigned)b, 0, 0};
+                blockDim = {(unsigned)threads, 1, 1};
+                gridDim = {(unsigned)blocks, 1, 1};
+                t_warp = warps[t / 32].get();
+                t_lane = t % 32;
+                t_block = &block;
+                k();
+            });
+        }
+        for (auto& t : ts) t.join();
+    }
+}

@@ -20,29 +20,6 @@ static unsigned next_u32() {
     return (unsigned)(rng >> 32);
 }
 
-// Runs kernel k over `blocks` blocks of `threads` threads, one block at a
-// time (its static shared memory is the block's).
-template <class K> static void launch(int blocks, int threads, K k) {
-    for (int b = 0; b < blocks; ++b) {
-        std::vector<std::unique_ptr<Warp>> warps;
-        for (int w = 0; w < threads / 32; ++w) warps.emplace_back(new Warp);
-        std::barrier<> block(threads);
-        std::vector<std::thread> ts;
-        for (int t = 0; t < threads; ++t) {
-            ts.emplace_back([&, t, b] {
-                threadIdx = {(unsigned)t, 0, 0};
-                blockIdx = {(unsigned)b, 0, 0};
-                blockDim = {(unsigned)threads, 1, 1};
-                t_warp = warps[t / 32].get();
-                t_lane = t % 32;
-                t_block = &block;
-                k();
-            });
-        }
-        for (auto& t : ts) t.join();
-    }
-}
-
 // The order by the kernels, routed through four buffers as sort.rs routes
 // the quarters of `rates` (radix_route): keys from R1, order into R0.
 static std::vector<u32> device_order(const std::vector<u32>& keys, u32 max_key) {

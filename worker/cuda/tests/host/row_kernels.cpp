@@ -20,27 +20,6 @@ static double uni() {
     return (double)(rng >> 11) / 9007199254740992.0;
 }
 
-// Runs kernel k over `blocks` blocks of `threads` threads, one block at a
-// time (its static shared memory is the block's).
-template <class K> static void launch(int blocks, int threads, K k) {
-    for (int b = 0; b < blocks; ++b) {
-        std::vector<std::unique_ptr<Warp>> warps;
-        for (int w = 0; w < threads / 32; ++w) warps.emplace_back(new Warp);
-        std::vector<std::thread> ts;
-        for (int t = 0; t < threads; ++t) {
-            ts.emplace_back([&, t, b] {
-                threadIdx = {(unsigned)t, 0, 0};
-                blockIdx = {(unsigned)b, 0, 0};
-                blockDim = {(unsigned)threads, 1, 1};
-                t_warp = warps[t / 32].get();
-                t_lane = t % 32;
-                k();
-            });
-        }
-        for (auto& t : ts) t.join();
-    }
-}
-
 int main(int argc, char** argv) {
     if (argc != 2) { fprintf(stderr, "usage: row_kernels OUT\n"); return 2; }
     const float h = 0.1f;

@@ -1,7 +1,7 @@
 //! Building and running the host programs of `tests/host/` (kernel code
 //! compiled as plain C++ with `host/cuda_shim.h`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -61,4 +61,24 @@ pub fn run(bin: &Path, args: &[&Path], limit: Duration) -> Output {
     child
         .wait_with_output()
         .unwrap_or_else(|e| panic!("reading {}: {e}", bin.display()))
+}
+
+/// What a host test needs to build `tests/host/<program>.cpp`: the
+/// compiler, the source and a fresh scratch folder; None (having said
+/// SKIPPED) where there is no C++ compiler.
+pub struct HostProgram {
+    pub cxx: String,
+    pub src: PathBuf,
+    pub dir: PathBuf,
+}
+
+pub fn host_program(program: &str) -> Option<HostProgram> {
+    let Some(cxx) = compiler() else {
+        eprintln!("SKIPPED: no C++ compiler ($CXX or c++) to build tests/host/{program}.cpp");
+        return None;
+    };
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("tests/host/{program}.cpp"));
+    let dir = std::env::temp_dir().join(format!("aerosph-{program}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    Some(HostProgram { cxx, src, dir })
 }
