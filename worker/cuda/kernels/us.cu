@@ -31,7 +31,12 @@ us_close_reduce(int n, P p, Phys ph, int closing, const DiagResult* __restrict__
             p.u[i] = p.u_half[i] + half * p.du[i];
             if (ph.continuity) p.rho[i] = p.rho_half[i] + half * p.drho[i];
         }
-        cnt[k < 5 ? k : 4] += 1;
+        // Compared against each type rather than indexed by it: an index
+        // known only at run time puts cnt in local memory (a 40-byte stack
+        // frame), a load and a store a particle.
+        const u8 kk = k < 5 ? k : (u8)4;
+#pragma unroll
+        for (int q = 0; q < 5; ++q) cnt[q] += kk == q ? 1u : 0u;
         if (k == T_FIXED || k == T_DEAD) continue;
         double m = (double)p.mass[i];
         float v0 = p.vx[i], v1 = p.vy[i], v2 = p.vz[i];

@@ -549,7 +549,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         for r in probe.gpu().resources() {
             if r.local_bytes > 0 {
                 println!(
-                    "note: kernel {} uses {} bytes of local memory (spills)",
+                    "note: kernel {} uses {} bytes of local memory a thread (spills or an array indexed at run time)",
                     r.name, r.local_bytes
                 );
             }
