@@ -31,12 +31,11 @@ us_close_reduce(int n, P p, Phys ph, int closing, const DiagResult* __restrict__
             p.u[i] = p.u_half[i] + half * p.du[i];
             if (ph.continuity) p.rho[i] = p.rho_half[i] + half * p.drho[i];
         }
-        // Compared against each type rather than indexed by it: an index
-        // known only at run time puts cnt in local memory (a 40-byte stack
-        // frame), a load and a store a particle.
-        const u8 kk = k < 5 ? k : (u8)4;
-#pragma unroll
-        for (int q = 0; q < 5; ++q) cnt[q] += kk == q ? 1u : 0u;
+        // Indexed by type, so cnt lives in local memory (a 40-byte stack
+        // frame, L1-cached): comparing against each type instead keeps it in
+        // registers but made US slower on an H100, 0.486 -> 0.540 ms at
+        // 4.33 M (bench/results/gpu-2026-12-13-h100-us-counts).
+        cnt[k < 5 ? k : 4] += 1;
         if (k == T_FIXED || k == T_DEAD) continue;
         double m = (double)p.mass[i];
         float v0 = p.vx[i], v1 = p.vy[i], v2 = p.vz[i];
