@@ -22,6 +22,7 @@ const SCAN_THREADS: u32 = 1024;
 const RADIX_ITEMS: usize = 4096;
 const RADIX_THREADS: u32 = 256;
 const RADIX_BITS: u32 = 8;
+const RADIX_BINS: usize = 1 << RADIX_BITS;
 
 /// Blocks of a radix pass over `n` keys.
 fn radix_blocks(n: usize) -> usize {
@@ -342,8 +343,6 @@ fn radix_route(pass: u32, passes: u32) -> RadixRoute {
 fn radix_hist_len(n: usize) -> usize {
     RADIX_BINS * radix_blocks(n)
 }
-
-const RADIX_BINS: usize = 1 << RADIX_BITS;
 
 /// Exclusive prefix sum of `input[..len]` into `out`, by levels of
 /// `SCAN_ITEMS`: scan blocks, scan the block sums (in place, recursively),
