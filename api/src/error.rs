@@ -77,6 +77,8 @@ pub mod codes {
     pub const TOO_LARGE: &str = "payload_too_large";
     /// 415.
     pub const UNSUPPORTED_MEDIA_TYPE: &str = "unsupported_media_type";
+    /// 410: the finished job's artifacts were deleted by the retention period.
+    pub const OUTPUTS_EXPIRED: &str = "outputs_expired";
     /// 416: the `Range` header does not fit the file.
     pub const RANGE_NOT_SATISFIABLE: &str = "range_not_satisfiable";
     /// 422: no registered worker (or, with none, the server's limit) could

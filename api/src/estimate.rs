@@ -25,6 +25,17 @@ pub mod warning_codes {
     pub const COARSE_MODEL: &str = "coarse_model";
 }
 
+/// Bytes per particle of the CUDA backend: 118.6 B/particle measured on an
+/// H100 80GB HBM3 (bench/results/gpu-2026-12-13-h100-rows/README.md, device
+/// memory used over particles, 1.16–34.9 M particles).
+pub const CUDA_BYTES_PER_PARTICLE: f64 = 118.6;
+/// Bytes per particle of a CPU job: 460.6 B, the slope of the worker
+/// process's peak RSS over the particle count between two jobs (233 880
+/// and 911 692 particles: the layout, the solver state, its cell grid and
+/// the products together; 13.5 MB fixed), measured on the 2-core
+/// development VM (bench/results/cpu-memory.md).
+pub const CPU_BYTES_PER_PARTICLE: f64 = 461.0;
+
 /// Largest extent of a `model_bbox_m`, m (as `domain.*`).
 pub const MAX_BBOX_EXTENT_M: f64 = 100_000.0;
 

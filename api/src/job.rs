@@ -138,6 +138,10 @@ pub struct Job {
     pub attempts: u32,
     /// After this many claims ended by lease expiry or retryable failure the job fails.
     pub max_attempts: u32,
+    /// Times a worker handed the job back cleanly (these do not count as
+    /// attempts; beyond the server's `--max-releases` the job fails).
+    #[serde(default)]
+    pub releases: u32,
     /// The worker holding (or last holding) the job.
     pub worker_id: Option<String>,
     pub progress: Option<Progress>,
@@ -154,6 +158,11 @@ pub struct Job {
     /// `POST /v1/jobs/estimate` answers); null for jobs from before estimates.
     #[serde(default)]
     pub estimate: Option<Estimate>,
+    /// When the server's retention period deleted this finished job's
+    /// artifacts and its progress, artifact and log events (downloads then
+    /// answer 410 `outputs_expired`); null while they are kept.
+    #[serde(default, with = "time::serde::rfc3339::option")]
+    pub outputs_expired_at: Option<OffsetDateTime>,
 }
 
 /// One page of `GET /v1/jobs` (newest first).

@@ -79,6 +79,16 @@ pub async fn upsert(
     Ok(existed > 0)
 }
 
+/// Deletes every artifact row of `job` inside the caller's transaction
+/// (retention; the files are deleted after it commits).
+pub async fn delete_all(conn: &mut SqliteConnection, job: Uuid) -> Result<u64, ApiError> {
+    let r = sqlx::query("DELETE FROM artifacts WHERE job_id = $1")
+        .bind(job.to_string())
+        .execute(conn)
+        .await?;
+    Ok(r.rows_affected())
+}
+
 /// Bytes of every stored artifact.
 pub async fn stored_bytes(db: &SqlitePool) -> Result<i64, ApiError> {
     let (bytes,): (i64,) = sqlx::query_as("SELECT COALESCE(SUM(bytes), 0) FROM artifacts")

@@ -34,6 +34,8 @@ pub struct Config {
     pub request_timeout: Duration,
     /// Origins allowed by CORS; empty = any origin.
     pub cors_origins: Vec<String>,
+    /// Queue limits and retention.
+    pub queue: QueuePolicy,
 }
 
 pub const DEFAULT_LISTEN: &str = "127.0.0.1:8080";
@@ -43,6 +45,67 @@ pub const DEFAULT_MAX_UPLOAD_BYTES: u64 = 2 * 1024 * 1024 * 1024;
 pub const DEFAULT_MAX_ARTIFACT_BYTES: u64 = 16 * 1024 * 1024 * 1024;
 pub const DEFAULT_MAX_JSON_BYTES: usize = 1024 * 1024;
 pub const DEFAULT_REQUEST_TIMEOUT_S: f64 = 30.0;
+
+// --- queue limits and retention (issue 20) ---
+
+/// Releases per job before the next one fails it: a worker restarted for
+/// maintenance hands a job back a few times, one in a loop hundreds.
+pub const DEFAULT_MAX_RELEASES: u32 = 20;
+/// Worker log lines a job may write per minute (and at once): the runner
+/// writes a few per snapshot; 2000-character lines make this ≤ 480 kB a minute.
+pub const DEFAULT_LOG_LINES_PER_MINUTE: u32 = 240;
+
+/// What bounds a job's life in the queue: how often workers may hand it
+/// back, how many log lines they may write for it, and how long a finished
+/// job keeps its artifacts and events.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QueuePolicy {
+    /// A release beyond this many fails the job.
+    pub max_releases: u32,
+    /// Token bucket of worker log lines per job: this many a minute, and
+    /// at most this many at once; the excess is dropped and counted.
+    pub log_lines_per_minute: u32,
+    /// Finished jobs' artifacts and their progress, artifact and log events
+    /// are deleted this long after the job finished; `None` keeps them.
+    pub retention: Option<Duration>,
+}
+
+impl Default for QueuePolicy {
+    fn default() -> Self {
+        QueuePolicy {
+            max_releases: DEFAULT_MAX_RELEASES,
+            log_lines_per_minute: DEFAULT_LOG_LINES_PER_MINUTE,
+            retention: None,
+        }
+    }
+}
+
+impl QueuePolicy {
+    fn resolve(a: &Args, f: &FileConfig) -> anyhow::Result<QueuePolicy> {
+        let d = QueuePolicy::default();
+        let log_lines_per_minute = a
+            .log_lines_per_minute
+            .or(f.log_lines_per_minute)
+            .unwrap_or(d.log_lines_per_minute);
+        if log_lines_per_minute == 0 {
+            bail!("log_lines_per_minute must be at least 1");
+        }
+        let retention = match a.retention_days.or(f.retention_days) {
+            None => None,
+            Some(days) if days.is_finite() && days > 0.0 && days <= 36_500.0 => {
+                Some(Duration::from_secs_f64(days * 86_400.0))
+            }
+            Some(days) => bail!("retention_days must be a number of days in (0, 36500], got {days}"),
+        };
+        Ok(QueuePolicy {
+            max_releases: a.max_releases.or(f.max_releases).unwrap_or(d.max_releases),
+            log_lines_per_minute,
+            retention,
+        })
+    }
+}
+
+// --- end of queue limits and retention ---
 
 impl Config {
     /// Defaults for a single-machine run in `data_dir` (used by tests).
@@ -60,6 +123,7 @@ impl Config {
             max_json_bytes: DEFAULT_MAX_JSON_BYTES,
             request_timeout: Duration::from_secs_f64(DEFAULT_REQUEST_TIMEOUT_S),
             cors_origins: Vec::new(),
+            queue: QueuePolicy::default(),
         }
     }
 
@@ -144,6 +208,16 @@ pub struct Args {
         value_delimiter = ','
     )]
     pub cors_origins: Vec<String>,
+    /// Releases per job before the next one fails it [default: 20].
+    #[arg(long, env = "AEROSPH_MAX_RELEASES")]
+    pub max_releases: Option<u32>,
+    /// Worker log lines a job may write per minute; the excess is dropped [default: 240].
+    #[arg(long, env = "AEROSPH_LOG_LINES_PER_MINUTE")]
+    pub log_lines_per_minute: Option<u32>,
+    /// Delete finished jobs' artifacts and events this many days (fractions
+    /// allowed) after they finished [default: keep forever].
+    #[arg(long, env = "AEROSPH_RETENTION_DAYS")]
+    pub retention_days: Option<f64>,
 }
 
 /// The `--config` file: the same settings as the flags, snake_case keys.
@@ -163,6 +237,9 @@ pub struct FileConfig {
     pub request_timeout_s: Option<f64>,
     #[serde(default)]
     pub cors_origins: Vec<String>,
+    pub max_releases: Option<u32>,
+    pub log_lines_per_minute: Option<u32>,
+    pub retention_days: Option<f64>,
 }
 
 impl FileConfig {
@@ -188,6 +265,7 @@ impl Args {
             None => FileConfig::default(),
         };
         let d = Config::local("./data");
+        let queue = QueuePolicy::resolve(&self, &file)?;
         let non_empty = |t: Option<String>| t.filter(|t| !t.is_empty());
         let cfg = Config {
             listen: self.listen.or(file.listen).unwrap_or(d.listen),
@@ -226,6 +304,7 @@ impl Args {
             } else {
                 self.cors_origins
             },
+            queue,
         };
         cfg.check()?;
         Ok(cfg)
@@ -268,6 +347,37 @@ mod tests {
         assert!(args.clone().resolve().is_err());
         args.worker_token = Some("w".repeat(20));
         assert!(args.resolve().is_ok());
+    }
+
+    #[test]
+    fn queue_policy_reads_flags_over_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("q.toml");
+        std::fs::write(
+            &path,
+            "max_releases = 3\nlog_lines_per_minute = 10\nretention_days = 7.0\n",
+        )
+        .unwrap();
+        let args = Args {
+            config: Some(path),
+            retention_days: Some(0.5),
+            ..Args::default()
+        };
+        let q = args.resolve().unwrap().queue;
+        assert_eq!(q.max_releases, 3);
+        assert_eq!(q.log_lines_per_minute, 10);
+        assert_eq!(q.retention, Some(Duration::from_secs(43_200)));
+        assert_eq!(Args::default().resolve().unwrap().queue, QueuePolicy::default());
+        let zero = Args {
+            log_lines_per_minute: Some(0),
+            ..Args::default()
+        };
+        assert!(zero.resolve().is_err());
+        let negative = Args {
+            retention_days: Some(-1.0),
+            ..Args::default()
+        };
+        assert!(negative.resolve().is_err());
     }
 
     #[test]

@@ -49,6 +49,7 @@ pub fn spawn(
                 work_dir: data_dir.join("workers").join(i.to_string()),
                 worker_id: format!("{host}/embedded-{i}"),
                 once: false,
+                memory_limit: None,
             };
             let shutdown = shutdown.clone();
             tokio::spawn(async move {

@@ -27,16 +27,9 @@ use axum::http::StatusCode;
 use crate::error::ApiError;
 use crate::worker_store::LiveBackend;
 
-/// Bytes per particle of the CUDA backend: 118.6 B/particle measured on an
-/// H100 80GB HBM3 (bench/results/gpu-2026-12-13-h100-rows/README.md, device
-/// memory used over particles, 1.16–34.9 M particles).
-pub const CUDA_BYTES_PER_PARTICLE: f64 = 118.6;
-/// Bytes per particle of a CPU job: 460.6 B, the slope of the worker
-/// process's peak RSS over the particle count between two jobs (233 880
-/// and 911 692 particles: the layout, the solver state, its cell grid and
-/// the products together; 13.5 MB fixed), measured on the 2-core
-/// development VM (bench/results/cpu-memory.md).
-pub const CPU_BYTES_PER_PARTICLE: f64 = 461.0;
+/// Measured bytes per particle of each backend (in the api crate, so the
+/// worker checks its memory with the same figures).
+pub use aerosph_api::estimate::{CPU_BYTES_PER_PARTICLE, CUDA_BYTES_PER_PARTICLE};
 /// Default CUDA rate, particle-steps/s: 5.763e8 on an H100 with the
 /// row-walk defaults (bench/results/gpu-2026-12-13-h100-rows/README.md).
 pub const CUDA_DEFAULT_RATE: f64 = 5.763e8;

@@ -35,6 +35,16 @@ pub async fn push(
     Ok(id)
 }
 
+/// Deletes the progress, artifact and log events of `job` inside the
+/// caller's transaction (retention); its state events stay.
+pub async fn delete_outputs(conn: &mut SqliteConnection, job: Uuid) -> sqlx::Result<u64> {
+    let r = sqlx::query("DELETE FROM job_events WHERE job_id = $1 AND kind <> 'state'")
+        .bind(job.to_string())
+        .execute(conn)
+        .await?;
+    Ok(r.rows_affected())
+}
+
 /// Events of `job` with ids above `after`, oldest first, at most `limit`.
 pub async fn after(
     db: &SqlitePool,

@@ -11,7 +11,7 @@ use crate::error::ApiError;
 /// Columns every job query selects (and `RETURNING`s), matching [`JobRow`].
 pub const JOB_COLUMNS: &str = "id, model_id, state, scenario, created_at, started_at, finished_at, \
      attempts, max_attempts, worker_id, lease_token, lease_expires_at, cancel_requested, \
-     progress, error, summary, estimate";
+     progress, error, summary, estimate, releases, outputs_expired_at";
 
 #[derive(Debug, Clone, sqlx::FromRow)]
 pub struct JobRow {
@@ -32,6 +32,8 @@ pub struct JobRow {
     pub error: Option<String>,
     pub summary: Option<String>,
     pub estimate: Option<String>,
+    pub releases: i64,
+    pub outputs_expired_at: Option<i64>,
 }
 
 fn corrupt(what: &str, e: impl std::fmt::Display) -> ApiError {
@@ -76,6 +78,8 @@ impl JobRow {
             cancel_requested: self.cancel_requested,
             summary,
             estimate,
+            releases: self.releases.max(0) as u32,
+            outputs_expired_at: self.outputs_expired_at.map(to_time),
         })
     }
 }
@@ -130,4 +134,24 @@ pub async fn count_by_state(db: &SqlitePool) -> Result<Vec<(String, i64)>, ApiEr
             .fetch_all(db)
             .await?,
     )
+}
+
+/// Finished jobs whose outputs are still kept and that finished before
+/// `cutoff_ms`, oldest first, at most `limit` (what retention deletes next).
+pub async fn finished_before(
+    db: &SqlitePool,
+    cutoff_ms: i64,
+    limit: i64,
+) -> Result<Vec<Uuid>, ApiError> {
+    let ids: Vec<(String,)> = sqlx::query_as(
+        "SELECT id FROM jobs WHERE state IN ('succeeded', 'failed', 'cancelled') \
+         AND finished_at < $1 AND outputs_expired_at IS NULL ORDER BY finished_at LIMIT $2",
+    )
+    .bind(cutoff_ms)
+    .bind(limit)
+    .fetch_all(db)
+    .await?;
+    ids.into_iter()
+        .map(|(id,)| id.parse().map_err(|e| corrupt("id", e)))
+        .collect()
 }

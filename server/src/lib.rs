@@ -14,6 +14,8 @@
 //!   `event_store`, `worker_store`), `db` (SQLite pool, migrations, ping);
 //! - `estimate` (what a job will cost: the geometry's layout, the tunnel's
 //!   plan and time step, the fleet's measured rates; no SQL);
+//! - `retention` (the sweep that deletes finished jobs' outputs),
+//!   `log_limit` (the per-job token bucket of worker log lines);
 //! - `config` (flags/env/file), `storage` (atomic files), `hub` (in-process
 //!   wake-ups for long-polls and SSE), `metrics` (request counters),
 //!   `embedded` (in-process workers, HTTP only).
@@ -32,10 +34,12 @@ pub mod event_store;
 pub mod extract;
 pub mod hub;
 pub mod job_store;
+pub mod log_limit;
 pub mod metrics;
 pub mod model_store;
 pub mod openapi;
 pub mod queue;
+pub mod retention;
 pub mod routes;
 pub mod state;
 pub mod storage;
@@ -62,6 +66,7 @@ pub struct Server {
     workers: Vec<JoinHandle<()>>,
     serve: JoinHandle<std::io::Result<()>>,
     reaper: JoinHandle<()>,
+    retention: JoinHandle<()>,
 }
 
 impl Server {
@@ -93,6 +98,7 @@ impl Server {
         }
         self.state.shutdown.cancel();
         self.reaper.abort();
+        self.retention.abort();
         self.serve
             .await
             .context("the HTTP server task")?
@@ -137,6 +143,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         config: cfg,
     }));
     let reaper = tokio::spawn(reap_forever(state.clone()));
+    let retention = tokio::spawn(retention::sweep_forever(state.clone()));
     let app = app::router(state.clone());
     let stop = state.shutdown.clone();
     let serve = tokio::spawn(async move {
@@ -163,6 +170,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         workers,
         serve,
         reaper,
+        retention,
     })
 }
 

@@ -178,6 +178,7 @@ fn reason(status: &str) -> &'static str {
         "403" => "a token of the other kind",
         "404" => "unknown id",
         "409" => "state conflict",
+        "410" => "deleted by the retention period",
         "413" => "body too large",
         "415" => "wrong media type",
         "416" => "the Range does not fit the file",
@@ -237,6 +238,13 @@ fn error_example(status: &str, path: &str) -> Option<Value> {
             codes::CONFLICT,
             "job 0193a2f0-7c1e-7d2a-9f00-5b1c2d3e4f50 already succeeded; only queued or running jobs can be cancelled",
             json!({}),
+        ),
+        "410" => (
+            codes::OUTPUTS_EXPIRED,
+            "the outputs of job 0193a2f0-7c1e-7d2a-9f00-5b1c2d3e4f50 were deleted at \
+             2026-12-01T10:00:00Z by the server's retention period (--retention-days); \
+             resubmit the job to compute them again",
+            json!({"name": "result.mcap"}),
         ),
         "413" => (
             codes::TOO_LARGE,

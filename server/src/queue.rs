@@ -6,7 +6,12 @@
 //!
 //! Attempts count claims. A lease that expires, or a retryable failure, puts
 //! the job back to `queued` while `attempts < max_attempts`, else fails it
-//! with the reason. A clean release (worker shutdown) gives the attempt back.
+//! with the reason. A clean release (worker shutdown) gives the attempt back
+//! but counts in `releases`; one beyond `max_releases` fails the job, so a
+//! worker that claims and releases in a loop cannot keep a job forever.
+//! Worker log lines pass a per-job token bucket (`log_limit`) kept on the
+//! row. Retention (`expire_outputs`) deletes a finished job's artifact rows
+//! and its non-state events, and marks the job.
 //! On Postgres the claim's inner SELECT would add `FOR UPDATE SKIP LOCKED`;
 //! SQLite serialises writers, which makes the statement atomic as it is.
 
@@ -23,6 +28,7 @@ use crate::db::{ms, now_ms, to_time};
 use crate::error::ApiError;
 use crate::hub::Hub;
 use crate::job_store::{JOB_COLUMNS, JobRow};
+use crate::log_limit::{self, Bucket};
 use crate::{artifact_store, event_store};
 
 /// A won claim.
@@ -39,7 +45,15 @@ pub struct Queue<'a> {
     pub lease: Duration,
     /// Claims a new job gets before a lost lease fails it.
     pub max_attempts: u32,
+    /// Releases a job may have; the next one fails it.
+    pub max_releases: u32,
+    /// The per-job bucket of worker log lines (`log_limit`).
+    pub log_lines_per_minute: u32,
 }
+
+/// Most log lines one heartbeat may carry, and most characters a line.
+const MAX_LINES_PER_HEARTBEAT: usize = 100;
+const MAX_LINE_CHARS: usize = 2000;
 
 fn lease_ms(d: Duration) -> i64 {
     d.as_millis().min(i64::MAX as u128) as i64
@@ -233,10 +247,8 @@ impl Queue<'_> {
             return Err(ApiError::lease_lost(id));
         };
         let source = row.worker_id.clone().unwrap_or_else(|| "worker".into());
-        for line in log.into_iter().take(100) {
-            let line: String = line.chars().take(2000).collect();
-            log_event(&mut tx, id, &source, line, now).await?;
-        }
+        self.write_worker_log(&mut tx, id, &source, log, now)
+            .await?;
         if let Some(p) = &progress {
             event_store::push(&mut tx, id, EventKind::Progress, p, now).await?;
         }
@@ -258,6 +270,51 @@ impl Queue<'_> {
             if row.cancel_requested { now } else { expires },
             row.cancel_requested,
         ))
+    }
+
+    /// Writes what the token bucket admits of `log` (the heartbeat's lines,
+    /// each cut to `MAX_LINE_CHARS`) and the notice of dropped ones, and
+    /// stores the bucket; inside the heartbeat's transaction, which holds
+    /// the row.
+    async fn write_worker_log(
+        &self,
+        conn: &mut SqliteConnection,
+        id: Uuid,
+        source: &str,
+        log: Vec<String>,
+        now: i64,
+    ) -> Result<(), ApiError> {
+        let (tokens, at, pending): (Option<f64>, Option<i64>, i64) = sqlx::query_as(
+            "SELECT log_tokens, log_tokens_at, log_dropped FROM jobs WHERE id = $1",
+        )
+        .bind(id.to_string())
+        .fetch_one(&mut *conn)
+        .await?;
+        let pending = pending.max(0) as u64;
+        if log.is_empty() && pending == 0 {
+            return Ok(());
+        }
+        let bucket = tokens.zip(at).map(|(tokens, at_ms)| Bucket { tokens, at_ms });
+        let lines = log.len().min(MAX_LINES_PER_HEARTBEAT);
+        let per_minute = self.log_lines_per_minute;
+        let a = log_limit::admit(bucket, now, per_minute, lines, pending);
+        for line in log.into_iter().take(a.admitted) {
+            let line: String = line.chars().take(MAX_LINE_CHARS).collect();
+            log_event(conn, id, source, line, now).await?;
+        }
+        if let Some(n) = a.notice {
+            log_event(conn, id, "server", log_limit::notice(n, per_minute), now).await?;
+        }
+        sqlx::query(
+            "UPDATE jobs SET log_tokens = $1, log_tokens_at = $2, log_dropped = $3 WHERE id = $4",
+        )
+        .bind(a.bucket.tokens)
+        .bind(a.bucket.at_ms)
+        .bind(a.pending.min(i64::MAX as u64) as i64)
+        .bind(id.to_string())
+        .execute(conn)
+        .await?;
+        Ok(())
     }
 
     /// Records an artifact of job `id` uploaded under lease `token`: the
@@ -341,7 +398,10 @@ impl Queue<'_> {
         Ok(row)
     }
 
-    /// The worker hands the job back (clean shutdown); the attempt is returned.
+    /// The worker hands the job back (clean shutdown); the attempt is
+    /// returned and the release counted. The release beyond `max_releases`
+    /// fails the job instead (a worker releasing in a loop), keeping the
+    /// attempt.
     pub async fn release(
         &self,
         id: Uuid,
@@ -352,26 +412,63 @@ impl Queue<'_> {
         let reason = reason
             .map(|r| r.chars().take(1000).collect::<String>())
             .unwrap_or_else(|| "the worker shut down".into());
+        let max = i64::from(self.max_releases);
+        let too_many = format!(
+            "released by its workers more than {max} times (the server's --max-releases); \
+             a worker that claims and hands back jobs in a loop is misbehaving"
+        );
         let row = self
             .transition(
                 id,
                 format!(
                     "UPDATE jobs SET \
-                     state = CASE WHEN cancel_requested THEN 'cancelled' ELSE 'queued' END, \
-                     finished_at = CASE WHEN cancel_requested THEN $1 ELSE NULL END, \
-                     attempts = CASE WHEN attempts > 0 THEN attempts - 1 ELSE 0 END, \
-                     updated_at = $1, error = NULLIF($2, ''), lease_token = NULL, lease_expires_at = NULL \
+                     releases = releases + 1, \
+                     state = CASE WHEN cancel_requested THEN 'cancelled' \
+                             WHEN releases >= {max} THEN 'failed' ELSE 'queued' END, \
+                     finished_at = CASE WHEN cancel_requested OR releases >= {max} THEN $1 ELSE NULL END, \
+                     attempts = CASE WHEN releases >= {max} AND NOT cancel_requested THEN attempts \
+                             WHEN attempts > 0 THEN attempts - 1 ELSE 0 END, \
+                     error = CASE WHEN releases >= {max} AND NOT cancel_requested THEN $2 ELSE NULL END, \
+                     updated_at = $1, lease_token = NULL, lease_expires_at = NULL \
                      WHERE id = $3 AND state = 'running' AND lease_token = $4 \
                      RETURNING {JOB_COLUMNS}"
                 ),
                 now,
-                String::new(),
+                too_many,
                 token,
                 Some(format!("job released by its worker: {reason}")),
             )
             .await?;
-        self.hub.queue_changed();
+        if row.state == "queued" {
+            self.hub.queue_changed();
+        }
         Ok(row)
+    }
+
+    /// Retention: deletes the artifact rows and the progress, artifact and
+    /// log events of finished job `id` and marks its outputs expired; the
+    /// state events stay (the job's history, and what ends its SSE
+    /// stream). `false` when the job is not finished or already expired
+    /// (another server's sweep won). The files go after this commits.
+    pub async fn expire_outputs(&self, id: Uuid) -> Result<bool, ApiError> {
+        let now = now_ms();
+        let mut tx = self.db.begin().await?;
+        let r = sqlx::query(
+            "UPDATE jobs SET outputs_expired_at = $1, updated_at = $1 WHERE id = $2 \
+             AND state IN ('succeeded', 'failed', 'cancelled') AND outputs_expired_at IS NULL",
+        )
+        .bind(now)
+        .bind(id.to_string())
+        .execute(&mut *tx)
+        .await?;
+        if r.rows_affected() != 1 {
+            tx.rollback().await?;
+            return Ok(false);
+        }
+        artifact_store::delete_all(&mut tx, id).await?;
+        event_store::delete_outputs(&mut tx, id).await?;
+        tx.commit().await?;
+        Ok(true)
     }
 
     /// Runs one lease-holder transition `sql` (binds: $1 now, $2 text, $3 id,

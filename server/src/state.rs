@@ -47,6 +47,8 @@ impl AppState {
             hub: &self.hub,
             lease: self.config.lease,
             max_attempts: self.config.max_attempts,
+            max_releases: self.config.queue.max_releases,
+            log_lines_per_minute: self.config.queue.log_lines_per_minute,
         }
     }
 

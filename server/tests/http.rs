@@ -433,7 +433,8 @@ async fn worker_protocol_runs_a_job_with_events_and_artifacts() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_new_subscriber_gets_the_last_500_log_lines_and_a_note_of_the_rest() {
     let dir = tempfile::tempdir().unwrap();
-    let s = start(dir.path(), |_| {}).await;
+    // A bucket for all 600 lines at once (the rate limit has its own test).
+    let s = start(dir.path(), |c| c.queue.log_lines_per_minute = 1000).await;
     let (c, url) = (Client::new(), s.url());
     let (_, id) = queued_job(&c, &url).await;
     let (_, cl) = claim(&c, &url, "test/w0").await;
@@ -1090,5 +1091,223 @@ async fn uploads_warn_about_units_and_meshes_and_duplicates_return_the_model() {
     let (st, fresh) = up("name=cube", binary_stl(&cube(10.0))).await;
     assert_eq!(st, StatusCode::CREATED);
     assert_ne!(fresh["id"], first["id"]);
+    s.shutdown().await.unwrap();
+}
+
+async fn release(c: &Client, url: &str, id: &str, token: &Value) -> Value {
+    let (st, j) = worker_post(
+        c,
+        url,
+        &format!("/v1/worker/jobs/{id}/release"),
+        json!({"lease_token": token, "reason": "SIGTERM"}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK, "{j}");
+    j
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn releases_are_counted_and_the_one_beyond_the_limit_fails_the_job() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |c| c.queue.max_releases = 2).await;
+    let (c, url) = (Client::new(), s.url());
+    let (_, id) = queued_job(&c, &url).await;
+    for n in 1..=2 {
+        let (_, cl) = claim(&c, &url, "test/looper").await;
+        let j = release(&c, &url, &id, &cl["lease_token"]).await;
+        assert_eq!(j["state"], "queued", "{j}");
+        assert_eq!((j["releases"].as_u64(), j["attempts"].as_u64()), (Some(n), Some(0)));
+    }
+    let (st, cl) = claim(&c, &url, "test/looper").await;
+    assert_eq!(st, StatusCode::OK);
+    let j = release(&c, &url, &id, &cl["lease_token"]).await;
+    assert_eq!(j["state"], "failed", "{j}");
+    assert_eq!((j["releases"].as_u64(), j["attempts"].as_u64()), (Some(3), Some(1)));
+    let err = j["error"].as_str().unwrap();
+    assert!(err.contains("more than 2 times") && err.contains("--max-releases"), "{err}");
+    assert!(j["finished_at"].is_string());
+    // Nothing left to claim; the stored job says the same.
+    assert_eq!(claim(&c, &url, "test/looper").await.0, StatusCode::NO_CONTENT);
+    assert_eq!(job(&c, &url, &id).await["state"], "failed");
+
+    // A cancel requested before the last release still cancels.
+    let (_, id) = queued_job(&c, &url).await;
+    let (_, cl) = claim(&c, &url, "test/looper").await;
+    let r = c.post(format!("{url}/v1/jobs/{id}/cancel")).send().await.unwrap();
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    assert_eq!(release(&c, &url, &id, &cl["lease_token"]).await["state"], "cancelled");
+    s.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn worker_log_lines_pass_a_per_job_bucket_and_drops_are_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = start(dir.path(), |c| c.queue.log_lines_per_minute = 10).await;
+    let (c, url) = (Client::new(), s.url());
+    let (_, id) = queued_job(&c, &url).await;
+    let (_, other) = queued_job(&c, &url).await;
+    let (_, cl) = claim(&c, &url, "test/noisy").await;
+    let (_, cl2) = claim(&c, &url, "test/quiet").await;
+    let beat = |job: &str, token: &Value, lines: Vec<String>| {
+        let (c, url, job, token) = (c.clone(), url.clone(), job.to_string(), token.clone());
+        async move {
+            let (st, b) = worker_post(
+                &c,
+                &url,
+                &format!("/v1/worker/jobs/{job}/heartbeat"),
+                json!({"lease_token": token, "log": lines}),
+            )
+            .await;
+            assert_eq!(st, StatusCode::OK, "{b}");
+        }
+    };
+    let lines = |from: usize, n: usize| (from..from + n).map(|i| format!("line {i}")).collect();
+    // 100 lines, then 100 more: 9 written and one notice, then nothing new
+    // (no token left); another job has its own bucket.
+    beat(&id, &cl["lease_token"], lines(0, 100)).await;
+    beat(&id, &cl["lease_token"], lines(100, 100)).await;
+    beat(&other, &cl2["lease_token"], lines(0, 5)).await;
+    for (job, token) in [(&id, &cl["lease_token"]), (&other, &cl2["lease_token"])] {
+        let (st, _) = worker_post(
+            &c,
+            &url,
+            &format!("/v1/worker/jobs/{job}/complete"),
+            json!({"lease_token": token, "summary": {}}),
+        )
+        .await;
+        assert_eq!(st, StatusCode::OK);
+    }
+    let logs = |events: Vec<(i64, String, Value)>| -> Vec<(String, String)> {
+        events
+            .into_iter()
+            .filter(|e| e.1 == "log")
+            .map(|e| {
+                (
+                    e.2["source"].as_str().unwrap().to_string(),
+                    e.2["message"].as_str().unwrap().to_string(),
+                )
+            })
+            .collect()
+    };
+    let noisy = logs(read_sse(&c, &url, &id, Some(0)).await);
+    let worker_lines: Vec<&str> = noisy
+        .iter()
+        .filter(|l| l.0 == "test/noisy")
+        .map(|l| l.1.as_str())
+        .collect();
+    assert_eq!(worker_lines, (0..9).map(|i| format!("line {i}")).collect::<Vec<_>>());
+    let notes: Vec<&str> = noisy
+        .iter()
+        .filter(|l| l.0 == "server" && l.1.contains("dropped"))
+        .map(|l| l.1.as_str())
+        .collect();
+    assert_eq!(notes.len(), 1, "{noisy:?}");
+    assert!(notes[0].starts_with("91 worker log lines dropped"), "{}", notes[0]);
+    let quiet = logs(read_sse(&c, &url, &other, Some(0)).await);
+    assert_eq!(quiet.iter().filter(|l| l.0 == "test/quiet").count(), 5, "{quiet:?}");
+    s.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn retention_deletes_finished_jobs_outputs_and_downloads_answer_410() {
+    let dir = tempfile::tempdir().unwrap();
+    // One second: the sweep runs every 250 ms.
+    let s = start(dir.path(), |c| {
+        c.queue.retention = Some(Duration::from_secs(1))
+    })
+    .await;
+    let (c, url) = (Client::new(), s.url());
+    let (_, done) = queued_job(&c, &url).await;
+    let (_, running) = queued_job(&c, &url).await;
+    let (_, cl) = claim(&c, &url, "test/a").await;
+    let (_, cl2) = claim(&c, &url, "test/b").await;
+    for (job, lease) in [(&done, &cl), (&running, &cl2)] {
+        let r = c
+            .put(format!("{url}/v1/worker/jobs/{job}/artifacts/slices/z002m.png"))
+            .bearer_auth(WORKER_TOKEN)
+            .header("x-lease-token", lease["lease_token"].as_str().unwrap())
+            .body(vec![7u8; 1000])
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), StatusCode::CREATED);
+        let (st, _) = worker_post(
+            &c,
+            &url,
+            &format!("/v1/worker/jobs/{job}/heartbeat"),
+            json!({"lease_token": lease["lease_token"], "progress": {"step": 3}, "log": ["hello"]}),
+        )
+        .await;
+        assert_eq!(st, StatusCode::OK);
+    }
+    let (st, _) = worker_post(
+        &c,
+        &url,
+        &format!("/v1/worker/jobs/{done}/complete"),
+        json!({"lease_token": cl["lease_token"], "summary": {"steps": 3}}),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK);
+    let job_dir = dir.path().join("jobs").join(&done);
+    assert!(job_dir.exists());
+
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+    let expired = loop {
+        let j = job(&c, &url, &done).await;
+        if j["outputs_expired_at"].is_string() {
+            break j;
+        }
+        assert!(tokio::time::Instant::now() < deadline, "never expired: {j}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    // The job row stays, with its result.
+    assert_eq!(expired["state"], "succeeded");
+    assert_eq!(expired["summary"]["steps"], 3);
+    let r = c
+        .get(format!("{url}/v1/jobs/{done}/artifacts/slices/z002m.png"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::GONE);
+    let b: Value = r.json().await.unwrap();
+    assert_eq!(b["error"]["code"], "outputs_expired", "{b}");
+    assert!(
+        b["error"]["message"].as_str().unwrap().contains("retention"),
+        "{b}"
+    );
+    let list: Value = c
+        .get(format!("{url}/v1/jobs/{done}/artifacts"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(list, json!([]));
+    assert!(!job_dir.exists(), "the files are deleted too");
+    // Only the state events are left; the stream still ends.
+    let kinds: Vec<String> = read_sse(&c, &url, &done, Some(0))
+        .await
+        .into_iter()
+        .map(|e| e.1)
+        .collect();
+    assert_eq!(kinds, ["state", "state", "state"]);
+    // An unknown artifact of a kept job is still a 404.
+    let r = c
+        .get(format!("{url}/v1/jobs/{running}/artifacts/nope.png"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::NOT_FOUND);
+
+    // A running job keeps everything, however old.
+    let r = c
+        .get(format!("{url}/v1/jobs/{running}/artifacts/slices/z002m.png"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::OK);
+    assert_eq!(r.bytes().await.unwrap().len(), 1000);
+    assert!(job(&c, &url, &running).await["outputs_expired_at"].is_null());
     s.shutdown().await.unwrap();
 }

@@ -57,6 +57,7 @@ pub async fn list(
                 (Vec<u8> = "application/xml"))),
         (status = 206, description = "a byte range"),
         (status = 400, body = ErrorBody), (status = 404, body = ErrorBody),
+        (status = 410, body = ErrorBody, description = "the job's outputs were deleted by the retention period"),
         (status = 416, body = ErrorBody)))]
 pub async fn download(
     State(st): State<AppState>,
@@ -66,11 +67,7 @@ pub async fn download(
     let id = parse_id("job", &id)?;
     checked_name(&name)?;
     let Some(row) = artifact_store::get(&st.db, id, &name).await? else {
-        return Err(ApiError::new(
-            StatusCode::NOT_FOUND,
-            codes::NOT_FOUND,
-            format!("job {id} has no artifact {name:?}"),
-        ));
+        return Err(missing_artifact(&st, id, &name).await);
     };
     let filename = name.rsplit('/').next().unwrap_or(&name).to_string();
     download::serve(
@@ -83,6 +80,34 @@ pub async fn download(
         &headers,
     )
     .await
+}
+
+/// Why `name` of job `id` cannot be served: 410 when retention deleted the
+/// job's outputs, else 404.
+async fn missing_artifact(st: &AppState, id: Uuid, name: &str) -> ApiError {
+    let expired = match job_store::get(&st.db, id).await {
+        Ok(job) => job.and_then(|j| j.outputs_expired_at),
+        Err(e) => return e,
+    };
+    match expired {
+        Some(at) => ApiError::new(
+            StatusCode::GONE,
+            codes::OUTPUTS_EXPIRED,
+            format!(
+                "the outputs of job {id} were deleted at {} by the server's retention period \
+                 (--retention-days); resubmit the job to compute them again",
+                to_time(at)
+                    .format(&time::format_description::well_known::Rfc3339)
+                    .unwrap_or_default()
+            ),
+        )
+        .details(serde_json::json!({"name": name})),
+        None => ApiError::new(
+            StatusCode::NOT_FOUND,
+            codes::NOT_FOUND,
+            format!("job {id} has no artifact {name:?}"),
+        ),
+    }
 }
 
 /// Upload (or replace) an artifact of a job this worker holds.

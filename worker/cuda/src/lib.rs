@@ -24,5 +24,5 @@ pub mod tuning;
 pub use backend::{CudaBackend, StageMs};
 pub use download::DownloadStats;
 pub use error::CudaError;
-pub use probe::{CudaUnavailable, DeviceInfo, probe};
+pub use probe::{CudaUnavailable, DeviceInfo, free_memory, probe};
 pub use tuning::{KernelTuning, TuningError};

@@ -98,3 +98,14 @@ fn probe_inner() -> Result<DeviceInfo, CudaUnavailable> {
         driver_version,
     })
 }
+
+/// Free memory of device 0 now, bytes: what a new job may still allocate
+/// there (other processes' and this one's allocations excluded). Call it
+/// only after [`probe`] found a device.
+pub fn free_memory() -> Result<u64, CudaUnavailable> {
+    let ctx = CudaContext::new(0).map_err(|e| CudaUnavailable::Driver(e.to_string()))?;
+    let (free, _total) = ctx
+        .mem_get_info()
+        .map_err(|e| CudaUnavailable::Driver(e.to_string()))?;
+    Ok(free as u64)
+}

@@ -24,6 +24,7 @@ use crate::device::Capabilities;
 use crate::error::JobError;
 use crate::heartbeat::{self, HeartbeatSetup, Heartbeats};
 use crate::mcap::RunMetadata;
+use crate::memory;
 use crate::model_cache;
 use crate::setup;
 use crate::solve;
@@ -37,6 +38,8 @@ pub struct Context {
     pub worker_id: String,
     /// The latest rate measured on each backend, reported in claims.
     pub rates: Mutex<BTreeMap<Device, MeasuredRate>>,
+    /// `--memory-limit`: the most memory a job may use, host and device.
+    pub memory_limit: Option<u64>,
 }
 
 impl Context {
@@ -45,6 +48,7 @@ impl Context {
         caps: Capabilities,
         work_dir: PathBuf,
         worker_id: String,
+        memory_limit: Option<u64>,
     ) -> Self {
         Context {
             client,
@@ -52,6 +56,7 @@ impl Context {
             work_dir,
             worker_id,
             rates: Mutex::new(BTreeMap::new()),
+            memory_limit,
         }
     }
 
@@ -69,7 +74,12 @@ impl Context {
                 .iter()
                 .map(|b| BackendCapacity {
                     backend: *b,
-                    memory_bytes: self.caps.device_for(*b).memory_bytes,
+                    // What a job may use here: the device, or the limit.
+                    memory_bytes: match (self.caps.device_for(*b).memory_bytes, self.memory_limit)
+                    {
+                        (Some(m), Some(l)) => Some(m.min(l)),
+                        (m, l) => m.or(l),
+                    },
                     rate: rates.get(b).copied(),
                 })
                 .collect(),
@@ -256,6 +266,7 @@ async fn prepare_case(
             ctx.caps.backends, job.scenario.backend
         )));
     };
+    check_memory(ctx, job, backend, log_tx).await?;
     // A fresh directory per attempt: a re-run restarts cleanly.
     if let Err(e) = reset_dir(job_dir).await {
         return Err(JobError::permanent(format!(
@@ -304,6 +315,26 @@ async fn prepare_case(
         prepared.spacing_m()
     ));
     Ok((backend, prepared))
+}
+
+/// Fails the job permanently when its estimated particles do not fit the
+/// memory free here (another attempt on this worker would fail alike; a
+/// worker with more memory is what the job needs).
+async fn check_memory(
+    ctx: &Context,
+    job: &aerosph_api::Job,
+    backend: Device,
+    log_tx: &mpsc::UnboundedSender<String>,
+) -> Result<(), JobError> {
+    let Some(particles) = job.estimate.as_ref().map(|e| e.particles.total) else {
+        let _ = log_tx.send("the job has no estimate: its memory is not checked".into());
+        return Ok(());
+    };
+    let limit = ctx.memory_limit;
+    let free = tokio::task::spawn_blocking(move || memory::free_now(backend, limit))
+        .await
+        .unwrap_or_default();
+    memory::check(particles, backend, free).map_err(|e| JobError::permanent(e.to_string()))
 }
 
 fn run_metadata(

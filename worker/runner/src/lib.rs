@@ -18,6 +18,7 @@ mod heartbeat;
 mod job;
 pub mod maps;
 pub mod mcap;
+pub mod memory;
 mod model_cache;
 pub mod products;
 pub mod setup;
@@ -50,6 +51,10 @@ pub struct WorkerConfig {
     pub worker_id: String,
     /// Exit after one job (for scripts and tests).
     pub once: bool,
+    /// `--memory-limit`: the most memory, bytes, a job may use here (host
+    /// and device alike; default what is free). Jobs whose estimate needs
+    /// more fail permanently before they allocate.
+    pub memory_limit: Option<u64>,
 }
 
 /// Runs jobs until `shutdown` is cancelled (or, with `once`, after one job).
@@ -81,7 +86,13 @@ pub async fn run_worker(cfg: WorkerConfig, shutdown: CancellationToken) -> Resul
         device = %caps.device.name,
         "worker started"
     );
-    let ctx = job::Context::new(client, caps, cfg.work_dir.clone(), cfg.worker_id.clone());
+    let ctx = job::Context::new(
+        client,
+        caps,
+        cfg.work_dir.clone(),
+        cfg.worker_id.clone(),
+        cfg.memory_limit,
+    );
     let mut backoff = Backoff::new();
     loop {
         // Rebuilt each time: it carries the rates measured so far.

@@ -127,6 +127,7 @@ async fn results_carry_the_model_in_place_and_maps_share_one_scale() {
         work_dir: dir.path().to_path_buf(),
         worker_id: "test/cpu".into(),
         once: true,
+        memory_limit: None,
     };
     run_worker(config, CancellationToken::new())
         .await

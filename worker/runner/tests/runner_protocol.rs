@@ -17,6 +17,7 @@ fn config(mock: &Mock, dir: &std::path::Path, token: &str) -> WorkerConfig {
         work_dir: dir.to_path_buf(),
         worker_id: "test/cpu".into(),
         once: true,
+        memory_limit: None,
     }
 }
 

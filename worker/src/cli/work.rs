@@ -38,6 +38,11 @@ pub struct Args {
     /// Exit after one job; the exit status says whether it succeeded.
     #[arg(long, env = "AEROSPH_ONCE")]
     pub once: bool,
+    /// The most memory in bytes a job may use on this worker, host and
+    /// device alike (default: what is free); a job whose estimate needs
+    /// more fails permanently before it allocates. An ops and test knob.
+    #[arg(long, env = "AEROSPH_MEMORY_LIMIT", value_name = "BYTES")]
+    pub memory_limit: Option<u64>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -56,6 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         work_dir: args.work_dir,
         worker_id,
         once: args.once,
+        memory_limit: args.memory_limit,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()

@@ -133,12 +133,14 @@ impl Mock {
             finished_at: None,
             attempts: 1,
             max_attempts: 3,
+            releases: 0,
             worker_id: None,
             progress: None,
             error: None,
             cancel_requested: false,
             summary: None,
             estimate: None,
+            outputs_expired_at: None,
         };
         self.state.models.lock().unwrap().insert(model_id, stl);
         self.state.rec.lock().unwrap().queue.push(ClaimResponse {
