@@ -1131,7 +1131,8 @@ async fn releases_are_counted_and_the_one_beyond_the_limit_fails_the_job() {
     assert_eq!(job(&c, &url, &id).await["state"], "failed");
 
     // A cancel requested before the last release still cancels.
-    let (_, id) = queued_job(&c, &url).await;
+    let model = job(&c, &url, &id).await["model_id"].as_str().unwrap().to_string();
+    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
     let (_, cl) = claim(&c, &url, "test/looper").await;
     let r = c.post(format!("{url}/v1/jobs/{id}/cancel")).send().await.unwrap();
     assert_eq!(r.status(), StatusCode::ACCEPTED);
@@ -1144,8 +1145,9 @@ async fn worker_log_lines_pass_a_per_job_bucket_and_drops_are_counted() {
     let dir = tempfile::tempdir().unwrap();
     let s = start(dir.path(), |c| c.queue.log_lines_per_minute = 10).await;
     let (c, url) = (Client::new(), s.url());
-    let (_, id) = queued_job(&c, &url).await;
-    let (_, other) = queued_job(&c, &url).await;
+    let model = cube_id(&c, &url).await;
+    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let other = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
     let (_, cl) = claim(&c, &url, "test/noisy").await;
     let (_, cl2) = claim(&c, &url, "test/quiet").await;
     let beat = |job: &str, token: &Value, lines: Vec<String>| {
@@ -1217,8 +1219,9 @@ async fn retention_deletes_finished_jobs_outputs_and_downloads_answer_410() {
     })
     .await;
     let (c, url) = (Client::new(), s.url());
-    let (_, done) = queued_job(&c, &url).await;
-    let (_, running) = queued_job(&c, &url).await;
+    let model = cube_id(&c, &url).await;
+    let done = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let running = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
     let (_, cl) = claim(&c, &url, "test/a").await;
     let (_, cl2) = claim(&c, &url, "test/b").await;
     for (job, lease) in [(&done, &cl), (&running, &cl2)] {
