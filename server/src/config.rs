@@ -95,7 +95,9 @@ impl QueuePolicy {
             Some(days) if days.is_finite() && days > 0.0 && days <= 36_500.0 => {
                 Some(Duration::from_secs_f64(days * 86_400.0))
             }
-            Some(days) => bail!("retention_days must be a number of days in (0, 36500], got {days}"),
+            Some(days) => {
+                bail!("retention_days must be a number of days in (0, 36500], got {days}")
+            }
         };
         Ok(QueuePolicy {
             max_releases: a.max_releases.or(f.max_releases).unwrap_or(d.max_releases),
@@ -367,7 +369,10 @@ mod tests {
         assert_eq!(q.max_releases, 3);
         assert_eq!(q.log_lines_per_minute, 10);
         assert_eq!(q.retention, Some(Duration::from_secs(43_200)));
-        assert_eq!(Args::default().resolve().unwrap().queue, QueuePolicy::default());
+        assert_eq!(
+            Args::default().resolve().unwrap().queue,
+            QueuePolicy::default()
+        );
         let zero = Args {
             log_lines_per_minute: Some(0),
             ..Args::default()

@@ -284,17 +284,18 @@ impl Queue<'_> {
         log: Vec<String>,
         now: i64,
     ) -> Result<(), ApiError> {
-        let (tokens, at, pending): (Option<f64>, Option<i64>, i64) = sqlx::query_as(
-            "SELECT log_tokens, log_tokens_at, log_dropped FROM jobs WHERE id = $1",
-        )
-        .bind(id.to_string())
-        .fetch_one(&mut *conn)
-        .await?;
+        let (tokens, at, pending): (Option<f64>, Option<i64>, i64) =
+            sqlx::query_as("SELECT log_tokens, log_tokens_at, log_dropped FROM jobs WHERE id = $1")
+                .bind(id.to_string())
+                .fetch_one(&mut *conn)
+                .await?;
         let pending = pending.max(0) as u64;
         if log.is_empty() && pending == 0 {
             return Ok(());
         }
-        let bucket = tokens.zip(at).map(|(tokens, at_ms)| Bucket { tokens, at_ms });
+        let bucket = tokens
+            .zip(at)
+            .map(|(tokens, at_ms)| Bucket { tokens, at_ms });
         let lines = log.len().min(MAX_LINES_PER_HEARTBEAT);
         let per_minute = self.log_lines_per_minute;
         let a = log_limit::admit(bucket, now, per_minute, lines, pending);

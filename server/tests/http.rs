@@ -1116,27 +1116,52 @@ async fn releases_are_counted_and_the_one_beyond_the_limit_fails_the_job() {
         let (_, cl) = claim(&c, &url, "test/looper").await;
         let j = release(&c, &url, &id, &cl["lease_token"]).await;
         assert_eq!(j["state"], "queued", "{j}");
-        assert_eq!((j["releases"].as_u64(), j["attempts"].as_u64()), (Some(n), Some(0)));
+        assert_eq!(
+            (j["releases"].as_u64(), j["attempts"].as_u64()),
+            (Some(n), Some(0))
+        );
     }
     let (st, cl) = claim(&c, &url, "test/looper").await;
     assert_eq!(st, StatusCode::OK);
     let j = release(&c, &url, &id, &cl["lease_token"]).await;
     assert_eq!(j["state"], "failed", "{j}");
-    assert_eq!((j["releases"].as_u64(), j["attempts"].as_u64()), (Some(3), Some(1)));
+    assert_eq!(
+        (j["releases"].as_u64(), j["attempts"].as_u64()),
+        (Some(3), Some(1))
+    );
     let err = j["error"].as_str().unwrap();
-    assert!(err.contains("more than 2 times") && err.contains("--max-releases"), "{err}");
+    assert!(
+        err.contains("more than 2 times") && err.contains("--max-releases"),
+        "{err}"
+    );
     assert!(j["finished_at"].is_string());
     // Nothing left to claim; the stored job says the same.
-    assert_eq!(claim(&c, &url, "test/looper").await.0, StatusCode::NO_CONTENT);
+    assert_eq!(
+        claim(&c, &url, "test/looper").await.0,
+        StatusCode::NO_CONTENT
+    );
     assert_eq!(job(&c, &url, &id).await["state"], "failed");
 
     // A cancel requested before the last release still cancels.
-    let model = job(&c, &url, &id).await["model_id"].as_str().unwrap().to_string();
-    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let model = job(&c, &url, &id).await["model_id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let id = submit(&c, &url, &model).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     let (_, cl) = claim(&c, &url, "test/looper").await;
-    let r = c.post(format!("{url}/v1/jobs/{id}/cancel")).send().await.unwrap();
+    let r = c
+        .post(format!("{url}/v1/jobs/{id}/cancel"))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(r.status(), StatusCode::ACCEPTED);
-    assert_eq!(release(&c, &url, &id, &cl["lease_token"]).await["state"], "cancelled");
+    assert_eq!(
+        release(&c, &url, &id, &cl["lease_token"]).await["state"],
+        "cancelled"
+    );
     s.shutdown().await.unwrap();
 }
 
@@ -1146,8 +1171,14 @@ async fn worker_log_lines_pass_a_per_job_bucket_and_drops_are_counted() {
     let s = start(dir.path(), |c| c.queue.log_lines_per_minute = 10).await;
     let (c, url) = (Client::new(), s.url());
     let model = cube_id(&c, &url).await;
-    let id = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
-    let other = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let id = submit(&c, &url, &model).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let other = submit(&c, &url, &model).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     let (_, cl) = claim(&c, &url, "test/noisy").await;
     let (_, cl2) = claim(&c, &url, "test/quiet").await;
     let beat = |job: &str, token: &Value, lines: Vec<String>| {
@@ -1197,16 +1228,27 @@ async fn worker_log_lines_pass_a_per_job_bucket_and_drops_are_counted() {
         .filter(|l| l.0 == "test/noisy")
         .map(|l| l.1.as_str())
         .collect();
-    assert_eq!(worker_lines, (0..9).map(|i| format!("line {i}")).collect::<Vec<_>>());
+    assert_eq!(
+        worker_lines,
+        (0..9).map(|i| format!("line {i}")).collect::<Vec<_>>()
+    );
     let notes: Vec<&str> = noisy
         .iter()
         .filter(|l| l.0 == "server" && l.1.contains("dropped"))
         .map(|l| l.1.as_str())
         .collect();
     assert_eq!(notes.len(), 1, "{noisy:?}");
-    assert!(notes[0].starts_with("91 worker log lines dropped"), "{}", notes[0]);
+    assert!(
+        notes[0].starts_with("91 worker log lines dropped"),
+        "{}",
+        notes[0]
+    );
     let quiet = logs(read_sse(&c, &url, &other, Some(0)).await);
-    assert_eq!(quiet.iter().filter(|l| l.0 == "test/quiet").count(), 5, "{quiet:?}");
+    assert_eq!(
+        quiet.iter().filter(|l| l.0 == "test/quiet").count(),
+        5,
+        "{quiet:?}"
+    );
     s.shutdown().await.unwrap();
 }
 
@@ -1220,13 +1262,21 @@ async fn retention_deletes_finished_jobs_outputs_and_downloads_answer_410() {
     .await;
     let (c, url) = (Client::new(), s.url());
     let model = cube_id(&c, &url).await;
-    let done = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
-    let running = submit(&c, &url, &model).await["id"].as_str().unwrap().to_string();
+    let done = submit(&c, &url, &model).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let running = submit(&c, &url, &model).await["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     let (_, cl) = claim(&c, &url, "test/a").await;
     let (_, cl2) = claim(&c, &url, "test/b").await;
     for (job, lease) in [(&done, &cl), (&running, &cl2)] {
         let r = c
-            .put(format!("{url}/v1/worker/jobs/{job}/artifacts/slices/z002m.png"))
+            .put(format!(
+                "{url}/v1/worker/jobs/{job}/artifacts/slices/z002m.png"
+            ))
             .bearer_auth(WORKER_TOKEN)
             .header("x-lease-token", lease["lease_token"].as_str().unwrap())
             .body(vec![7u8; 1000])
@@ -1275,7 +1325,10 @@ async fn retention_deletes_finished_jobs_outputs_and_downloads_answer_410() {
     let b: Value = r.json().await.unwrap();
     assert_eq!(b["error"]["code"], "outputs_expired", "{b}");
     assert!(
-        b["error"]["message"].as_str().unwrap().contains("retention"),
+        b["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("retention"),
         "{b}"
     );
     let list: Value = c
@@ -1305,7 +1358,9 @@ async fn retention_deletes_finished_jobs_outputs_and_downloads_answer_410() {
 
     // A running job keeps everything, however old.
     let r = c
-        .get(format!("{url}/v1/jobs/{running}/artifacts/slices/z002m.png"))
+        .get(format!(
+            "{url}/v1/jobs/{running}/artifacts/slices/z002m.png"
+        ))
         .send()
         .await
         .unwrap();

@@ -75,8 +75,7 @@ impl Context {
                 .map(|b| BackendCapacity {
                     backend: *b,
                     // What a job may use here: the device, or the limit.
-                    memory_bytes: match (self.caps.device_for(*b).memory_bytes, self.memory_limit)
-                    {
+                    memory_bytes: match (self.caps.device_for(*b).memory_bytes, self.memory_limit) {
                         (Some(m), Some(l)) => Some(m.min(l)),
                         (m, l) => m.or(l),
                     },

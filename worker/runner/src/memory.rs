@@ -55,7 +55,11 @@ pub enum MemoryError {
          resolution.target_particles",
         gb(*need), gb(*free)
     )]
-    Device { particles: u64, need: u64, free: u64 },
+    Device {
+        particles: u64,
+        need: u64,
+        free: u64,
+    },
 }
 
 /// Bytes for a person: GB, or MB below one GB.
@@ -68,7 +72,9 @@ fn gb(bytes: u64) -> String {
 }
 
 fn bytes(particles: u64, per_particle: f64) -> u64 {
-    (particles as f64 * per_particle).ceil().min(u64::MAX as f64) as u64
+    (particles as f64 * per_particle)
+        .ceil()
+        .min(u64::MAX as f64) as u64
 }
 
 /// What `particles` need on `backend`.
@@ -171,7 +177,10 @@ mod tests {
             }
         );
         let msg = e.to_string();
-        assert!(msg.contains("230.50 GB") && msg.contains("64.00 GB"), "{msg}");
+        assert!(
+            msg.contains("230.50 GB") && msg.contains("64.00 GB"),
+            "{msg}"
+        );
         assert!(msg.contains("resolution."), "{msg}");
         // 1e8 particles (46.1 GB) fit; so does anything where nothing is known.
         assert!(check(100_000_000, Device::Cpu, free).is_ok());
@@ -201,7 +210,10 @@ mod tests {
         };
         assert!(matches!(
             check(500_000_000, Device::Cuda, small_host),
-            Err(MemoryError::Host { backend: "cuda", .. })
+            Err(MemoryError::Host {
+                backend: "cuda",
+                ..
+            })
         ));
     }
 

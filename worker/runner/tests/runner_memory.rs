@@ -40,14 +40,24 @@ async fn a_job_too_large_for_the_memory_limit_fails_permanently_before_allocatin
     let rec = mock.rec();
     assert_eq!(rec.failed.len(), 1, "{err}");
     let f = &rec.failed[0];
-    assert!(!f.retryable, "a job too large for the machine is not retried here");
+    assert!(
+        !f.retryable,
+        "a job too large for the machine is not retried here"
+    );
     assert!(
         f.error.contains("461.0 MB of host memory") && f.error.contains("100.0 MB free"),
         "{}",
         f.error
     );
-    assert!(f.error.contains("resolution.particle_spacing_m"), "{}", f.error);
-    assert_eq!(rec.model_downloads, 0, "checked before the model is fetched");
+    assert!(
+        f.error.contains("resolution.particle_spacing_m"),
+        "{}",
+        f.error
+    );
+    assert_eq!(
+        rec.model_downloads, 0,
+        "checked before the model is fetched"
+    );
     assert!(rec.completed.is_empty());
     // The claim reported the limit as this worker's CPU memory.
     let cap = &rec.claims[0].capacity;
