@@ -63,7 +63,8 @@ pub mod codes {
     pub const INVALID_ARTIFACT_NAME: &str = "invalid_artifact_name";
     /// 401: no or wrong bearer token.
     pub const UNAUTHORIZED: &str = "unauthorized";
-    /// 403: a valid token that may not use this endpoint.
+    /// 403: a valid token that may not use this endpoint, or a request from
+    /// a foreign web origin (see `--cors-origin`).
     pub const FORBIDDEN: &str = "forbidden";
     /// 404: unknown id or route.
     pub const NOT_FOUND: &str = "not_found";
@@ -77,6 +78,9 @@ pub mod codes {
     pub const TOO_LARGE: &str = "payload_too_large";
     /// 415.
     pub const UNSUPPORTED_MEDIA_TYPE: &str = "unsupported_media_type";
+    /// 421: the request's `Host` is not one this server answers to (see
+    /// `--allowed-host`).
+    pub const MISDIRECTED_REQUEST: &str = "misdirected_request";
     /// 416: the `Range` header does not fit the file.
     pub const RANGE_NOT_SATISFIABLE: &str = "range_not_satisfiable";
     /// 422: no registered worker (or, with none, the server's limit) could

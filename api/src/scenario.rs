@@ -14,7 +14,7 @@
 //! | `air.lapse_rate_k_per_km` | 6.5 K/km (ISA) |
 //! | `resolution` | `{"target_particles": 1000000}` |
 //! | `domain.*` | null = derived from the model (COST 732: 5H upstream, 15H downstream, 5H lateral and above) |
-//! | `outputs.snapshot_interval_s` | 5 s (a last snapshot is always written at the end) |
+//! | `outputs.snapshot_interval_s` | 5 s (a last snapshot is always written at the end; ≥ 0.01 s, at most 10⁴ snapshots a run) |
 //! | `outputs.slice_heights_m` | `[2.0]` (pedestrian level) |
 //! | `outputs.vertical_slices` | `[{"axis":"y","offset_m":0.0}]` |
 //! | `outputs.point_cloud_stride` | 8 |
@@ -34,6 +34,12 @@ pub const MAX_DURATION_S: f64 = 86_400.0;
 /// Bounds on `resolution.target_particles`.
 pub const MIN_TARGET_PARTICLES: u64 = 1_000;
 pub const MAX_TARGET_PARTICLES: u64 = 2_000_000_000;
+/// Shortest `outputs.snapshot_interval_s`, s: ten snapshots per simulated
+/// second at most (each is a point cloud, slices and images on disk).
+pub const MIN_SNAPSHOT_INTERVAL_S: f64 = 0.01;
+/// Most snapshots one run may write (`duration_s / snapshot_interval_s`), so
+/// a scenario cannot fill the disk with snapshots.
+pub const MAX_SNAPSHOTS: f64 = 10_000.0;
 /// At most this many probes, slices of each kind.
 pub const MAX_PROBES: usize = 256;
 pub const MAX_SLICES: usize = 64;
@@ -216,8 +222,9 @@ pub struct DomainSpec {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Outputs {
-    /// Simulated time between snapshots, s (default 5; > 0). A last snapshot is
-    /// always written at the end of the run.
+    /// Simulated time between snapshots, s (default 5; 0.01 … 86400, and at
+    /// most 10⁴ snapshots: `duration_s / snapshot_interval_s ≤ 10000`). A
+    /// last snapshot is always written at the end of the run.
     #[serde(default = "default_snapshot_interval")]
     pub snapshot_interval_s: f64,
     /// Heights above ground of horizontal |U| slices, m (default [2.0]).
@@ -380,7 +387,27 @@ impl Scenario {
         self.domain.check(&mut c);
         c.in_open_closed("duration_s", self.duration_s, 0.0, MAX_DURATION_S, "s");
         self.outputs.check(&mut c);
+        self.check_snapshot_count(&mut c);
         errors.into_result()
+    }
+
+    /// At most [`MAX_SNAPSHOTS`] snapshots a run (each one is files on disk).
+    fn check_snapshot_count(&self, c: &mut Checker<'_>) {
+        let (d, iv) = (self.duration_s, self.outputs.snapshot_interval_s);
+        // Only when both are valid on their own; their own errors say the rest.
+        let valid = d.is_finite() && d > 0.0 && iv.is_finite() && iv >= MIN_SNAPSHOT_INTERVAL_S;
+        // A relative slack so that e.g. 100 s / 0.01 s (10⁴ in decimal) passes.
+        if valid && d / iv > MAX_SNAPSHOTS * (1.0 + 1e-9) {
+            c.errors.push(
+                "outputs.snapshot_interval_s",
+                format!(
+                    "gives {:.0} snapshots over duration_s = {d} s; at most {MAX_SNAPSHOTS} are \
+                     written, so it must be at least {} s",
+                    (d / iv).ceil(),
+                    d / MAX_SNAPSHOTS
+                ),
+            );
+        }
     }
 }
 
@@ -489,10 +516,10 @@ impl DomainSpec {
 
 impl Outputs {
     fn check(&self, c: &mut Checker<'_>) {
-        c.in_open_closed(
+        c.in_closed(
             "outputs.snapshot_interval_s",
             self.snapshot_interval_s,
-            0.0,
+            MIN_SNAPSHOT_INTERVAL_S,
             MAX_DURATION_S,
             "s",
         );
@@ -690,6 +717,28 @@ mod tests {
         let mut v = minimal();
         v["outputs"] = json!({"map_speed_max_m_s": 0.0});
         assert_eq!(field_of(v), "outputs.map_speed_max_m_s");
+    }
+
+    #[test]
+    fn snapshot_interval_is_bounded_below_and_by_the_snapshot_count() {
+        let with = |duration: f64, interval: f64| {
+            let mut v = minimal();
+            v["duration_s"] = json!(duration);
+            v["outputs"] = json!({"snapshot_interval_s": interval});
+            v
+        };
+        // The disk filler of issue 20: a snapshot every step for a day.
+        assert_eq!(field_of(with(86_400.0, 1e-9)), "outputs.snapshot_interval_s");
+        // Below the floor even for a short run.
+        assert_eq!(field_of(with(0.05, 0.001)), "outputs.snapshot_interval_s");
+        // Above the floor but 86400 / 0.5 = 172800 snapshots.
+        let e = Scenario::parse(with(86_400.0, 0.5)).unwrap_err();
+        assert_eq!(e.first_field(), Some("outputs.snapshot_interval_s"));
+        assert!(e.to_string().contains("at least 8.64 s"), "{e}");
+        // Exactly the bounds pass.
+        assert!(Scenario::parse(with(100.0, MIN_SNAPSHOT_INTERVAL_S)).is_ok());
+        assert!(Scenario::parse(with(86_400.0, 8.64)).is_ok());
+        assert!(Scenario::parse(with(0.05, 0.05)).is_ok());
     }
 
     #[test]

@@ -202,7 +202,7 @@ async fn heartbeats_carry_moving_progress_and_a_cancel_stops_the_run() {
     mock.rec().plan = HeartbeatPlan::CancelAt(4);
     let dir = tempfile::tempdir().unwrap();
     // Far longer than the test: only the cancel can end it in time.
-    mock.queue_job(cube_stl(1.0), small_scenario(600.0, 0.05));
+    mock.queue_job(cube_stl(1.0), small_scenario(100.0, 0.05));
     let start = Instant::now();
     tokio::time::timeout(
         Duration::from_secs(60),
@@ -223,7 +223,7 @@ async fn heartbeats_carry_moving_progress_and_a_cancel_stops_the_run() {
         .collect();
     assert!(steps.last() > steps.first(), "progress moves: {steps:?}");
     let p = rec.heartbeats[3].progress.as_ref().unwrap();
-    assert_eq!(p.duration_s, 600.0);
+    assert_eq!(p.duration_s, 100.0);
     assert!(
         p.particles > 0 && p.fraction > 0.0 && p.fraction < 0.01,
         "{p:?}"
@@ -246,7 +246,7 @@ async fn a_lost_lease_stops_the_job_without_another_word() {
     let mock = Mock::start().await;
     mock.rec().plan = HeartbeatPlan::LoseLeaseAt(2);
     let dir = tempfile::tempdir().unwrap();
-    mock.queue_job(cube_stl(1.0), small_scenario(600.0, 0.05));
+    mock.queue_job(cube_stl(1.0), small_scenario(100.0, 0.05));
     tokio::time::timeout(
         Duration::from_secs(60),
         run_worker(config(&mock, dir.path()), CancellationToken::new()),
@@ -263,7 +263,7 @@ async fn a_lost_lease_stops_the_job_without_another_word() {
 async fn shutdown_uploads_what_exists_and_hands_the_job_back() {
     let mock = Mock::start().await;
     let dir = tempfile::tempdir().unwrap();
-    mock.queue_job(cube_stl(1.0), small_scenario(600.0, 0.01));
+    mock.queue_job(cube_stl(1.0), small_scenario(100.0, 0.01));
     let shutdown = CancellationToken::new();
     let worker = tokio::spawn(run_worker(config(&mock, dir.path()), shutdown.clone()));
     mock.wait_for("the second snapshot", |r| {
@@ -298,5 +298,5 @@ async fn shutdown_uploads_what_exists_and_hands_the_job_back() {
     let summary: serde_json::Value =
         serde_json::from_slice(&rec.artifacts["summary.json"]).unwrap();
     assert_eq!(summary["stopped"], "shutdown");
-    assert!(summary["sim_time_s"].as_f64().unwrap() < 600.0);
+    assert!(summary["sim_time_s"].as_f64().unwrap() < 100.0);
 }
