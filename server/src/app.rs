@@ -1,8 +1,11 @@
 //! The router: routes grouped by who may call them, with the tower-http
-//! layers (tracing, CORS, compression of JSON, timeouts on ordinary
-//! requests, panics and bare statuses turned into JSON errors). It imports
-//! the handlers and the state; nothing imports it but `start`.
+//! layers (tracing, the Host/Origin guard, CORS when origins are
+//! configured, compression of JSON, timeouts on ordinary requests and on
+//! stalled request bodies, panics and bare statuses turned into JSON
+//! errors). It imports the handlers and the state; nothing imports it but
+//! `start`.
 
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use axum::Router;
@@ -14,11 +17,13 @@ use axum::routing::{get, post, put};
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::compression::CompressionLayer;
 use tower_http::cors::{AllowOrigin, Any, CorsLayer};
-use tower_http::timeout::TimeoutLayer;
+use tower_http::timeout::{RequestBodyTimeoutLayer, TimeoutLayer};
 use tower_http::trace::TraceLayer;
 
 use crate::config::Config;
 use crate::error::{ApiError, for_status};
+use crate::metrics::UNMATCHED;
+use crate::origin_guard::{self, OriginGuard};
 use crate::routes::{artifacts, jobs, models, ops, worker};
 use crate::state::AppState;
 use crate::{auth, openapi};
@@ -78,27 +83,53 @@ pub fn router(st: AppState) -> Router {
         .route_layer(from_fn_with_state(st.clone(), track_metrics))
         .with_state(st.clone());
 
-    api.merge(crate::dashboard::router())
-        .fallback(|| async {
-            ApiError::new(
-                StatusCode::NOT_FOUND,
-                aerosph_api::codes::NOT_FOUND,
-                "no such route",
-            )
-            .into_response()
-        })
+    let guard = Arc::new(OriginGuard::new(
+        st.config.listen,
+        &st.config.allowed_hosts,
+        &st.config.cors_origins,
+    ));
+    let app = api
+        .merge(crate::dashboard::router())
+        .fallback(unmatched(st.clone()))
         .layer(map_response(json_errors))
         .layer(
             CompressionLayer::new()
                 .gzip(true)
                 .compress_when(compressible),
         )
-        .layer(cors(&st.config))
-        .layer(TraceLayer::new_for_http())
+        // Per frame, not in total: an upload that keeps sending takes any time.
+        .layer(RequestBodyTimeoutLayer::new(st.config.body_idle_timeout))
+        .layer(from_fn_with_state(guard, origin_guard::guard));
+    // Same origin by default: no CORS headers at all unless origins are configured.
+    let app = match cors(&st.config) {
+        Some(cors) => app.layer(cors),
+        None => app,
+    };
+    app.layer(TraceLayer::new_for_http())
         .layer(CatchPanicLayer::custom(panic_response))
 }
 
-fn cors(cfg: &Config) -> CorsLayer {
+/// The 404 of every path no route matches, counted under one route label.
+fn unmatched(
+    st: AppState,
+) -> impl Fn(Method) -> std::future::Ready<Response> + Clone + Send + Sync + 'static {
+    move |method: Method| {
+        st.metrics.record(&method, UNMATCHED, 404, 0.0);
+        std::future::ready(
+            ApiError::new(
+                StatusCode::NOT_FOUND,
+                aerosph_api::codes::NOT_FOUND,
+                "no such route",
+            )
+            .into_response(),
+        )
+    }
+}
+
+fn cors(cfg: &Config) -> Option<CorsLayer> {
+    if cfg.cors_origins.is_empty() {
+        return None;
+    }
     let base = CorsLayer::new()
         .allow_methods([Method::GET, Method::POST, Method::PUT, Method::DELETE])
         .allow_headers([
@@ -114,16 +145,15 @@ fn cors(cfg: &Config) -> CorsLayer {
             header::LOCATION,
         ])
         .max_age(Duration::from_secs(600));
-    if cfg.cors_origins.is_empty() {
-        base.allow_origin(Any)
-    } else {
-        let origins: Vec<HeaderValue> = cfg
-            .cors_origins
-            .iter()
-            .filter_map(|o| HeaderValue::from_str(o).ok())
-            .collect();
-        base.allow_origin(AllowOrigin::list(origins))
+    if cfg.cors_origins.iter().any(|o| o.trim() == "*") {
+        return Some(base.allow_origin(Any));
     }
+    let origins: Vec<HeaderValue> = cfg
+        .cors_origins
+        .iter()
+        .filter_map(|o| HeaderValue::from_str(o.trim().trim_end_matches('/')).ok())
+        .collect();
+    Some(base.allow_origin(AllowOrigin::list(origins)))
 }
 
 /// Gzip JSON, text and the dashboard's assets; never event streams (they
@@ -190,12 +220,12 @@ fn panic_response(err: Box<dyn std::any::Any + Send + 'static>) -> Response {
 /// raw path, so ids do not explode the label set).
 async fn track_metrics(State(state): State<AppState>, req: Request, next: Next) -> Response {
     let start = Instant::now();
-    let method = req.method().as_str().to_string();
+    let method = req.method().clone();
     let route = req
         .extensions()
         .get::<MatchedPath>()
-        .map(|m| m.as_str().to_string())
-        .unwrap_or_else(|| "unmatched".to_string());
+        .map_or(UNMATCHED, |m| m.as_str())
+        .to_string();
     let resp = next.run(req).await;
     state.metrics.record(
         &method,

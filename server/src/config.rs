@@ -32,7 +32,18 @@ pub struct Config {
     pub max_json_bytes: usize,
     /// Deadline of ordinary (non-streaming) requests.
     pub request_timeout: Duration,
-    /// Origins allowed by CORS; empty = any origin.
+    // HTTP edge: slow clients and foreign hosts (issue 20).
+    /// Deadline for a request's headers; also how long an idle keep-alive
+    /// connection waits for its next request.
+    pub header_read_timeout: Duration,
+    /// Longest pause between two pieces of a request body (an upload that
+    /// keeps sending may take any time).
+    pub body_idle_timeout: Duration,
+    /// Host names (`name` = any port, or `name:port`) answered besides the
+    /// listen address and 127.0.0.1/localhost/[::1] at its port. The Host
+    /// check applies on a loopback listen address or when this is set.
+    pub allowed_hosts: Vec<String>,
+    /// Origins allowed by CORS; empty = same origin only, `*` = any.
     pub cors_origins: Vec<String>,
 }
 
@@ -43,6 +54,8 @@ pub const DEFAULT_MAX_UPLOAD_BYTES: u64 = 2 * 1024 * 1024 * 1024;
 pub const DEFAULT_MAX_ARTIFACT_BYTES: u64 = 16 * 1024 * 1024 * 1024;
 pub const DEFAULT_MAX_JSON_BYTES: usize = 1024 * 1024;
 pub const DEFAULT_REQUEST_TIMEOUT_S: f64 = 30.0;
+pub const DEFAULT_HEADER_READ_TIMEOUT_S: f64 = 30.0;
+pub const DEFAULT_BODY_IDLE_TIMEOUT_S: f64 = 60.0;
 
 impl Config {
     /// Defaults for a single-machine run in `data_dir` (used by tests).
@@ -59,6 +72,9 @@ impl Config {
             max_artifact_bytes: DEFAULT_MAX_ARTIFACT_BYTES,
             max_json_bytes: DEFAULT_MAX_JSON_BYTES,
             request_timeout: Duration::from_secs_f64(DEFAULT_REQUEST_TIMEOUT_S),
+            header_read_timeout: Duration::from_secs_f64(DEFAULT_HEADER_READ_TIMEOUT_S),
+            body_idle_timeout: Duration::from_secs_f64(DEFAULT_BODY_IDLE_TIMEOUT_S),
+            allowed_hosts: Vec::new(),
             cors_origins: Vec::new(),
         }
     }
@@ -92,6 +108,14 @@ impl Config {
         }
         if self.max_attempts == 0 {
             bail!("max attempts must be at least 1");
+        }
+        for h in &self.allowed_hosts {
+            let ok = h
+                .parse::<axum::http::uri::Authority>()
+                .is_ok_and(|a| !a.as_str().contains('@'));
+            if !ok {
+                bail!("allowed host {h:?} is not a host name, `name:port` or `[v6]:port`");
+            }
         }
         Ok(())
     }
@@ -137,7 +161,21 @@ pub struct Args {
     /// Deadline of ordinary requests in seconds [default: 30].
     #[arg(long, env = "AEROSPH_REQUEST_TIMEOUT_S")]
     pub request_timeout_s: Option<f64>,
-    /// Allowed CORS origin (repeatable; none = any).
+    /// Deadline for request headers, and idle keep-alive time, in seconds [default: 30].
+    #[arg(long, env = "AEROSPH_HEADER_READ_TIMEOUT_S")]
+    pub header_read_timeout_s: Option<f64>,
+    /// Longest pause inside a request body in seconds [default: 60].
+    #[arg(long, env = "AEROSPH_BODY_IDLE_TIMEOUT_S")]
+    pub body_idle_timeout_s: Option<f64>,
+    /// Host name the server answers to besides its listen address (repeatable;
+    /// `name` or `name:port`).
+    #[arg(
+        long = "allowed-host",
+        env = "AEROSPH_ALLOWED_HOSTS",
+        value_delimiter = ','
+    )]
+    pub allowed_hosts: Vec<String>,
+    /// Allowed CORS origin (repeatable; none = same origin only, `*` = any).
     #[arg(
         long = "cors-origin",
         env = "AEROSPH_CORS_ORIGINS",
@@ -161,6 +199,10 @@ pub struct FileConfig {
     pub max_artifact_bytes: Option<u64>,
     pub max_json_bytes: Option<usize>,
     pub request_timeout_s: Option<f64>,
+    pub header_read_timeout_s: Option<f64>,
+    pub body_idle_timeout_s: Option<f64>,
+    #[serde(default)]
+    pub allowed_hosts: Vec<String>,
     #[serde(default)]
     pub cors_origins: Vec<String>,
 }
@@ -221,6 +263,23 @@ impl Args {
                     .or(file.request_timeout_s)
                     .unwrap_or(DEFAULT_REQUEST_TIMEOUT_S),
             )?,
+            header_read_timeout: seconds(
+                "header_read_timeout_s",
+                self.header_read_timeout_s
+                    .or(file.header_read_timeout_s)
+                    .unwrap_or(DEFAULT_HEADER_READ_TIMEOUT_S),
+            )?,
+            body_idle_timeout: seconds(
+                "body_idle_timeout_s",
+                self.body_idle_timeout_s
+                    .or(file.body_idle_timeout_s)
+                    .unwrap_or(DEFAULT_BODY_IDLE_TIMEOUT_S),
+            )?,
+            allowed_hosts: if self.allowed_hosts.is_empty() {
+                file.allowed_hosts
+            } else {
+                self.allowed_hosts
+            },
             cors_origins: if self.cors_origins.is_empty() {
                 file.cors_origins
             } else {
@@ -268,6 +327,36 @@ mod tests {
         assert!(args.clone().resolve().is_err());
         args.worker_token = Some("w".repeat(20));
         assert!(args.resolve().is_ok());
+    }
+
+    #[test]
+    fn edge_settings_resolve_and_bad_hosts_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("edge.toml");
+        std::fs::write(
+            &path,
+            "header_read_timeout_s = 5.0\nbody_idle_timeout_s = 7.0\n\
+             allowed_hosts = [\"aerosph.example.org\"]\n",
+        )
+        .unwrap();
+        let cfg = Args {
+            config: Some(path.clone()),
+            body_idle_timeout_s: Some(9.0),
+            ..Args::default()
+        }
+        .resolve()
+        .unwrap();
+        assert_eq!(cfg.header_read_timeout, Duration::from_secs(5));
+        assert_eq!(cfg.body_idle_timeout, Duration::from_secs(9));
+        assert_eq!(cfg.allowed_hosts, vec!["aerosph.example.org".to_string()]);
+        let defaults = Args::default().resolve().unwrap();
+        assert_eq!(defaults.header_read_timeout, Duration::from_secs(30));
+        assert_eq!(defaults.body_idle_timeout, Duration::from_secs(60));
+        let bad = Args {
+            allowed_hosts: vec!["http://evil/".into()],
+            ..Args::default()
+        };
+        assert!(bad.resolve().is_err());
     }
 
     #[test]

@@ -65,12 +65,20 @@ pub fn parse_json(body: &Bytes) -> Result<serde_json::Value, ApiError> {
     })
 }
 
-/// A body read failure: over the limit (413) or a broken connection (400).
+/// A body read failure: over the limit (413), stalled past the body idle
+/// timeout (408) or a broken connection (400).
 pub fn body_error(e: axum::Error, limit: u64) -> ApiError {
     let mut src: Option<&(dyn std::error::Error + 'static)> = Some(&e);
     while let Some(s) = src {
         if s.is::<http_body_util::LengthLimitError>() {
             return ApiError::too_large(limit);
+        }
+        if s.is::<tower_http::timeout::TimeoutError>() {
+            return ApiError::new(
+                axum::http::StatusCode::REQUEST_TIMEOUT,
+                aerosph_api::codes::TIMEOUT,
+                "the request body stalled for longer than the body idle timeout",
+            );
         }
         src = s.source();
     }

@@ -3,7 +3,9 @@
 //! workers, and returns a handle with the bound address.
 //!
 //! Code map, in layers (a module imports from its own layer or below):
-//! - `app` (the router and its layers);
+//! - `serve` (the accept loop: hyper with header-read and idle timeouts),
+//!   `app` (the router and its layers), `origin_guard` (Host and Origin
+//!   checks against foreign web pages);
 //! - `openapi` (the document, generated from the handlers, and its route),
 //!   `routes/*` (handlers by area), `auth`, `dashboard`;
 //! - `state` (`AppState`, what every handler shares), `extract`,
@@ -35,8 +37,10 @@ pub mod job_store;
 pub mod metrics;
 pub mod model_store;
 pub mod openapi;
+pub mod origin_guard;
 pub mod queue;
 pub mod routes;
+pub mod serve;
 pub mod state;
 pub mod storage;
 pub mod worker_store;
@@ -60,7 +64,7 @@ pub struct Server {
     state: AppState,
     workers_stop: CancellationToken,
     workers: Vec<JoinHandle<()>>,
-    serve: JoinHandle<std::io::Result<()>>,
+    serve: JoinHandle<()>,
     reaper: JoinHandle<()>,
 }
 
@@ -93,17 +97,14 @@ impl Server {
         }
         self.state.shutdown.cancel();
         self.reaper.abort();
-        self.serve
-            .await
-            .context("the HTTP server task")?
-            .context("serving HTTP")?;
+        self.serve.await.context("the HTTP server task")?;
         self.state.db.close().await;
         Ok(())
     }
 }
 
 /// Opens the data directory, binds `cfg.listen` and serves.
-pub async fn start(cfg: Config) -> anyhow::Result<Server> {
+pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
     cfg.check()?;
     tokio::fs::create_dir_all(&cfg.data_dir)
         .await
@@ -126,6 +127,9 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         .await
         .with_context(|| format!("listening on {}", cfg.listen))?;
     let addr = listener.local_addr()?;
+    // From here on the real port (`listen` may have asked for port 0): the
+    // Host check allows the address clients actually reach.
+    cfg.listen = addr;
     let state = AppState(Arc::new(Shared {
         db,
         storage,
@@ -139,11 +143,12 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
     let reaper = tokio::spawn(reap_forever(state.clone()));
     let app = app::router(state.clone());
     let stop = state.shutdown.clone();
-    let serve = tokio::spawn(async move {
-        axum::serve(listener, app)
-            .with_graceful_shutdown(stop.cancelled_owned())
-            .await
-    });
+    let serve = tokio::spawn(serve::serve(
+        listener,
+        app,
+        state.config.header_read_timeout,
+        stop,
+    ));
     let workers_stop = CancellationToken::new();
     let url = embedded::local_url(addr);
     let workers = embedded::spawn(

@@ -1,9 +1,35 @@
 //! Request counters and latency histograms for `/metrics` (Prometheus text
 //! format); the job gauges are read from the database at scrape time.
+//!
+//! Every label comes from a bounded set, so no request can grow the page:
+//! methods outside the standard ones count as `other` ([`method_label`]),
+//! routes are templates or [`UNMATCHED`], statuses are the server's own.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::sync::Mutex;
+
+use axum::http::Method;
+
+/// The route label of requests that matched no route (any path).
+pub const UNMATCHED: &str = "unmatched";
+
+/// The method label: the standard methods by name, anything else `other`
+/// (a client may send any token as a method; each would be a new series).
+pub fn method_label(m: &Method) -> &'static str {
+    match *m {
+        Method::GET => "GET",
+        Method::HEAD => "HEAD",
+        Method::POST => "POST",
+        Method::PUT => "PUT",
+        Method::DELETE => "DELETE",
+        Method::OPTIONS => "OPTIONS",
+        Method::PATCH => "PATCH",
+        Method::TRACE => "TRACE",
+        Method::CONNECT => "CONNECT",
+        _ => "other",
+    }
+}
 
 /// Upper bounds of the latency buckets, seconds.
 const BUCKETS: [f64; 12] = [
@@ -20,20 +46,20 @@ struct Series {
 #[derive(Debug, Default)]
 pub struct Metrics {
     // (method, route, status) → requests; (method, route) → latency.
-    requests: Mutex<BTreeMap<(String, String, u16), u64>>,
-    latency: Mutex<BTreeMap<(String, String), Series>>,
+    requests: Mutex<BTreeMap<(&'static str, String, u16), u64>>,
+    latency: Mutex<BTreeMap<(&'static str, String), Series>>,
 }
 
 impl Metrics {
-    pub fn record(&self, method: &str, route: &str, status: u16, seconds: f64) {
+    /// `route` is a route template (`/v1/jobs/{id}`) or [`UNMATCHED`], never
+    /// a raw path.
+    pub fn record(&self, method: &Method, route: &str, status: u16, seconds: f64) {
+        let method = method_label(method);
         if let Ok(mut m) = self.requests.lock() {
-            *m.entry((method.to_string(), route.to_string(), status))
-                .or_default() += 1;
+            *m.entry((method, route.to_string(), status)).or_default() += 1;
         }
         if let Ok(mut m) = self.latency.lock() {
-            let s = m
-                .entry((method.to_string(), route.to_string()))
-                .or_default();
+            let s = m.entry((method, route.to_string())).or_default();
             s.count += 1;
             s.sum_s += seconds;
             for (i, b) in BUCKETS.iter().enumerate() {
@@ -93,4 +119,26 @@ pub fn escape(s: &str) -> String {
     s.replace('\\', "\\\\")
         .replace('"', "\\\"")
         .replace('\n', "\\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn odd_methods_share_one_series() {
+        let m = Metrics::default();
+        for i in 0..100 {
+            let odd = Method::from_bytes(format!("X{i:04}{}", "A".repeat(200)).as_bytes()).unwrap();
+            m.record(&odd, "/healthz", 405, 0.001);
+        }
+        m.record(&Method::GET, "/healthz", 200, 0.001);
+        let mut out = String::new();
+        m.render(&mut out);
+        assert!(out.contains(
+            "aerosph_http_requests_total{method=\"other\",route=\"/healthz\",status=\"405\"} 100"
+        ));
+        assert!(!out.contains("AAAA"), "no method name leaks into a label");
+        assert_eq!(out.matches("_count{").count(), 2, "{out}");
+    }
 }

@@ -107,7 +107,8 @@ fn operations_mut(item: &mut PathItem) -> impl Iterator<Item = &mut Operation> {
 
 /// Every operation's security and its error responses: each status of 400
 /// and above carries the one error body, with an example of it; protected
-/// operations also answer 401/403, every operation 500.
+/// operations also answer 401, every operation 403 (a foreign Origin), 421
+/// (a foreign Host) and 500.
 struct ErrorResponses;
 
 impl Modify for ErrorResponses {
@@ -134,13 +135,13 @@ impl Modify for ErrorResponses {
     }
 }
 
-/// The operation's token, and the statuses every operation may answer: 500,
-/// and 401/403 where a token is needed.
+/// The operation's token, and the statuses every operation may answer: 403
+/// and 421 (`origin_guard`), 500, and 401 where a token is needed.
 fn secure(op: &mut Operation, token: Option<&str>) {
-    let mut added = vec!["500"];
+    let mut added = vec!["403", "421", "500"];
     if let Some(name) = token {
         op.security = Some(vec![SecurityRequirement::new(name, Vec::<String>::new())]);
-        added.extend(["401", "403"]);
+        added.push("401");
     }
     for status in added {
         op.responses
@@ -175,12 +176,13 @@ fn reason(status: &str) -> &'static str {
     match status {
         "400" => "malformed request",
         "401" => "no or wrong bearer token",
-        "403" => "a token of the other kind",
+        "403" => "a token of the other kind, or a foreign web origin",
         "404" => "unknown id",
         "409" => "state conflict",
         "413" => "body too large",
         "415" => "wrong media type",
         "416" => "the Range does not fit the file",
+        "421" => "the Host is not one this server answers to",
         "422" => "valid JSON that fails validation",
         "503" => "not ready",
         _ => "error",
@@ -217,9 +219,15 @@ fn error_example(status: &str, path: &str) -> Option<Value> {
             "a client token may not use /v1/worker/*",
             json!({}),
         ),
-        "403" => (
+        "403" if token_for(path).is_some() => (
             codes::FORBIDDEN,
             "a worker token may only use /v1/worker/*",
+            json!({}),
+        ),
+        "403" => (
+            codes::FORBIDDEN,
+            "requests from the web origin https://evil.example are refused (same origin only; \
+             allow others with --cors-origin)",
             json!({}),
         ),
         "404" => (
@@ -252,6 +260,12 @@ fn error_example(status: &str, path: &str) -> Option<Value> {
             codes::RANGE_NOT_SATISFIABLE,
             "the requested range does not fit the file of 4096 bytes",
             json!({"bytes": 4096}),
+        ),
+        "421" => (
+            codes::MISDIRECTED_REQUEST,
+            "this server does not answer to the host evil.example:8080; address it by its \
+             listen address or a name configured with --allowed-host",
+            json!({}),
         ),
         "422" => (
             codes::VALIDATION_FAILED,
