@@ -728,7 +728,10 @@ mod tests {
             v
         };
         // The disk filler of issue 20: a snapshot every step for a day.
-        assert_eq!(field_of(with(86_400.0, 1e-9)), "outputs.snapshot_interval_s");
+        assert_eq!(
+            field_of(with(86_400.0, 1e-9)),
+            "outputs.snapshot_interval_s"
+        );
         // Below the floor even for a short run.
         assert_eq!(field_of(with(0.05, 0.001)), "outputs.snapshot_interval_s");
         // Above the floor but 86400 / 0.5 = 172800 snapshots.

@@ -236,10 +236,20 @@ mod tests {
     #[test]
     fn loopback_listener_answers_its_own_names_only() {
         let g = OriginGuard::new("127.0.0.1:8080".parse().unwrap(), &[], &[]);
-        for ok in ["127.0.0.1:8080", "localhost:8080", "LOCALHOST:8080", "[::1]:8080"] {
+        for ok in [
+            "127.0.0.1:8080",
+            "localhost:8080",
+            "LOCALHOST:8080",
+            "[::1]:8080",
+        ] {
             assert_eq!(status(&g, Some(ok), None), 200, "{ok}");
         }
-        for bad in ["evil.example:8080", "127.0.0.1:9090", "localhost", "127.0.0.1"] {
+        for bad in [
+            "evil.example:8080",
+            "127.0.0.1:9090",
+            "localhost",
+            "127.0.0.1",
+        ] {
             assert_eq!(status(&g, Some(bad), None), 421, "{bad}");
         }
         assert_eq!(status(&g, None, None), 421);
@@ -281,7 +291,13 @@ mod tests {
         let hosts = ["aerosph.example.org".to_string()];
         let g = OriginGuard::new("127.0.0.1:8080".parse().unwrap(), &hosts, &[]);
         let proxied = Some("aerosph.example.org");
-        assert_eq!(status(&g, proxied, Some("https://aerosph.example.org")), 200);
-        assert_eq!(status(&g, proxied, Some("https://aerosph.example.org:444")), 403);
+        assert_eq!(
+            status(&g, proxied, Some("https://aerosph.example.org")),
+            200
+        );
+        assert_eq!(
+            status(&g, proxied, Some("https://aerosph.example.org:444")),
+            403
+        );
     }
 }

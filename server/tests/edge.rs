@@ -114,7 +114,10 @@ async fn metrics_stay_small_under_odd_methods_and_random_paths() {
         "/metrics is {} bytes after 400 odd requests",
         text.len()
     );
-    assert!(!text.contains("XXXX") && !text.contains("random-"), "{text}");
+    assert!(
+        !text.contains("XXXX") && !text.contains("random-"),
+        "{text}"
+    );
     let count_of = |labels: &str| {
         text.lines()
             .find(|l| l.starts_with(&format!("aerosph_http_requests_total{{{labels}}}")))
