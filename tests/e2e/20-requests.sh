@@ -1,5 +1,6 @@
 # Scenario validation (422 naming the field), malformed JSON (400), auth
-# (401 for wrong tokens), path traversal in artifact names (4xx).
+# (401 for wrong tokens), path traversal in artifact names (4xx), forged
+# Host (421), foreign Origin (403), odd methods in /metrics.
 . "$(dirname "$0")/lib.sh"
 cube_id=$(cat "$E2E_DIR/cube_model_id")
 
@@ -23,6 +24,8 @@ submit "{\"model_id\":\"$cube_id\",\"wind\":{\"speed_m_s\":5,\"direction_deg\":2
 check "roughness above reference height → 422" eq "$(field)" wind.profile.roughness_length_m
 submit '{"model_id":"00000000-0000-7000-8000-000000000000","wind":{"speed_m_s":5,"direction_deg":270},"duration_s":1}'
 check "unknown model → 422 model_id" eq "$(field)" model_id
+submit "{\"model_id\":\"$cube_id\",\"wind\":{\"speed_m_s\":5,\"direction_deg\":270},\"duration_s\":86400,\"outputs\":{\"snapshot_interval_s\":1e-9}}"
+check "a snapshot every step for a day → 422 outputs.snapshot_interval_s" eq "$(field)" outputs.snapshot_interval_s
 submit '{"model_id": "x", "wind": {'
 check "malformed JSON → 400" eq "$last_status" 400
 check "malformed JSON → malformed_body error" is_error malformed_body
@@ -73,5 +76,22 @@ api DELETE /v1/jobs
 check "wrong method → 405 JSON" is_error method_not_allowed
 last_status=$(curl -sS -o "$last_body" -w '%{http_code}' "$E2E_URL/v1/openapi.json")
 check "openapi document served" python3 -c "import json; d=json.load(open('$last_body')); assert '/v1/jobs' in d['paths'] and 'Scenario' in d['components']['schemas']"
+
+# Foreign web pages (DNS rebinding, cross-origin fetches) and odd methods.
+api GET /v1/models -H "Host: evil.example:$E2E_PORT"
+check "forged Host → 421" eq "$last_status" 421
+check "421 is a misdirected_request error" is_error misdirected_request
+api GET /v1/models -H "Host: localhost:$E2E_PORT"
+check "Host localhost:port → 200" eq "$last_status" 200
+curl -sS -D "$E2E_DIR/headers" -o "$last_body" -H "Authorization: Bearer $E2E_CLIENT_TOKEN" \
+  -H 'Origin: https://evil.example' "$E2E_URL/v1/models" >/dev/null
+check "foreign Origin → 403" grep -q '^HTTP/1.1 403' "$E2E_DIR/headers"
+check "no CORS header for a foreign Origin" bash -c "! grep -qi '^access-control-allow-origin' '$E2E_DIR/headers'"
+api GET /v1/models -H "Origin: $E2E_URL"
+check "the server's own Origin (the dashboard) → 200" eq "$last_status" 200
+for i in 1 2 3; do api "ODD$i$(printf 'X%.0s' $(seq 300))" /healthz; done
+check "odd method → 405" eq "$last_status" 405
 last_status=$(curl -sS -o "$last_body" -w '%{http_code}' "$E2E_URL/metrics")
 check "metrics in Prometheus text" grep -q '^aerosph_jobs{state="cancelled"} 1' "$last_body"
+check "odd methods share one metrics label" grep -q '^aerosph_http_requests_total{method="other",route="/healthz",status="405"} 3' "$last_body"
+check "no odd method name in /metrics" bash -c "! grep -q XXXX '$last_body'"
