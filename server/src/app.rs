@@ -151,7 +151,10 @@ fn cors(cfg: &Config) -> Option<CorsLayer> {
     let origins: Vec<HeaderValue> = cfg
         .cors_origins
         .iter()
-        .filter_map(|o| HeaderValue::from_str(o.trim().trim_end_matches('/')).ok())
+        // Browsers send an origin lowercased, without a trailing slash.
+        .filter_map(|o| {
+            HeaderValue::from_str(&o.trim().trim_end_matches('/').to_ascii_lowercase()).ok()
+        })
         .collect();
     Some(base.allow_origin(AllowOrigin::list(origins)))
 }

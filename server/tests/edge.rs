@@ -390,7 +390,7 @@ async fn configured_hosts_and_cors_origins_are_allowed() {
     let dir = tempfile::tempdir().unwrap();
     let server = start(dir.path(), |c| {
         c.allowed_hosts = vec!["aerosph.example.org".into()];
-        c.cors_origins = vec!["https://dash.example.org".into()];
+        c.cors_origins = vec!["https://Dash.Example.org/".into()];
     })
     .await;
     let (c, url) = (Client::new(), server.url());
