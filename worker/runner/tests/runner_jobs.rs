@@ -235,9 +235,13 @@ async fn heartbeats_carry_moving_progress_and_a_cancel_stops_the_run() {
         .expect("a stepping job's beat has a rate");
     assert_eq!(rate.backend, aerosph_api::Device::Cpu);
     assert_eq!(rate.particles, p.particles);
-    assert_eq!(
-        rate.particle_steps_per_s,
-        p.steps_per_s * p.particles as f64
+    // Both numbers crossed JSON; serde_json's default parser may move the last
+    // bit, so equal to 1e-12 relative (seen: ...676 vs ...678).
+    let expected = p.steps_per_s * p.particles as f64;
+    assert!(
+        (rate.particle_steps_per_s - expected).abs() <= 1e-12 * expected,
+        "{} vs {expected}",
+        rate.particle_steps_per_s
     );
 }
 
