@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Every test of aerosph, the README's test command (and what CI runs):
 #   1. installs what the tests need when missing: the Python `mcap` reader,
-#      openapi-spec-validator and openapi-python-client (PyPI, pinned, into
-#      tests/.venv) and the NVRTC wheel (unpacked under .nvrtc/,
+#      openapi-spec-validator, openapi-python-client and moto's S3 server
+#      (PyPI, pinned, into tests/.venv) and the NVRTC wheel (unpacked under .nvrtc/,
 #      so the CUDA kernels compile-check without a GPU);
 #   2. the formatting and lint gates: cargo fmt --check, and cargo clippy
 #      over every target with warnings as errors;
@@ -27,11 +27,12 @@ venv="$root/tests/.venv"
 # The mcap reader, the OpenAPI validator and client generator (pinned: the
 # contract test depends on what they accept), and what the generated client imports.
 py_pins=(mcap==1.6.0 openapi-spec-validator==0.9.0 openapi-python-client==0.29.1
-  httpx==0.28.1 attrs==26.1.0 python-dateutil==2.9.0.post0)
+  httpx==0.28.1 attrs==26.1.0 python-dateutil==2.9.0.post0
+  'moto[server]==5.2.5')  # moto_server: the S3-compatible store of server/tests/s3_store.rs
 if ! "$venv/bin/python" - "${py_pins[@]}" 2>/dev/null <<'PY'
 import sys
 from importlib.metadata import version
-sys.exit(any(version(n) != v for n, v in (p.split("==") for p in sys.argv[1:])))
+sys.exit(any(version(n.split("[")[0]) != v for n, v in (p.split("==") for p in sys.argv[1:])))
 PY
 then
   echo "installing ${py_pins[*]} into tests/.venv"

@@ -1,4 +1,5 @@
-//! Rows of the `artifacts` table: what a job's worker uploaded, by name.
+//! Rows of the `artifacts` table: what a job's worker uploaded, by name, and
+//! the stored object that holds each one's bytes.
 
 use aerosph_api::ArtifactInfo;
 use sqlx::{SqliteConnection, SqlitePool};
@@ -14,7 +15,11 @@ pub struct ArtifactRow {
     pub sha256: String,
     pub content_type: String,
     pub created_at: i64,
+    /// Set on every row (migration 0003 filled in the older ones).
+    pub object_key: Option<String>,
 }
+
+const COLUMNS: &str = "name, bytes, sha256, content_type, created_at, object_key";
 
 impl ArtifactRow {
     pub fn to_api(&self) -> ArtifactInfo {
@@ -26,47 +31,91 @@ impl ArtifactRow {
             created_at: to_time(self.created_at),
         }
     }
+
+    /// The stored object of this row.
+    pub fn key(&self, job: Uuid) -> String {
+        self.object_key
+            .clone()
+            .unwrap_or_else(|| format!("jobs/{job}/{}", self.name))
+    }
 }
 
 /// A job's artifacts, by name.
 pub async fn list(db: &SqlitePool, job: Uuid) -> Result<Vec<ArtifactRow>, ApiError> {
-    Ok(sqlx::query_as(
-        "SELECT name, bytes, sha256, content_type, created_at FROM artifacts WHERE job_id = $1 ORDER BY name",
-    )
+    Ok(sqlx::query_as(sqlx::AssertSqlSafe(format!(
+        "SELECT {COLUMNS} FROM artifacts WHERE job_id = $1 ORDER BY name"
+    )))
     .bind(job.to_string())
     .fetch_all(db)
     .await?)
 }
 
 pub async fn get(db: &SqlitePool, job: Uuid, name: &str) -> Result<Option<ArtifactRow>, ApiError> {
-    Ok(sqlx::query_as(
-        "SELECT name, bytes, sha256, content_type, created_at FROM artifacts WHERE job_id = $1 AND name = $2",
-    )
+    Ok(sqlx::query_as(sqlx::AssertSqlSafe(format!(
+        "SELECT {COLUMNS} FROM artifacts WHERE job_id = $1 AND name = $2"
+    )))
     .bind(job.to_string())
     .bind(name)
     .fetch_optional(db)
     .await?)
 }
 
-/// Inserts or replaces `info` inside the caller's transaction; `true` when
-/// an artifact of that name existed.
+/// An artifact of the job that `name` would nest in or under (`a/b` and
+/// `a/b/c`): names are paths, so a name cannot be both a file and a folder.
+pub async fn nesting_name(
+    conn: &mut SqliteConnection,
+    job: Uuid,
+    name: &str,
+) -> Result<Option<String>, ApiError> {
+    let row: Option<(String,)> = sqlx::query_as(
+        "SELECT name FROM artifacts WHERE job_id = $1 AND \
+         (substr(name, 1, length($2) + 1) = $2 || '/' OR substr($2, 1, length(name) + 1) = name || '/') \
+         LIMIT 1",
+    )
+    .bind(job.to_string())
+    .bind(name)
+    .fetch_optional(&mut *conn)
+    .await?;
+    Ok(row.map(|(n,)| n))
+}
+
+/// Bytes of the job's artifacts other than `name` (which an upload replaces).
+pub async fn bytes_besides<'c, E>(db: E, job: Uuid, name: &str) -> Result<u64, ApiError>
+where
+    E: sqlx::SqliteExecutor<'c>,
+{
+    let (bytes,): (i64,) = sqlx::query_as(
+        "SELECT COALESCE(SUM(bytes), 0) FROM artifacts WHERE job_id = $1 AND name <> $2",
+    )
+    .bind(job.to_string())
+    .bind(name)
+    .fetch_one(db)
+    .await?;
+    Ok(bytes.max(0) as u64)
+}
+
+/// Inserts or replaces `info`, stored in object `key`, inside the caller's
+/// transaction; the object the replaced row named, if there was one.
 pub async fn upsert(
     conn: &mut SqliteConnection,
     job: Uuid,
     info: &ArtifactInfo,
+    key: &str,
     now_ms: i64,
-) -> Result<bool, ApiError> {
-    let (existed,): (i64,) =
-        sqlx::query_as("SELECT COUNT(*) FROM artifacts WHERE job_id = $1 AND name = $2")
-            .bind(job.to_string())
-            .bind(&info.name)
-            .fetch_one(&mut *conn)
-            .await?;
+) -> Result<Option<String>, ApiError> {
+    let old: Option<ArtifactRow> = sqlx::query_as(sqlx::AssertSqlSafe(format!(
+        "SELECT {COLUMNS} FROM artifacts WHERE job_id = $1 AND name = $2"
+    )))
+    .bind(job.to_string())
+    .bind(&info.name)
+    .fetch_optional(&mut *conn)
+    .await?;
     sqlx::query(
-        "INSERT INTO artifacts (job_id, name, bytes, sha256, content_type, created_at) \
-         VALUES ($1, $2, $3, $4, $5, $6) ON CONFLICT (job_id, name) DO UPDATE SET \
+        "INSERT INTO artifacts (job_id, name, bytes, sha256, content_type, created_at, object_key) \
+         VALUES ($1, $2, $3, $4, $5, $6, $7) ON CONFLICT (job_id, name) DO UPDATE SET \
          bytes = excluded.bytes, sha256 = excluded.sha256, \
-         content_type = excluded.content_type, created_at = excluded.created_at",
+         content_type = excluded.content_type, created_at = excluded.created_at, \
+         object_key = excluded.object_key",
     )
     .bind(job.to_string())
     .bind(&info.name)
@@ -74,9 +123,15 @@ pub async fn upsert(
     .bind(&info.sha256)
     .bind(&info.content_type)
     .bind(now_ms)
+    .bind(key)
     .execute(&mut *conn)
     .await?;
-    Ok(existed > 0)
+    Ok(old.map(|r| r.key(job)))
+}
+
+/// The objects the job's rows name.
+pub async fn object_keys(db: &SqlitePool, job: Uuid) -> Result<Vec<String>, ApiError> {
+    Ok(list(db, job).await?.iter().map(|r| r.key(job)).collect())
 }
 
 /// Bytes of every stored artifact.

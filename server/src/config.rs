@@ -34,6 +34,8 @@ pub struct Config {
     pub request_timeout: Duration,
     /// Origins allowed by CORS; empty = any origin.
     pub cors_origins: Vec<String>,
+    /// Where models and artifacts are stored, and upload bounds.
+    pub storage: StorageConfig,
 }
 
 pub const DEFAULT_LISTEN: &str = "127.0.0.1:8080";
@@ -60,6 +62,7 @@ impl Config {
             max_json_bytes: DEFAULT_MAX_JSON_BYTES,
             request_timeout: Duration::from_secs_f64(DEFAULT_REQUEST_TIMEOUT_S),
             cors_origins: Vec::new(),
+            storage: StorageConfig::default(),
         }
     }
 
@@ -144,6 +147,8 @@ pub struct Args {
         value_delimiter = ','
     )]
     pub cors_origins: Vec<String>,
+    #[command(flatten)]
+    pub storage: StorageArgs,
 }
 
 /// The `--config` file: the same settings as the flags, snake_case keys.
@@ -163,6 +168,9 @@ pub struct FileConfig {
     pub request_timeout_s: Option<f64>,
     #[serde(default)]
     pub cors_origins: Vec<String>,
+    pub object_store_url: Option<String>,
+    pub max_job_artifact_bytes: Option<u64>,
+    pub max_concurrent_uploads: Option<usize>,
 }
 
 impl FileConfig {
@@ -189,6 +197,7 @@ impl Args {
         };
         let d = Config::local("./data");
         let non_empty = |t: Option<String>| t.filter(|t| !t.is_empty());
+        let storage = self.storage.resolve(&file)?;
         let cfg = Config {
             listen: self.listen.or(file.listen).unwrap_or(d.listen),
             data_dir: self.data_dir.or(file.data_dir).unwrap_or(d.data_dir),
@@ -226,9 +235,81 @@ impl Args {
             } else {
                 self.cors_origins
             },
+            storage,
         };
         cfg.check()?;
         Ok(cfg)
+    }
+}
+
+/// Where models and artifacts live, and how much a job or the uploads may take.
+#[derive(Debug, Clone)]
+pub struct StorageConfig {
+    /// `s3://bucket/prefix` (credentials and endpoint from `AWS_*`); `None`
+    /// = files under the data directory.
+    pub object_store_url: Option<String>,
+    /// Bytes of all of one job's artifacts together.
+    pub max_job_artifact_bytes: u64,
+    /// STL uploads received and validated at once (each validation holds
+    /// 24 bytes per triangle); more are answered 503 with `Retry-After`.
+    pub max_concurrent_uploads: usize,
+}
+
+pub const DEFAULT_MAX_JOB_ARTIFACT_BYTES: u64 = 20 * 1024 * 1024 * 1024;
+pub const DEFAULT_MAX_CONCURRENT_UPLOADS: usize = 2;
+
+impl Default for StorageConfig {
+    fn default() -> Self {
+        StorageConfig {
+            object_store_url: None,
+            max_job_artifact_bytes: DEFAULT_MAX_JOB_ARTIFACT_BYTES,
+            max_concurrent_uploads: DEFAULT_MAX_CONCURRENT_UPLOADS,
+        }
+    }
+}
+
+/// The storage flags of [`Args`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct StorageArgs {
+    /// Object store for models and artifacts, `s3://bucket/prefix`, with the
+    /// standard AWS_* variables [default: files under the data directory].
+    #[arg(long, env = "AEROSPH_OBJECT_STORE_URL")]
+    pub object_store_url: Option<String>,
+    /// Largest total of one job's artifacts in bytes [default: 20 GiB].
+    #[arg(long, env = "AEROSPH_MAX_JOB_ARTIFACT_BYTES")]
+    pub max_job_artifact_bytes: Option<u64>,
+    /// STL uploads validated at once; more get 503 [default: 2].
+    #[arg(long, env = "AEROSPH_MAX_CONCURRENT_UPLOADS")]
+    pub max_concurrent_uploads: Option<usize>,
+}
+
+impl StorageArgs {
+    fn resolve(self, file: &FileConfig) -> anyhow::Result<StorageConfig> {
+        let d = StorageConfig::default();
+        let url = self
+            .object_store_url
+            .or(file.object_store_url.clone())
+            .filter(|u| !u.is_empty());
+        if let Some(u) = &url
+            && !u.starts_with("s3://")
+        {
+            bail!("object_store_url must be s3://bucket[/prefix], got {u:?}");
+        }
+        let uploads = self
+            .max_concurrent_uploads
+            .or(file.max_concurrent_uploads)
+            .unwrap_or(d.max_concurrent_uploads);
+        if uploads == 0 {
+            bail!("max_concurrent_uploads must be at least 1");
+        }
+        Ok(StorageConfig {
+            object_store_url: url,
+            max_job_artifact_bytes: self
+                .max_job_artifact_bytes
+                .or(file.max_job_artifact_bytes)
+                .unwrap_or(d.max_job_artifact_bytes),
+            max_concurrent_uploads: uploads,
+        })
     }
 }
 

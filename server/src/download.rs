@@ -1,15 +1,13 @@
 //! Streaming file downloads with single-range `Range` support (206/416),
-//! `ETag` = the stored SHA-256 and `If-Range` honoured.
-
-use std::io::SeekFrom;
-use std::path::Path;
+//! `ETag` = the stored SHA-256 and `If-Range` honoured, from any
+//! [`BlobStore`] (ranged reads: never a whole object in memory).
 
 use aerosph_api::codes;
 use axum::body::Body;
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use tokio::io::{AsyncReadExt, AsyncSeekExt};
 
+use crate::blob_store::{BlobStore, StoreError};
 use crate::error::ApiError;
 
 /// A byte range, inclusive, within a file of known length.
@@ -76,58 +74,45 @@ pub struct FileMeta<'a> {
     pub filename: &'a str,
 }
 
+/// Answers a GET of the stored object `key`: whole, or the one range asked
+/// for, streamed from the store. An object the database records but the
+/// store lacks is a 500.
 pub async fn serve(
-    path: &Path,
+    store: &dyn BlobStore,
+    key: &str,
     meta: FileMeta<'_>,
     req_headers: &HeaderMap,
 ) -> Result<Response, ApiError> {
-    let (mut file, len) = open_stored(path).await?;
+    let len = store.size(key).await.map_err(stored_error)?;
     let etag = format!("\"{}\"", meta.sha256);
     let mut headers = file_headers(&meta, &etag);
-    match requested_range(req_headers, &etag, len) {
-        RangeRequest::Whole => {
-            headers.insert(header::CONTENT_LENGTH, HeaderValue::from(len));
-            let body =
-                Body::from_stream(tokio_util::io::ReaderStream::with_capacity(file, 1 << 16));
-            Ok((StatusCode::OK, headers, body).into_response())
-        }
+    let (status, r) = match requested_range(req_headers, &etag, len) {
+        RangeRequest::Whole => (StatusCode::OK, 0..len),
         RangeRequest::Part(r) => {
-            file.seek(SeekFrom::Start(r.start))
-                .await
-                .map_err(|e| ApiError::internal("seeking in a stored file", e))?;
-            let n = r.end - r.start + 1;
-            headers.insert(header::CONTENT_LENGTH, HeaderValue::from(n));
             if let Ok(v) = HeaderValue::from_str(&format!("bytes {}-{}/{len}", r.start, r.end)) {
                 headers.insert(header::CONTENT_RANGE, v);
             }
-            let body = Body::from_stream(tokio_util::io::ReaderStream::with_capacity(
-                file.take(n),
-                1 << 16,
-            ));
-            Ok((StatusCode::PARTIAL_CONTENT, headers, body).into_response())
+            (StatusCode::PARTIAL_CONTENT, r.start..r.end + 1)
         }
-        RangeRequest::Unsatisfiable => Ok(unsatisfiable(len)),
-    }
+        RangeRequest::Unsatisfiable => return Ok(unsatisfiable(len)),
+    };
+    headers.insert(header::CONTENT_LENGTH, HeaderValue::from(r.end - r.start));
+    let body = store
+        .read(key, r)
+        .await
+        .map_err(stored_error)?;
+    Ok((status, headers, Body::from_stream(body)).into_response())
 }
 
-/// The stored file and its length; a recorded file that is missing is a 500.
-async fn open_stored(path: &Path) -> Result<(tokio::fs::File, u64), ApiError> {
-    let file = match tokio::fs::File::open(path).await {
-        Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(ApiError::internal(
-                "opening a stored file",
-                format!("{} is recorded but missing", path.display()),
-            ));
-        }
-        Err(e) => return Err(ApiError::internal("opening a stored file", e)),
-    };
-    let len = file
-        .metadata()
-        .await
-        .map_err(|e| ApiError::internal("reading a stored file's size", e))?
-        .len();
-    Ok((file, len))
+/// A recorded object the store cannot give: a 500, naming the object.
+fn stored_error(e: StoreError) -> ApiError {
+    match e {
+        StoreError::NotFound(key) => ApiError::internal(
+            "opening a stored file",
+            format!("{key} is recorded but missing"),
+        ),
+        e => ApiError::internal("reading a stored file", e),
+    }
 }
 
 /// The `Range` asked for, honoured only while `If-Range` (if sent) names

@@ -14,13 +14,16 @@
 //!   `event_store`, `worker_store`), `db` (SQLite pool, migrations, ping);
 //! - `estimate` (what a job will cost: the geometry's layout, the tunnel's
 //!   plan and time step, the fleet's measured rates; no SQL);
-//! - `config` (flags/env/file), `storage` (atomic files), `hub` (in-process
+//! - `config` (flags/env/file), `storage` (uploads → `temp_file`, the
+//!   `blob_store` of models and artifacts: local folder or S3; `sweep` of
+//!   orphaned objects), `hub` (in-process
 //!   wake-ups for long-polls and SSE), `metrics` (request counters),
 //!   `embedded` (in-process workers, HTTP only).
 
 pub mod app;
 pub mod artifact_store;
 pub mod auth;
+pub mod blob_store;
 pub mod config;
 pub mod dashboard;
 pub mod db;
@@ -39,6 +42,8 @@ pub mod queue;
 pub mod routes;
 pub mod state;
 pub mod storage;
+pub mod sweep;
+pub mod temp_file;
 pub mod worker_store;
 
 use std::net::SocketAddr;
@@ -109,7 +114,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         .await
         .with_context(|| format!("creating the data directory {}", cfg.data_dir.display()))?;
     let db = db::open(&cfg.data_dir).await?;
-    let storage = storage::Storage::open(&cfg.data_dir)
+    let storage = storage::Storage::open(&cfg.data_dir, &cfg.storage)
         .await
         .with_context(|| format!("preparing storage in {}", cfg.data_dir.display()))?;
     let worker_token = match &cfg.worker_token {
@@ -137,6 +142,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         config: cfg,
     }));
     let reaper = tokio::spawn(reap_forever(state.clone()));
+    tokio::spawn(sweep_once(state.clone()));
     let app = app::router(state.clone());
     let stop = state.shutdown.clone();
     let serve = tokio::spawn(async move {
@@ -164,6 +170,15 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         serve,
         reaper,
     })
+}
+
+/// Removes artifact objects left by a crash (see `sweep`), once at start.
+async fn sweep_once(st: AppState) {
+    match sweep::orphans(&st.storage, &st.db).await {
+        Ok(0) => {}
+        Ok(n) => tracing::info!(objects = n, "orphaned artifact objects removed"),
+        Err(e) => tracing::warn!(error = ?e.body.error.message, "orphan sweep failed"),
+    }
 }
 
 /// Returns expired leases to the queue, a few times per lease.

@@ -260,23 +260,35 @@ impl Queue<'_> {
         ))
     }
 
-    /// Records an artifact of job `id` uploaded under lease `token`: the
-    /// lease is checked, then `store_file` (the rename into place) runs and
-    /// the row and its event are written, all under SQLite's write lock, so
-    /// the lease cannot be reaped between the check and the rename. `true`
-    /// when it replaced an artifact of the same name.
+    /// Records an artifact of job `id` uploaded under lease `token` and
+    /// already stored as object `key`: the lease is checked, the name must
+    /// not nest with another artifact's (409), the job's artifacts must stay
+    /// within `max_job_bytes` (413), then the row and its event are committed.
+    /// The object the row named before (for the caller to delete once this
+    /// returns), if it replaced one.
     pub async fn add_artifact(
         &self,
         id: Uuid,
         token: &str,
         info: &ArtifactInfo,
-        store_file: impl Future<Output = Result<(), ApiError>>,
-    ) -> Result<bool, ApiError> {
+        key: &str,
+        max_job_bytes: u64,
+    ) -> Result<Option<String>, ApiError> {
         let now = ms(info.created_at);
         let mut tx = self.db.begin().await?;
         hold_lease(&mut tx, id, token).await?;
-        store_file.await?;
-        let replaced = artifact_store::upsert(&mut tx, id, info, now).await?;
+        if let Some(other) = artifact_store::nesting_name(&mut tx, id, &info.name).await? {
+            return Err(ApiError::conflict(format!(
+                "artifact {:?} cannot be stored beside {other:?}: one would be a folder of the other",
+                info.name
+            ))
+            .details(serde_json::json!({"name": info.name, "conflicts_with": other})));
+        }
+        let besides = artifact_store::bytes_besides(&mut *tx, id, &info.name).await?;
+        if besides.saturating_add(info.bytes) > max_job_bytes {
+            return Err(job_bytes_exceeded(max_job_bytes, besides));
+        }
+        let replaced = artifact_store::upsert(&mut tx, id, info, key, now).await?;
         event_store::push(&mut tx, id, EventKind::Artifact, info, now).await?;
         tx.commit().await?;
         self.hub.events_changed();
@@ -510,4 +522,13 @@ impl Queue<'_> {
         }
         Ok(rows.len())
     }
+}
+
+/// 413 for an artifact that would take the job's artifacts over `limit`
+/// bytes; `stored` are already taken by its others.
+pub fn job_bytes_exceeded(limit: u64, stored: u64) -> ApiError {
+    ApiError::too_large(limit).details(serde_json::json!({
+        "limit_bytes": limit,
+        "job_artifact_bytes": stored,
+    }))
 }

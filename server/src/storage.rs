@@ -1,90 +1,70 @@
-//! Files under the data directory: models by SHA-256, artifacts per job.
-//! Every write goes to a temp file in `tmp/`, is fsynced, renamed into place
-//! and its folder fsynced, so a file that exists is complete.
+//! The server's file side: received uploads (`temp_file`), the store they
+//! go to (`blob_store`: local folder or S3), the keys of models and
+//! artifacts in it, and the bound on uploads validated at once.
+//!
+//! Artifact objects are versioned (`jobs/<job>/<name>@<version>`): a replace
+//! writes a new object, the database row is switched to it in one
+//! transaction, and only then is the old object deleted, so a crash at any
+//! point leaves the row naming a complete object whose size and SHA-256 it
+//! records. Objects no row names are swept (`sweep`).
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use futures::{Stream, StreamExt};
-use sha2::{Digest, Sha256};
 use tokio::io::AsyncWriteExt;
+use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 use uuid::Uuid;
+
+use crate::blob_store::{self, BlobStore, StoreError};
+use crate::config::StorageConfig;
+use crate::temp_file::{TempDir, io_err};
+
+pub use crate::temp_file::{TempFile, UploadError};
 
 #[derive(Debug, Clone)]
 pub struct Storage {
-    root: PathBuf,
-}
-
-/// A completely received upload, not yet in its final place.
-#[derive(Debug)]
-pub struct TempFile {
-    pub path: PathBuf,
-    pub bytes: u64,
-    pub sha256: String,
-}
-
-#[derive(Debug, thiserror::Error)]
-pub enum UploadError {
-    #[error("the body is larger than the limit of {limit} bytes")]
-    TooLarge { limit: u64 },
-    #[error("reading the request body failed: {0}")]
-    Body(String),
-    #[error("writing {path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-}
-
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> UploadError + '_ {
-    move |source| UploadError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
+    tmp: TempDir,
+    store: Arc<dyn BlobStore>,
+    /// Permits of STL uploads in flight (each validation holds an edge list).
+    uploads: Arc<Semaphore>,
 }
 
 impl Storage {
-    /// Creates the folders and clears temp files a previous run left behind
-    /// (an upload that never reached its rename was never accepted).
-    pub async fn open(root: &Path) -> anyhow::Result<Storage> {
-        let s = Storage {
-            root: root.to_path_buf(),
-        };
-        for d in [s.models_dir(), s.jobs_dir(), s.tmp_dir()] {
-            tokio::fs::create_dir_all(&d).await?;
-        }
-        let mut rd = tokio::fs::read_dir(s.tmp_dir()).await?;
-        while let Some(e) = rd.next_entry().await? {
-            let _ = tokio::fs::remove_file(e.path()).await;
-        }
-        Ok(s)
+    /// Opens the store `cfg` names and clears temp files a previous run left.
+    pub async fn open(data_dir: &Path, cfg: &StorageConfig) -> anyhow::Result<Storage> {
+        let tmp = TempDir::open(data_dir.join("tmp")).await?;
+        let store = blob_store::open(cfg.object_store_url.as_deref(), data_dir)?;
+        Ok(Storage {
+            tmp,
+            store,
+            uploads: Arc::new(Semaphore::new(cfg.max_concurrent_uploads.max(1))),
+        })
     }
 
-    pub fn root(&self) -> &Path {
-        &self.root
-    }
-    pub fn models_dir(&self) -> PathBuf {
-        self.root.join("models")
-    }
-    pub fn jobs_dir(&self) -> PathBuf {
-        self.root.join("jobs")
-    }
-    fn tmp_dir(&self) -> PathBuf {
-        self.root.join("tmp")
+    pub fn store(&self) -> &dyn BlobStore {
+        self.store.as_ref()
     }
 
-    /// Content-addressed place of a model file.
-    pub fn model_path(&self, sha256: &str) -> PathBuf {
-        self.models_dir().join(format!("{sha256}.stl"))
+    /// Content-addressed key of a model file.
+    pub fn model_key(sha256: &str) -> String {
+        format!("models/{sha256}.stl")
     }
 
-    /// Place of an artifact; `name` must have passed `validate_artifact_name`.
-    pub fn artifact_path(&self, job: Uuid, name: &str) -> PathBuf {
-        let mut p = self.jobs_dir().join(job.to_string());
-        for seg in name.split('/') {
-            p.push(seg);
-        }
-        p
+    /// Prefix of every object of job `job` (its artifacts, all versions).
+    pub fn job_prefix(job: Uuid) -> String {
+        format!("jobs/{job}")
+    }
+
+    /// A fresh key for a new version of artifact `name` (which passed
+    /// `validate_artifact_name`, so it has no `@`).
+    pub fn new_artifact_key(job: Uuid, name: &str) -> String {
+        format!("{}/{name}@{}", Self::job_prefix(job), Uuid::now_v7().simple())
+    }
+
+    /// One STL upload may proceed (`None`: too many are in flight).
+    pub fn try_upload_permit(&self) -> Option<OwnedSemaphorePermit> {
+        self.uploads.clone().try_acquire_owned().ok()
     }
 
     /// Streams `body` into a new temp file, hashing on the way; at most `limit` bytes.
@@ -93,62 +73,44 @@ impl Storage {
         S: Stream<Item = Result<bytes::Bytes, E>>,
         E: std::fmt::Display,
     {
-        let mut body = std::pin::pin!(body);
-        let path = self.tmp_dir().join(format!("{}.part", Uuid::now_v7()));
-        let file = tokio::fs::File::create(&path)
-            .await
-            .map_err(io_err(&path))?;
+        self.tmp.receive(body, limit).await
+    }
+
+    pub async fn put_file(&self, key: &str, file: TempFile) -> Result<(), StoreError> {
+        self.store.put_file(key, file).await
+    }
+
+    /// The object as a file here: itself for the local store, else a temp
+    /// copy (removed when the returned value drops).
+    pub async fn local_copy(&self, key: &str) -> Result<LocalCopy, StoreError> {
+        if let Some(path) = self.store.local_path(key) {
+            return Ok(LocalCopy { path, _tmp: None });
+        }
+        let len = self.store.size(key).await?;
+        let mut body = self.store.read(key, 0..len).await?;
+        let io = |e: UploadError| StoreError::Io {
+            context: format!("copying {key} to a temp file"),
+            source: std::io::Error::other(e),
+        };
+        let (tmp, file) = self.tmp.create().await.map_err(io)?;
         let mut out = tokio::io::BufWriter::with_capacity(1 << 20, file);
-        let mut hasher = Sha256::new();
-        let mut bytes = 0u64;
-        let result: Result<(), UploadError> = async {
-            while let Some(chunk) = body.next().await {
-                let chunk = chunk.map_err(|e| UploadError::Body(e.to_string()))?;
-                bytes += chunk.len() as u64;
-                if bytes > limit {
-                    return Err(UploadError::TooLarge { limit });
-                }
-                hasher.update(&chunk);
-                out.write_all(&chunk).await.map_err(io_err(&path))?;
-            }
-            out.flush().await.map_err(io_err(&path))?;
-            out.get_ref().sync_all().await.map_err(io_err(&path))?;
-            Ok(())
+        while let Some(chunk) = body.next().await {
+            out.write_all(&chunk?)
+                .await
+                .map_err(io_err(tmp.path()))
+                .map_err(io)?;
         }
-        .await;
-        if let Err(e) = result {
-            drop(out);
-            let _ = tokio::fs::remove_file(&path).await;
-            return Err(e);
-        }
-        Ok(TempFile {
-            path,
-            bytes,
-            sha256: hex::encode(hasher.finalize()),
+        out.flush().await.map_err(io_err(tmp.path())).map_err(io)?;
+        Ok(LocalCopy {
+            path: tmp.path().to_path_buf(),
+            _tmp: Some(tmp),
         })
-    }
-
-    /// Drops a temp file that will not be kept.
-    pub async fn discard(&self, tmp: TempFile) {
-        let _ = tokio::fs::remove_file(&tmp.path).await;
-    }
-
-    /// Moves a (synced) temp file to `dest` atomically and syncs the folder.
-    pub async fn commit(&self, tmp: &TempFile, dest: &Path) -> Result<(), UploadError> {
-        let parent = dest.parent().unwrap_or(&self.root).to_path_buf();
-        tokio::fs::create_dir_all(&parent)
-            .await
-            .map_err(io_err(&parent))?;
-        tokio::fs::rename(&tmp.path, dest)
-            .await
-            .map_err(io_err(dest))?;
-        sync_dir(&parent).await.map_err(io_err(&parent))
     }
 }
 
-async fn sync_dir(dir: &Path) -> std::io::Result<()> {
-    let dir = dir.to_path_buf();
-    tokio::task::spawn_blocking(move || std::fs::File::open(&dir)?.sync_all())
-        .await
-        .map_err(std::io::Error::other)?
+/// A stored object readable as a plain file for as long as this lives.
+#[derive(Debug)]
+pub struct LocalCopy {
+    pub path: PathBuf,
+    _tmp: Option<TempFile>,
 }

@@ -1,6 +1,7 @@
 //! Job artifacts: the worker's streamed, atomic upload and the client's list
 //! and ranged download. Names are checked by `validate_artifact_name`, so
-//! none can leave `data/jobs/<id>/`.
+//! none can leave the job's `jobs/<id>/` in the store; each upload is a new
+//! object (see `storage`), recorded in one commit.
 
 use aerosph_api::{
     ArtifactInfo, ErrorBody, LEASE_TOKEN_HEADER, codes, content_type_for, validate_artifact_name,
@@ -17,8 +18,10 @@ use crate::db::{now_ms, to_time};
 use crate::download::{self, FileMeta};
 use crate::error::{ApiError, ApiResult};
 use crate::job_store;
+use crate::queue::job_bytes_exceeded;
 use crate::routes::{parse_id, received_error, refuse_declared_length};
 use crate::state::AppState;
+use crate::storage::Storage;
 
 fn checked_name(name: &str) -> ApiResult<()> {
     validate_artifact_name(name).map_err(|e| {
@@ -74,7 +77,8 @@ pub async fn download(
     };
     let filename = name.rsplit('/').next().unwrap_or(&name).to_string();
     download::serve(
-        &st.storage.artifact_path(id, &name),
+        st.storage.store(),
+        &row.key(id),
         FileMeta {
             content_type: &row.content_type,
             sha256: &row.sha256,
@@ -114,7 +118,7 @@ pub async fn upload(
         Some(r) if r.state == "running" && r.lease_token.as_deref() == Some(token.as_str()) => {}
         Some(_) => return Err(ApiError::lease_lost(id)),
     }
-    let limit = st.config.max_artifact_bytes;
+    let limit = upload_limit(&st, id, &name).await?;
     refuse_declared_length(&headers, limit)?;
     let tmp = st
         .storage
@@ -129,26 +133,49 @@ pub async fn upload(
         content_type: content_type_for(&name).to_string(),
         created_at: to_time(now),
     };
-    let dest = st.storage.artifact_path(id, &name);
-    let store_file = async {
-        st.storage
-            .commit(&tmp, &dest)
-            .await
-            .map_err(|e| ApiError::internal("storing an artifact", e))
-    };
-    let result = st.queue().add_artifact(id, &token, &info, store_file).await;
-    match result {
-        Ok(replaced) => {
-            let status = if replaced {
-                StatusCode::OK
-            } else {
-                StatusCode::CREATED
-            };
-            Ok((status, Json(info)).into_response())
-        }
+    // A new object each time; the row switches to it in one commit.
+    let key = Storage::new_artifact_key(id, &name);
+    st.storage
+        .put_file(&key, tmp)
+        .await
+        .map_err(|e| ApiError::internal("storing an artifact", e))?;
+    let max_job = st.config.storage.max_job_artifact_bytes;
+    let recorded = st
+        .queue()
+        .add_artifact(id, &token, &info, &key, max_job)
+        .await;
+    let (replaced, gone) = match recorded {
+        Ok(old) => (old.is_some(), old),
         Err(e) => {
-            st.storage.discard(tmp).await;
-            Err(e)
+            remove_object(&st, &key).await;
+            return Err(e);
         }
+    };
+    if let Some(old) = gone.filter(|old| *old != key) {
+        remove_object(&st, &old).await;
+    }
+    let status = if replaced {
+        StatusCode::OK
+    } else {
+        StatusCode::CREATED
+    };
+    Ok((status, Json(info)).into_response())
+}
+
+/// Bytes this upload may have: the per-artifact limit, or what the job's
+/// total leaves besides the artifact it replaces (413 when nothing is left).
+async fn upload_limit(st: &AppState, job: Uuid, name: &str) -> ApiResult<u64> {
+    let max_job = st.config.storage.max_job_artifact_bytes;
+    let besides = artifact_store::bytes_besides(&st.db, job, name).await?;
+    if besides >= max_job {
+        return Err(job_bytes_exceeded(max_job, besides));
+    }
+    Ok(st.config.max_artifact_bytes.min(max_job - besides))
+}
+
+/// Deletes an object no row names (any left over is swept at start).
+async fn remove_object(st: &AppState, key: &str) {
+    if let Err(e) = st.storage.store().delete(key).await {
+        tracing::warn!(key, error = %e, "could not remove an artifact object");
     }
 }

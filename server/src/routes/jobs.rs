@@ -102,9 +102,13 @@ async fn model_mesh(st: &AppState, model: ModelRef) -> ApiResult<Mesh> {
         .await?
         .ok_or_else(|| no_model(id))?;
     let m = row.to_api()?;
-    let path = st.storage.model_path(&m.sha256);
+    let file = st
+        .storage
+        .local_copy(&crate::storage::Storage::model_key(&m.sha256))
+        .await
+        .map_err(|e| ApiError::internal("reading a stored model", e))?;
     let units = crate::routes::models::geometry_units(m.units);
-    tokio::task::spawn_blocking(move || aerosph_geometry::stl::read_path(&path, units))
+    tokio::task::spawn_blocking(move || aerosph_geometry::stl::read_path(&file.path, units))
         .await
         .map_err(|e| ApiError::internal("reading a model", e))?
         .map_err(|e| ApiError::internal("reading a stored model", e))

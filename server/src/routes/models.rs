@@ -4,7 +4,7 @@
 use aerosph_api::{ErrorBody, Model, ModelList, StlFormat, Units, Warning, codes};
 use axum::Json;
 use axum::extract::{FromRequest, Multipart, Path, Request, State};
-use axum::http::header::{ACCEPT, CONTENT_TYPE, LOCATION};
+use axum::http::header::{ACCEPT, CONTENT_TYPE, LOCATION, RETRY_AFTER};
 use axum::http::{HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use futures::TryStreamExt;
@@ -18,7 +18,7 @@ use crate::extract::ApiQuery;
 use crate::model_store::{self, ModelRow};
 use crate::routes::{parse_id, received_error, refuse_declared_length};
 use crate::state::AppState;
-use crate::storage::{TempFile, UploadError};
+use crate::storage::{Storage, TempFile, UploadError};
 
 #[derive(Debug, Deserialize, utoipa::IntoParams)]
 #[into_params(parameter_in = Query)]
@@ -54,13 +54,19 @@ pub(crate) fn geometry_units(u: Units) -> aerosph_geometry::Units {
     responses((status = 201, body = Model), (status = 200, body = Model,
             description = "the same file with the same units is already stored: that model"),
         (status = 400, body = ErrorBody),
-        (status = 413, body = ErrorBody), (status = 415, body = ErrorBody)))]
+        (status = 413, body = ErrorBody), (status = 415, body = ErrorBody),
+        (status = 503, body = ErrorBody,
+            description = "too many uploads are being validated; retry after `Retry-After` seconds")))]
 pub async fn upload(
     State(st): State<AppState>,
     ApiQuery(q): ApiQuery<UploadQuery>,
     req: Request,
 ) -> ApiResult<Response> {
     let units = units_param(q.units.as_deref())?;
+    // Held until the answer: receiving and validating are what it bounds.
+    let Some(_permit) = st.storage.try_upload_permit() else {
+        return Ok(busy(st.config.storage.max_concurrent_uploads));
+    };
     let (tmp, file_name) = receive_stl(&st, req).await?;
     let name = q
         .name
@@ -68,37 +74,47 @@ pub async fn upload(
         .or(file_name)
         .unwrap_or_else(|| "model".to_string());
     if name.len() > 200 {
-        st.storage.discard(tmp).await;
         return Err(ApiError::bad_request("name must be at most 200 bytes")
             .details(serde_json::json!({"parameter": "name"})));
     }
-    let model = match validate_stl(&tmp, units).await {
-        Ok(stats) => build_model(name, units, &tmp, stats),
-        Err(e) => {
-            st.storage.discard(tmp).await;
-            return Err(e);
-        }
-    };
+    // On any early return (or the client going away) `tmp` removes its file.
+    let stats = validate_stl(&tmp, units).await?;
+    let model = build_model(name, units, &tmp, stats);
     {
         // Serialised with deletes, which unlink files no live model uses,
         // and with other uploads, so two copies cannot both be new.
         let _files = st.model_files.lock().await;
         if let Some(existing) = model_store::find_live_copy(&st.db, &model.sha256, units).await? {
-            st.storage.discard(tmp).await;
             let existing = existing.to_api()?;
             tracing::info!(id = %existing.id, sha256 = %existing.sha256, "upload deduplicated");
             return Ok(located(StatusCode::OK, existing));
         }
-        let dest = st.storage.model_path(&model.sha256);
-        if let Err(e) = st.storage.commit(&tmp, &dest).await {
-            st.storage.discard(tmp).await;
-            return Err(upload_error(e));
-        }
+        st.storage
+            .put_file(&Storage::model_key(&model.sha256), tmp)
+            .await
+            .map_err(|e| ApiError::internal("storing an upload", e))?;
         model_store::insert(&st.db, &model).await?;
     }
     tracing::info!(id = %model.id, sha256 = %model.sha256, triangles = model.triangles, "model stored");
     Ok(located(StatusCode::CREATED, model))
 }
+
+/// 503 with `Retry-After`: `limit` uploads are being received and validated.
+fn busy(limit: usize) -> Response {
+    let mut r = ApiError::new(
+        StatusCode::SERVICE_UNAVAILABLE,
+        codes::NOT_READY,
+        format!("{limit} model uploads are being validated; try again shortly"),
+    )
+    .details(serde_json::json!({"max_concurrent_uploads": limit}))
+    .into_response();
+    r.headers_mut()
+        .insert(RETRY_AFTER, HeaderValue::from_static(BUSY_RETRY_AFTER_S));
+    r
+}
+
+/// Seconds a refused upload should wait: about one validation of a large file.
+const BUSY_RETRY_AFTER_S: &str = "5";
 
 /// `model` as the answer, with `Location: /v1/models/{id}`.
 fn located(status: StatusCode, model: Model) -> Response {
@@ -204,7 +220,7 @@ async fn validate_stl(
     tmp: &TempFile,
     units: Units,
 ) -> ApiResult<aerosph_geometry::stats::ModelStats> {
-    let path = tmp.path.clone();
+    let path = tmp.path().to_path_buf();
     let gu = geometry_units(units);
     let stats =
         tokio::task::spawn_blocking(move || aerosph_geometry::stats::analyze_path(&path, gu))
@@ -329,10 +345,10 @@ pub async fn download(
     headers: HeaderMap,
 ) -> ApiResult<Response> {
     let m = live_model(&st, &id).await?;
-    let path = st.storage.model_path(&m.sha256);
     let filename = format!("{}.stl", m.name);
     download::serve(
-        &path,
+        st.storage.store(),
+        &Storage::model_key(&m.sha256),
         FileMeta {
             content_type: stl_media_type(&headers),
             sha256: &m.sha256,
@@ -357,11 +373,9 @@ pub async fn delete(State(st): State<AppState>, Path(id): Path<String>) -> ApiRe
         )));
     }
     if model_store::count_live_with_sha256(&st.db, &m.sha256).await? == 0 {
-        let path = st.storage.model_path(&m.sha256);
-        if let Err(e) = tokio::fs::remove_file(&path).await
-            && e.kind() != std::io::ErrorKind::NotFound
-        {
-            tracing::warn!(path = %path.display(), error = %e, "could not remove a deleted model's file");
+        let key = Storage::model_key(&m.sha256);
+        if let Err(e) = st.storage.store().delete(&key).await {
+            tracing::warn!(key, error = %e, "could not remove a deleted model's file");
         }
     }
     Ok(StatusCode::NO_CONTENT.into_response())
@@ -379,13 +393,12 @@ pub async fn worker_download(
     Path(id): Path<String>,
     headers: HeaderMap,
 ) -> ApiResult<Response> {
-    let uuid = parse_id("model", &id)?;
-    let m = model_store::get_any(&st.db, &uuid.to_string())
-        .await?
-        .ok_or_else(|| ApiError::not_found("model", &id))?;
-    let path = st.storage.model_path(&m.sha256);
+    // Live models only: a deleted one's file may be gone, and no queued or
+    // running job can name it (a delete waits for them).
+    let m = live_model(&st, &id).await?;
     download::serve(
-        &path,
+        st.storage.store(),
+        &Storage::model_key(&m.sha256),
         FileMeta {
             content_type: stl_media_type(&headers),
             sha256: &m.sha256,
