@@ -97,10 +97,7 @@ pub async fn serve(
         RangeRequest::Unsatisfiable => return Ok(unsatisfiable(len)),
     };
     headers.insert(header::CONTENT_LENGTH, HeaderValue::from(r.end - r.start));
-    let body = store
-        .read(key, r)
-        .await
-        .map_err(stored_error)?;
+    let body = store.read(key, r).await.map_err(stored_error)?;
     Ok((status, headers, Body::from_stream(body)).into_response())
 }
 

@@ -59,7 +59,11 @@ impl Storage {
     /// A fresh key for a new version of artifact `name` (which passed
     /// `validate_artifact_name`, so it has no `@`).
     pub fn new_artifact_key(job: Uuid, name: &str) -> String {
-        format!("{}/{name}@{}", Self::job_prefix(job), Uuid::now_v7().simple())
+        format!(
+            "{}/{name}@{}",
+            Self::job_prefix(job),
+            Uuid::now_v7().simple()
+        )
     }
 
     /// One STL upload may proceed (`None`: too many are in flight).

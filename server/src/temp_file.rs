@@ -131,9 +131,8 @@ mod tests {
     async fn a_dropped_guard_removes_its_file_and_a_disowned_one_keeps_it() {
         let dir = tempfile::tempdir().unwrap();
         let tmp_dir = TempDir::open(dir.path().join("tmp")).await.unwrap();
-        let body = futures::stream::iter([Ok::<_, std::io::Error>(bytes::Bytes::from_static(
-            b"abc",
-        ))]);
+        let body =
+            futures::stream::iter([Ok::<_, std::io::Error>(bytes::Bytes::from_static(b"abc"))]);
         let t = tmp_dir.receive(body, 10).await.unwrap();
         let path = t.path().to_path_buf();
         assert_eq!(std::fs::read(&path).unwrap(), b"abc");

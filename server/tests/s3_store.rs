@@ -105,7 +105,11 @@ async fn models_and_artifacts_live_in_an_s3_bucket() {
         .send()
         .await
         .unwrap();
-    assert!(r.status().is_success(), "creating the bucket: {}", r.status());
+    assert!(
+        r.status().is_success(),
+        "creating the bucket: {}",
+        r.status()
+    );
     // SAFETY: this test binary has this one test; nothing else reads the
     // environment concurrently.
     unsafe {
@@ -128,7 +132,10 @@ async fn models_and_artifacts_live_in_an_s3_bucket() {
     let keys = bucket_keys(&moto).await;
     assert!(keys.contains(&format!("svc/models/{sha}.stl")), "{keys:?}");
     let stl = c
-        .get(format!("{url}/v1/worker/models/{}/stl", model["id"].as_str().unwrap()))
+        .get(format!(
+            "{url}/v1/worker/models/{}/stl",
+            model["id"].as_str().unwrap()
+        ))
         .bearer_auth(WORKER_TOKEN)
         .send()
         .await
@@ -137,8 +144,10 @@ async fn models_and_artifacts_live_in_an_s3_bucket() {
     assert_eq!(stl.bytes().await.unwrap().to_vec(), binary_stl(&cube(10.0)));
     let r = c
         .post(format!("{url}/v1/jobs/estimate"))
-        .json(&json!({"model_id": model["id"], "wind": {"speed_m_s": 10.0, "direction_deg": 270.0},
-            "duration_s": 1.0}))
+        .json(
+            &json!({"model_id": model["id"], "wind": {"speed_m_s": 10.0, "direction_deg": 270.0},
+            "duration_s": 1.0}),
+        )
         .send()
         .await
         .unwrap();
@@ -149,7 +158,8 @@ async fn models_and_artifacts_live_in_an_s3_bucket() {
     let (st, info) = put_artifact(&c, &url, &id, &token, "result.mcap", big.clone()).await;
     assert_eq!(st, StatusCode::CREATED, "{info}");
     assert_eq!(info["sha256"], sha256_hex(&big));
-    let (st, part) = get_artifact(&c, &url, &id, "result.mcap", Some("bytes=9437180-9437199")).await;
+    let (st, part) =
+        get_artifact(&c, &url, &id, "result.mcap", Some("bytes=9437180-9437199")).await;
     assert_eq!(st, StatusCode::PARTIAL_CONTENT);
     assert_eq!(part, big[9437180..9437200]);
     let (st, whole) = get_artifact(&c, &url, &id, "result.mcap", None).await;
@@ -162,7 +172,10 @@ async fn models_and_artifacts_live_in_an_s3_bucket() {
     let (st, _) = put_artifact(&c, &url, &id, &token, "summary.json", "{\"v\":2}").await;
     assert_eq!(st, StatusCode::OK);
     let (st, body) = get_artifact(&c, &url, &id, "summary.json", Some("bytes=-2")).await;
-    assert_eq!((st, body.as_slice()), (StatusCode::PARTIAL_CONTENT, &b"2}"[..]));
+    assert_eq!(
+        (st, body.as_slice()),
+        (StatusCode::PARTIAL_CONTENT, &b"2}"[..])
+    );
     let listed: Vec<Value> = list_artifacts(&c, &url, &id).await;
     let names: Vec<_> = listed.iter().map(|a| a["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["result.mcap", "summary.json"]);
@@ -200,6 +213,10 @@ async fn models_and_artifacts_live_in_an_s3_bucket() {
         .await
         .unwrap();
     assert_eq!(r.status(), StatusCode::NO_CONTENT);
-    assert!(!bucket_keys(&moto).await.contains(&format!("svc/models/{sha}.stl")));
+    assert!(
+        !bucket_keys(&moto)
+            .await
+            .contains(&format!("svc/models/{sha}.stl"))
+    );
     s.shutdown().await.unwrap();
 }

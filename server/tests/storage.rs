@@ -125,7 +125,11 @@ async fn uploads_beyond_the_concurrency_bound_get_503_with_retry_after() {
         .await
         .unwrap();
     assert_eq!(r.status(), StatusCode::SERVICE_UNAVAILABLE);
-    let retry: u64 = r.headers()["retry-after"].to_str().unwrap().parse().unwrap();
+    let retry: u64 = r.headers()["retry-after"]
+        .to_str()
+        .unwrap()
+        .parse()
+        .unwrap();
     assert!(retry >= 1);
     let e: Value = r.json().await.unwrap();
     assert_eq!(e["error"]["code"], "not_ready");
@@ -289,7 +293,10 @@ async fn a_jobs_artifacts_are_bounded_in_total_bytes() {
     // A replace counts only its own new size.
     assert_eq!(put("a.bin", 900, false).await.0, StatusCode::OK);
     assert_eq!(put("b.bin", 100, true).await.0, StatusCode::CREATED);
-    assert_eq!(put("c.bin", 1, false).await.0, StatusCode::PAYLOAD_TOO_LARGE);
+    assert_eq!(
+        put("c.bin", 1, false).await.0,
+        StatusCode::PAYLOAD_TOO_LARGE
+    );
     let total: u64 = list_artifacts(&c, &url, &id)
         .await
         .iter()

@@ -61,14 +61,17 @@ impl BlobStore for S3Store {
         let mut src = tokio::fs::File::open(file.path())
             .await
             .map_err(io("opening the upload of"))?;
-        let mut dst = BufWriter::with_capacity(self.objects.clone(), ObjectPath::from(key), PART_BYTES)
-            .with_max_concurrency(PARTS_IN_FLIGHT);
+        let mut dst =
+            BufWriter::with_capacity(self.objects.clone(), ObjectPath::from(key), PART_BYTES)
+                .with_max_concurrency(PARTS_IN_FLIGHT);
         let copied = tokio::io::copy(&mut src, &mut dst).await;
         if let Err(e) = copied {
             let _ = dst.abort().await;
             return Err(io("uploading")(e));
         }
-        dst.shutdown().await.map_err(io("completing the upload of"))?;
+        dst.shutdown()
+            .await
+            .map_err(io("completing the upload of"))?;
         // `file` drops here: the local temp copy goes.
         Ok(())
     }

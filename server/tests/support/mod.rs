@@ -75,8 +75,10 @@ pub async fn running_job(c: &Client, url: &str) -> (Value, String, String) {
     let model = upload_cube(c, url, 10.0).await;
     let r = c
         .post(format!("{url}/v1/jobs"))
-        .json(&json!({"model_id": model["id"], "wind": {"speed_m_s": 10.0, "direction_deg": 270.0},
-            "duration_s": 1.0}))
+        .json(
+            &json!({"model_id": model["id"], "wind": {"speed_m_s": 10.0, "direction_deg": 270.0},
+            "duration_s": 1.0}),
+        )
         .send()
         .await
         .unwrap();
