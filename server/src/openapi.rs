@@ -264,6 +264,11 @@ fn error_example(status: &str, path: &str) -> Option<Value> {
             "internal error while using the database",
             json!({}),
         ),
+        "503" if path == "/v1/models" => (
+            codes::NOT_READY,
+            "2 model uploads are being validated; try again shortly",
+            json!({"max_concurrent_uploads": 2}),
+        ),
         "503" => (
             codes::NOT_READY,
             "the database is not answering: pool timed out",

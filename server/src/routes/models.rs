@@ -56,7 +56,8 @@ pub(crate) fn geometry_units(u: Units) -> aerosph_geometry::Units {
         (status = 400, body = ErrorBody),
         (status = 413, body = ErrorBody), (status = 415, body = ErrorBody),
         (status = 503, body = ErrorBody,
-            description = "too many uploads are being validated; retry after `Retry-After` seconds")))]
+            description = "too many uploads are being validated; retry after `Retry-After` seconds",
+            headers(("Retry-After" = u32, description = "seconds to wait before trying again")))))]
 pub async fn upload(
     State(st): State<AppState>,
     ApiQuery(q): ApiQuery<UploadQuery>,
