@@ -18,13 +18,16 @@
 //!   plan and time step, the fleet's measured rates; no SQL);
 //! - `retention` (the sweep that deletes finished jobs' outputs),
 //!   `log_limit` (the per-job token bucket of worker log lines);
-//! - `config` (flags/env/file), `storage` (atomic files), `hub` (in-process
+//! - `config` (flags/env/file), `storage` (uploads → `temp_file`, the
+//!   `blob_store` of models and artifacts: local folder or S3; `sweep` of
+//!   orphaned objects), `hub` (in-process
 //!   wake-ups for long-polls and SSE), `metrics` (request counters),
 //!   `embedded` (in-process workers, HTTP only).
 
 pub mod app;
 pub mod artifact_store;
 pub mod auth;
+pub mod blob_store;
 pub mod config;
 pub mod dashboard;
 pub mod db;
@@ -47,6 +50,8 @@ pub mod routes;
 pub mod serve;
 pub mod state;
 pub mod storage;
+pub mod sweep;
+pub mod temp_file;
 pub mod worker_store;
 
 use std::net::SocketAddr;
@@ -116,7 +121,7 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
         .await
         .with_context(|| format!("creating the data directory {}", cfg.data_dir.display()))?;
     let db = db::open(&cfg.data_dir).await?;
-    let storage = storage::Storage::open(&cfg.data_dir)
+    let storage = storage::Storage::open(&cfg.data_dir, &cfg.storage)
         .await
         .with_context(|| format!("preparing storage in {}", cfg.data_dir.display()))?;
     let worker_token = match &cfg.worker_token {
@@ -148,6 +153,7 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
     }));
     let reaper = tokio::spawn(reap_forever(state.clone()));
     let retention = tokio::spawn(retention::sweep_forever(state.clone()));
+    tokio::spawn(sweep_once(state.clone()));
     let app = app::router(state.clone());
     let stop = state.shutdown.clone();
     let serve = tokio::spawn(serve::serve(
@@ -177,6 +183,15 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
         reaper,
         retention,
     })
+}
+
+/// Removes artifact objects left by a crash (see `sweep`), once at start.
+async fn sweep_once(st: AppState) {
+    match sweep::orphans(&st.storage, &st.db).await {
+        Ok(0) => {}
+        Ok(n) => tracing::info!(objects = n, "orphaned artifact objects removed"),
+        Err(e) => tracing::warn!(error = ?e.body.error.message, "orphan sweep failed"),
+    }
 }
 
 /// Returns expired leases to the queue, a few times per lease.
