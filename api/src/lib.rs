@@ -31,6 +31,7 @@ pub use scenario::{
 pub use validate::{FieldError, ValidationErrors};
 pub use warning::Warning;
 pub use worker::{
-    BackendCapacity, ClaimRequest, ClaimResponse, CompleteRequest, DeviceInfo, FailRequest,
-    HeartbeatRequest, HeartbeatResponse, LEASE_TOKEN_HEADER, MeasuredRate, ReleaseRequest,
+    BackendCapacity, CHECKPOINT_ARTIFACT, CHECKPOINT_SIM_TIME_HEADER, CHECKPOINT_STEP_HEADER,
+    ClaimRequest, ClaimResponse, CompleteRequest, DeviceInfo, FailRequest, HeartbeatRequest,
+    HeartbeatResponse, LEASE_TOKEN_HEADER, MeasuredRate, ReleaseRequest, Resume,
 };

@@ -16,6 +16,14 @@ use crate::scenario::Device;
 /// Header carrying the lease token on `PUT /v1/worker/jobs/{id}/artifacts/{name}`.
 pub const LEASE_TOKEN_HEADER: &str = "X-Lease-Token";
 
+/// The artifact name of a job's latest checkpoint (API.md v1.1
+/// "Checkpoints and resume").
+pub const CHECKPOINT_ARTIFACT: &str = "checkpoints/latest.ckpt";
+/// Headers of a checkpoint's upload: the simulated time and step it
+/// resumes at, which the server records for the next claim's `resume`.
+pub const CHECKPOINT_SIM_TIME_HEADER: &str = "X-Checkpoint-Sim-Time-S";
+pub const CHECKPOINT_STEP_HEADER: &str = "X-Checkpoint-Step";
+
 /// `POST /v1/worker/claim?wait_s=30` (wait_s 0 … 60, default 30).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -95,6 +103,23 @@ pub struct ClaimResponse {
     pub lease_duration_s: f64,
     /// How often the worker should heartbeat, seconds.
     pub heartbeat_interval_s: f64,
+    /// Wall seconds between checkpoints (v1.1); 0 = write none.
+    #[serde(default)]
+    pub checkpoint_interval_s: f64,
+    /// Set when the job has a checkpoint to resume from (v1.1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resume: Option<Resume>,
+}
+
+/// Where a re-claimed job resumes: its latest checkpoint artifact, which
+/// the worker downloads from `GET /v1/worker/jobs/{id}/artifacts/{name}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct Resume {
+    /// `checkpoints/latest.ckpt`.
+    pub artifact: String,
+    pub sim_time_s: f64,
+    pub step: u64,
 }
 
 /// `POST /v1/worker/jobs/{id}/heartbeat`.

@@ -58,7 +58,9 @@ pub fn router(st: AppState) -> Router {
         .route("/v1/worker/claim", post(worker::claim))
         .route(
             "/v1/worker/jobs/{id}/artifacts/{*name}",
-            put(artifacts::upload).layer(DefaultBodyLimit::disable()),
+            put(artifacts::upload)
+                .get(artifacts::worker_download)
+                .layer(DefaultBodyLimit::disable()),
         )
         .route("/v1/worker/models/{id}/stl", get(models::worker_download));
     let worker = worker_quick

@@ -34,6 +34,9 @@ pub struct Config {
     pub request_timeout: Duration,
     /// Origins allowed by CORS; empty = any origin.
     pub cors_origins: Vec<String>,
+    /// Checkpoints: wall seconds between two, told to workers in the claim
+    /// answer; 0 = none.
+    pub checkpoint_interval_s: f64,
 }
 
 pub const DEFAULT_LISTEN: &str = "127.0.0.1:8080";
@@ -43,6 +46,7 @@ pub const DEFAULT_MAX_UPLOAD_BYTES: u64 = 2 * 1024 * 1024 * 1024;
 pub const DEFAULT_MAX_ARTIFACT_BYTES: u64 = 16 * 1024 * 1024 * 1024;
 pub const DEFAULT_MAX_JSON_BYTES: usize = 1024 * 1024;
 pub const DEFAULT_REQUEST_TIMEOUT_S: f64 = 30.0;
+pub const DEFAULT_CHECKPOINT_INTERVAL_S: f64 = 600.0;
 
 impl Config {
     /// Defaults for a single-machine run in `data_dir` (used by tests).
@@ -60,6 +64,7 @@ impl Config {
             max_json_bytes: DEFAULT_MAX_JSON_BYTES,
             request_timeout: Duration::from_secs_f64(DEFAULT_REQUEST_TIMEOUT_S),
             cors_origins: Vec::new(),
+            checkpoint_interval_s: DEFAULT_CHECKPOINT_INTERVAL_S,
         }
     }
 
@@ -92,6 +97,10 @@ impl Config {
         }
         if self.max_attempts == 0 {
             bail!("max attempts must be at least 1");
+        }
+        let ck = self.checkpoint_interval_s;
+        if !(ck.is_finite() && (0.0..1e7).contains(&ck)) {
+            bail!("checkpoint_interval_s must be 0 (off) or a positive number of seconds, got {ck}");
         }
         Ok(())
     }
@@ -144,6 +153,9 @@ pub struct Args {
         value_delimiter = ','
     )]
     pub cors_origins: Vec<String>,
+    /// Wall seconds between a job's checkpoints, 0 = none [default: 600].
+    #[arg(long, env = "AEROSPH_CHECKPOINT_INTERVAL_S")]
+    pub checkpoint_interval_s: Option<f64>,
 }
 
 /// The `--config` file: the same settings as the flags, snake_case keys.
@@ -163,6 +175,7 @@ pub struct FileConfig {
     pub request_timeout_s: Option<f64>,
     #[serde(default)]
     pub cors_origins: Vec<String>,
+    pub checkpoint_interval_s: Option<f64>,
 }
 
 impl FileConfig {
@@ -226,6 +239,10 @@ impl Args {
             } else {
                 self.cors_origins
             },
+            checkpoint_interval_s: self
+                .checkpoint_interval_s
+                .or(file.checkpoint_interval_s)
+                .unwrap_or(d.checkpoint_interval_s),
         };
         cfg.check()?;
         Ok(cfg)
@@ -268,6 +285,24 @@ mod tests {
         assert!(args.clone().resolve().is_err());
         args.worker_token = Some("w".repeat(20));
         assert!(args.resolve().is_ok());
+    }
+
+    #[test]
+    fn the_checkpoint_interval_defaults_to_600_s_and_0_turns_it_off() {
+        assert_eq!(Args::default().resolve().unwrap().checkpoint_interval_s, 600.0);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.toml");
+        std::fs::write(&path, "checkpoint_interval_s = 0\n").unwrap();
+        let args = Args {
+            config: Some(path),
+            ..Args::default()
+        };
+        assert_eq!(args.clone().resolve().unwrap().checkpoint_interval_s, 0.0);
+        let negative = Args {
+            checkpoint_interval_s: Some(-1.0),
+            ..args
+        };
+        assert!(negative.resolve().is_err());
     }
 
     #[test]

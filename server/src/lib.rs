@@ -11,7 +11,7 @@
 //! - persistence, the only place with SQL: `queue` (the job state machine,
 //!   one conditional UPDATE per transition, each committed with its event),
 //!   one store per table (`model_store`, `job_store`, `artifact_store`,
-//!   `event_store`, `worker_store`), `db` (SQLite pool, migrations, ping);
+//!   `event_store`, `worker_store`, `checkpoint_store`), `db` (SQLite pool, migrations, ping);
 //! - `estimate` (what a job will cost: the geometry's layout, the tunnel's
 //!   plan and time step, the fleet's measured rates; no SQL);
 //! - `config` (flags/env/file), `storage` (atomic files), `hub` (in-process
@@ -21,6 +21,7 @@
 pub mod app;
 pub mod artifact_store;
 pub mod auth;
+pub mod checkpoint_store;
 pub mod config;
 pub mod dashboard;
 pub mod db;

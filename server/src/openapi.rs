@@ -45,6 +45,7 @@ use crate::routes;
         routes::worker::claim,
         routes::worker::heartbeat,
         routes::artifacts::upload,
+        routes::artifacts::worker_download,
         routes::worker::complete,
         routes::worker::fail,
         routes::worker::release,

@@ -3,7 +3,8 @@
 //! none can leave `data/jobs/<id>/`.
 
 use aerosph_api::{
-    ArtifactInfo, ErrorBody, LEASE_TOKEN_HEADER, codes, content_type_for, validate_artifact_name,
+    ArtifactInfo, CHECKPOINT_ARTIFACT, CHECKPOINT_SIM_TIME_HEADER, CHECKPOINT_STEP_HEADER,
+    ErrorBody, LEASE_TOKEN_HEADER, Resume, codes, content_type_for, validate_artifact_name,
 };
 use axum::Json;
 use axum::body::Body;
@@ -13,6 +14,7 @@ use axum::response::{IntoResponse, Response};
 use uuid::Uuid;
 
 use crate::artifact_store::{self, ArtifactRow};
+use crate::checkpoint_store;
 use crate::db::{now_ms, to_time};
 use crate::download::{self, FileMeta};
 use crate::error::{ApiError, ApiResult};
@@ -65,24 +67,103 @@ pub async fn download(
 ) -> ApiResult<Response> {
     let id = parse_id("job", &id)?;
     checked_name(&name)?;
-    let Some(row) = artifact_store::get(&st.db, id, &name).await? else {
+    serve_artifact(&st, id, &name, &headers).await
+}
+
+/// The stored artifact `name` of job `id`, ranged like any download.
+async fn serve_artifact(
+    st: &AppState,
+    id: Uuid,
+    name: &str,
+    headers: &HeaderMap,
+) -> ApiResult<Response> {
+    let Some(row) = artifact_store::get(&st.db, id, name).await? else {
         return Err(ApiError::new(
             StatusCode::NOT_FOUND,
             codes::NOT_FOUND,
             format!("job {id} has no artifact {name:?}"),
         ));
     };
-    let filename = name.rsplit('/').next().unwrap_or(&name).to_string();
+    let filename = name.rsplit('/').next().unwrap_or(name).to_string();
     download::serve(
-        &st.storage.artifact_path(id, &name),
+        &st.storage.artifact_path(id, name),
         FileMeta {
             content_type: &row.content_type,
             sha256: &row.sha256,
             filename: &filename,
         },
-        &headers,
+        headers,
     )
     .await
+}
+
+/// The lease token of a worker's artifact request.
+fn lease_token(headers: &HeaderMap) -> ApiResult<String> {
+    headers
+        .get(LEASE_TOKEN_HEADER)
+        .and_then(|v| v.to_str().ok())
+        .map(str::to_string)
+        .ok_or_else(|| ApiError::bad_request(format!("the {LEASE_TOKEN_HEADER} header is required")))
+}
+
+/// Refuses a lease that does not hold the running job (404 for no job).
+async fn check_lease(st: &AppState, id: Uuid, token: &str) -> ApiResult<()> {
+    match job_store::get(&st.db, id).await? {
+        None => Err(ApiError::not_found("job", id)),
+        Some(r) if r.state == "running" && r.lease_token.as_deref() == Some(token) => Ok(()),
+        Some(_) => Err(ApiError::lease_lost(id)),
+    }
+}
+
+/// Download an artifact of a job this worker holds (a resumed job reads its
+/// checkpoint and the snapshot segments so far). Range supported.
+#[utoipa::path(get, path = "/v1/worker/jobs/{id}/artifacts/{name}", tag = "worker",
+    operation_id = "worker_download_artifact",
+    params(("id" = Uuid, Path), ("name" = String, Path, description = "may contain '/'"),
+        ("X-Lease-Token" = String, Header)),
+    responses((status = 200, description = "the bytes",
+            content((Vec<u8> = "application/octet-stream"))),
+        (status = 206, description = "a byte range"),
+        (status = 400, body = ErrorBody), (status = 404, body = ErrorBody),
+        (status = 409, body = ErrorBody), (status = 416, body = ErrorBody)))]
+pub async fn worker_download(
+    State(st): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+    headers: HeaderMap,
+) -> ApiResult<Response> {
+    let id = parse_id("job", &id)?;
+    checked_name(&name)?;
+    check_lease(&st, id, &lease_token(&headers)?).await?;
+    serve_artifact(&st, id, &name, &headers).await
+}
+
+/// The simulated time and step a checkpoint upload declares (both headers
+/// or neither; a checkpoint without them is stored but not resumed from).
+fn declared_checkpoint(name: &str, headers: &HeaderMap) -> ApiResult<Option<Resume>> {
+    if name != CHECKPOINT_ARTIFACT {
+        return Ok(None);
+    }
+    let header = |h: &str| headers.get(h).and_then(|v| v.to_str().ok());
+    let (Some(t), Some(step)) = (
+        header(CHECKPOINT_SIM_TIME_HEADER),
+        header(CHECKPOINT_STEP_HEADER),
+    ) else {
+        return Ok(None);
+    };
+    let sim_time_s = t.parse::<f64>().ok().filter(|t| t.is_finite() && *t >= 0.0);
+    let step = step.parse::<u64>().ok().filter(|s| *s <= i64::MAX as u64);
+    match (sim_time_s, step) {
+        (Some(sim_time_s), Some(step)) => Ok(Some(Resume {
+            artifact: name.to_string(),
+            sim_time_s,
+            step,
+        })),
+        _ => Err(ApiError::bad_request(format!(
+            "{CHECKPOINT_SIM_TIME_HEADER} must be a non-negative number of seconds and \
+             {CHECKPOINT_STEP_HEADER} a step count"
+        ))
+        .details(serde_json::json!({"name": name}))),
+    }
 }
 
 /// Upload (or replace) an artifact of a job this worker holds.
@@ -101,19 +182,10 @@ pub async fn upload(
 ) -> ApiResult<Response> {
     let id: Uuid = parse_id("job", &id)?;
     checked_name(&name)?;
-    let token = headers
-        .get(LEASE_TOKEN_HEADER)
-        .and_then(|v| v.to_str().ok())
-        .ok_or_else(|| {
-            ApiError::bad_request(format!("the {LEASE_TOKEN_HEADER} header is required"))
-        })?
-        .to_string();
+    let token = lease_token(&headers)?;
+    let checkpoint = declared_checkpoint(&name, &headers)?;
     // Cheap early refusal before receiving a large body for a lost lease.
-    match job_store::get(&st.db, id).await? {
-        None => return Err(ApiError::not_found("job", id)),
-        Some(r) if r.state == "running" && r.lease_token.as_deref() == Some(token.as_str()) => {}
-        Some(_) => return Err(ApiError::lease_lost(id)),
-    }
+    check_lease(&st, id, &token).await?;
     let limit = st.config.max_artifact_bytes;
     refuse_declared_length(&headers, limit)?;
     let tmp = st
@@ -139,6 +211,12 @@ pub async fn upload(
     let result = st.queue().add_artifact(id, &token, &info, store_file).await;
     match result {
         Ok(replaced) => {
+            // After the file is in place: a crash between the two leaves
+            // the previous record, whose resume the file's own header
+            // corrects (the worker trusts the file, not the record).
+            if let Some(c) = &checkpoint {
+                checkpoint_store::record(&st.db, id, &token, c).await?;
+            }
             let status = if replaced {
                 StatusCode::OK
             } else {

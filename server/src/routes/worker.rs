@@ -17,7 +17,7 @@ use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiJson, ApiQuery};
 use crate::routes::parse_id;
 use crate::state::AppState;
-use crate::{model_store, worker_store};
+use crate::{checkpoint_store, model_store, worker_store};
 
 /// Longest long-poll a claim may ask for, seconds.
 pub const MAX_WAIT_S: f64 = 60.0;
@@ -84,7 +84,10 @@ pub async fn claim(
                 .await?
                 .ok_or_else(|| ApiError::internal("claiming a job", "its model row is missing"))?
                 .to_api()?;
-            tracing::info!(job = %job.id, worker = %req.worker_id, attempt = job.attempts, "job claimed");
+            // A re-claimed job resumes from its latest checkpoint, if any.
+            let resume = checkpoint_store::latest(&st.db, job.id).await?;
+            tracing::info!(job = %job.id, worker = %req.worker_id, attempt = job.attempts,
+                resume_step = resume.as_ref().map(|r| r.step), "job claimed");
             let resp = ClaimResponse {
                 model_url: format!("/v1/worker/models/{}/stl", model.id),
                 model,
@@ -93,6 +96,8 @@ pub async fn claim(
                 lease_expires_at: to_time(c.lease_expires_ms),
                 lease_duration_s: st.config.lease.as_secs_f64(),
                 heartbeat_interval_s: st.heartbeat_interval().as_secs_f64(),
+                checkpoint_interval_s: st.config.checkpoint_interval_s,
+                resume,
             };
             return Ok(Json(resp).into_response());
         }

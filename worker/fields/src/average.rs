@@ -6,11 +6,13 @@
 
 use std::collections::BTreeMap;
 
+use serde::{Deserialize, Serialize};
+
 use crate::error::FieldsError;
 use crate::grid::{CellClass, Grid, GridField};
 
 /// Averaging window `[start_s, end_s]` in simulated time.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AverageWindow {
     pub start_s: f64,
     pub end_s: f64,
@@ -31,7 +33,7 @@ impl AverageWindow {
     }
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct Accumulator {
     template: Grid,
     speed: Vec<f64>,
@@ -42,8 +44,10 @@ struct Accumulator {
     last_s: f64,
 }
 
-/// Accumulates slices (by name) inside the window.
-#[derive(Debug, Clone)]
+/// Accumulates slices (by name) inside the window. Serialisable, so a
+/// checkpoint can carry the sums so far (the template grids hold no
+/// field values, so no NaN reaches the encoding).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TimeAverager {
     window: AverageWindow,
     /// Reference speed for the speed ratio U / U_ref.

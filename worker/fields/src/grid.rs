@@ -7,10 +7,10 @@
 //! one the lowest z). `origin` is the *corner* of cell (0, 0), as in
 //! `foxglove.Grid`'s pose; the sample point of a cell is its centre.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What a cell's sample point lies in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 #[repr(u8)]
 pub enum CellClass {
@@ -21,7 +21,7 @@ pub enum CellClass {
     Empty = 2,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GridField {
     pub name: String,
     pub unit: String,
@@ -29,7 +29,7 @@ pub struct GridField {
     pub values: Vec<f32>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Grid {
     /// Slice name, e.g. `z002m`; the MCAP topic is `/slices/<name>`.
     pub name: String,

@@ -1,6 +1,6 @@
 //! Probes: the interpolated state at named points, recorded over time.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::frame::FrameTransform;
 use crate::grid::CellClass;
@@ -9,7 +9,7 @@ use crate::neighbours::CellIndex;
 use crate::particles::Particles;
 use crate::slice::KELVIN_OFFSET;
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Probe {
     pub name: String,
     /// In the model frame.
@@ -55,7 +55,7 @@ pub fn sample_probe(
 }
 
 /// The whole time series of one probe, column-oriented (compact JSON).
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct ProbeSeries {
     pub name: String,
     pub position_m: [f64; 3],
@@ -66,8 +66,8 @@ pub struct ProbeSeries {
     pub temperature_c: Vec<Option<f64>>,
 }
 
-/// Records every probe at every snapshot.
-#[derive(Debug, Clone, Default)]
+/// Records every probe at every snapshot (serialisable for checkpoints).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ProbeRecorder {
     probes: Vec<Probe>,
     series: Vec<ProbeSeries>,

@@ -12,6 +12,7 @@ use std::time::Instant;
 use aerosph_api::Progress;
 use aerosph_sph::diagnostics::StepDiagnostics;
 use aerosph_sph::observer::{Control, Observer, Snapshot};
+use aerosph_sph::resume::Checkpoint;
 use tokio::sync::{mpsc, watch};
 use tracing::warn;
 
@@ -20,13 +21,16 @@ use aerosph_geometry::display::DisplayMesh;
 use foxglove::messages::{PointCloud, SceneUpdate};
 
 use crate::artifact::{Artifact, segment_name};
+use crate::checkpoint::resume::replay_segments;
+use crate::checkpoint::writer::CheckpointWriter;
+use crate::checkpoint::{BridgeState, RunPart};
 use crate::cloud::point_cloud;
 use crate::error::JobError;
 use crate::mcap::{
     MODEL_FRAME, McapWriteError, ProgressRecord, RunMetadata, RunWriter, model_scene, sim_time_ns,
 };
 use crate::products::{Products, SnapshotOutput, particles_from_snapshot};
-use crate::stop::StopFlag;
+use crate::stop::{StopFlag, StopReason};
 
 /// Progress goes to the heartbeat task at most this often (wall seconds).
 const PROGRESS_PUBLISH_S: f64 = 0.5;
@@ -63,6 +67,10 @@ pub struct Bridge {
     last_written_step: Option<u64>,
     /// The first write error; the run stops on it.
     pub error: Option<JobError>,
+    /// None: this job writes no checkpoints.
+    checkpoints: Option<CheckpointWriter>,
+    /// A checkpoint was taken as the run stopped for a shutdown.
+    pub stopped_with_checkpoint: bool,
 }
 
 pub struct BridgeSetup {
@@ -79,6 +87,19 @@ pub struct BridgeSetup {
     pub point_cloud_stride: usize,
     pub duration_s: f64,
     pub snapshot_interval_s: f64,
+    pub checkpoints: Option<CheckpointWriter>,
+    /// Resuming: the checkpoint's bridge state and the snapshot segments
+    /// it counts (downloaded), from which `result.mcap` so far is rebuilt.
+    pub resume: Option<(BridgeState, Vec<PathBuf>)>,
+}
+
+/// Why a bridge could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    #[error(transparent)]
+    Mcap(#[from] McapWriteError),
+    #[error("rebuilding result.mcap from the segments: {0}")]
+    Replay(#[from] crate::checkpoint::resume::ReplayError),
 }
 
 /// The partial name of `result.mcap` while it is written (hidden files are
@@ -86,13 +107,21 @@ pub struct BridgeSetup {
 pub const RESULT_PART: &str = ".result.mcap.part";
 
 impl Bridge {
-    pub fn new(s: BridgeSetup) -> Result<Self, McapWriteError> {
+    pub fn new(s: BridgeSetup) -> Result<Self, BridgeError> {
         let mut result = RunWriter::create(&s.job_dir.join(RESULT_PART), &s.metadata)?;
-        write_model(&mut result, s.model.as_deref(), 0.0)?;
+        match &s.resume {
+            Some((state, segments)) if !segments.is_empty() => {
+                replay_segments(&mut result, segments)?;
+                for r in &state.since_segment {
+                    result.write_progress(r)?;
+                }
+            }
+            _ => write_model(&mut result, s.model.as_deref(), 0.0)?,
+        }
         let progress_every_s = (s.duration_s / PROGRESS_RECORDS)
             .min(s.snapshot_interval_s / 10.0)
             .max(0.0);
-        Ok(Bridge {
+        let mut bridge = Bridge {
             stop: s.stop,
             progress_tx: s.progress,
             segments_tx: s.segments,
@@ -117,7 +146,37 @@ impl Bridge {
             last_record: None,
             last_written_step: None,
             error: None,
-        })
+            checkpoints: s.checkpoints,
+            stopped_with_checkpoint: false,
+        };
+        if let Some((state, _)) = s.resume {
+            bridge.restore(state);
+        }
+        Ok(bridge)
+    }
+
+    /// Where this bridge stands, for a checkpoint.
+    pub fn state(&self) -> BridgeState {
+        BridgeState {
+            segments_written: self.segments_written,
+            last_snapshot_t: self.last_snapshot_t,
+            last_record: self.last_record.clone(),
+            last_written_step: self.last_written_step,
+            next_progress_t: self.next_progress_t,
+            since_segment: self.since_segment.clone(),
+        }
+    }
+
+    fn restore(&mut self, s: BridgeState) {
+        self.segments_written = s.segments_written;
+        self.last_snapshot_t = s.last_snapshot_t;
+        self.last_record = s.last_record;
+        self.last_written_step = s.last_written_step;
+        self.next_progress_t = s.next_progress_t;
+        self.since_segment = s.since_segment;
+        if let Some(r) = self.last_record.clone() {
+            self.publish(&r, true);
+        }
     }
 
     /// Writes one snapshot into `result.mcap` and as the next segment, with
@@ -259,6 +318,9 @@ impl Bridge {
     /// `result.mcap` (renamed into place only when complete). Returns the
     /// field products' part of the summary.
     pub fn finish(&mut self) -> Result<serde_json::Value, JobError> {
+        if let Some(c) = self.checkpoints.as_mut() {
+            c.finish();
+        }
         if let Some(r) = self.last_record.clone() {
             if self.last_written_step != Some(r.step)
                 && let Some(w) = self.result.as_mut()
@@ -353,5 +415,43 @@ impl Observer for Bridge {
 
     fn on_snapshot(&mut self, s: &Snapshot) {
         self.snapshot(s);
+    }
+
+    /// Every interval while the run goes on, and when it stops for a
+    /// shutdown (the job is handed back and resumes elsewhere); never
+    /// after an error or at the end.
+    fn checkpoint_due(&mut self, control: Control) -> bool {
+        let Some(c) = &self.checkpoints else {
+            return false;
+        };
+        let eps = 1e-9 * self.duration_s.max(1.0);
+        let at_end = self
+            .last_record
+            .as_ref()
+            .is_some_and(|r| r.sim_time_s >= self.duration_s - eps);
+        if self.error.is_some() || at_end {
+            return false;
+        }
+        match control {
+            Control::Stop => self.stop.reason() == Some(StopReason::Shutdown),
+            Control::Continue => c.due(),
+        }
+    }
+
+    fn on_checkpoint(&mut self, c: Checkpoint) {
+        let run = RunPart {
+            step: c.step,
+            time: c.time,
+            inflow: c.inflow,
+            point: c.point,
+            bridge: self.state(),
+            products: self.products.state(),
+        };
+        if self.stop.reason() == Some(StopReason::Shutdown) {
+            self.stopped_with_checkpoint = true;
+        }
+        if let Some(w) = self.checkpoints.as_mut() {
+            w.write(c.state, run);
+        }
     }
 }

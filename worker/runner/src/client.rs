@@ -7,13 +7,14 @@ use std::path::Path;
 use std::time::Duration;
 
 use aerosph_api::{
-    ClaimRequest, ClaimResponse, CompleteRequest, ErrorBody, FailRequest, HeartbeatRequest,
-    HeartbeatResponse, LEASE_TOKEN_HEADER, MeasuredRate, Progress, ReleaseRequest, codes,
+    CHECKPOINT_ARTIFACT, CHECKPOINT_SIM_TIME_HEADER, CHECKPOINT_STEP_HEADER, ClaimRequest,
+    ClaimResponse, CompleteRequest, ErrorBody, FailRequest, HeartbeatRequest, HeartbeatResponse,
+    LEASE_TOKEN_HEADER, MeasuredRate, Progress, ReleaseRequest, codes,
 };
 use futures::StreamExt;
 use reqwest::{Method, RequestBuilder, Response, StatusCode};
 use sha2::{Digest, Sha256};
-use tokio::io::AsyncWriteExt;
+use tokio::io::{AsyncReadExt, AsyncSeekExt, AsyncWriteExt};
 use uuid::Uuid;
 
 /// What went wrong talking to the server.
@@ -168,7 +169,9 @@ impl ServerClient {
         json(what, check(what, resp).await?).await
     }
 
-    /// Streams the file at `path` as artifact `name` of the job.
+    /// Streams the file at `path` as artifact `name` of the job. A
+    /// checkpoint declares its sim time and step, read from the header of
+    /// the very file it sends.
     pub async fn upload_artifact(
         &self,
         job_id: Uuid,
@@ -177,16 +180,22 @@ impl ServerClient {
         path: &Path,
     ) -> Result<(), ClientError> {
         let what = format!("uploading artifact {name}");
-        let file = tokio::fs::File::open(path)
+        let mut file = tokio::fs::File::open(path)
             .await
             .map_err(|e| io(&what, e))?;
         let len = file.metadata().await.map_err(|e| io(&what, e))?.len();
+        let mut rb = self.request(
+            Method::PUT,
+            &format!("/v1/worker/jobs/{job_id}/artifacts/{name}"),
+        );
+        if name == CHECKPOINT_ARTIFACT {
+            let h = checkpoint_header(&mut file, &what).await?;
+            rb = rb
+                .header(CHECKPOINT_SIM_TIME_HEADER, h.sim_time_s.to_string())
+                .header(CHECKPOINT_STEP_HEADER, h.step.to_string());
+        }
         let stream = tokio_util::io::ReaderStream::with_capacity(file, 256 * 1024);
-        let resp = self
-            .request(
-                Method::PUT,
-                &format!("/v1/worker/jobs/{job_id}/artifacts/{name}"),
-            )
+        let resp = rb
             .header(LEASE_TOKEN_HEADER, lease_token)
             .header(
                 reqwest::header::CONTENT_TYPE,
@@ -198,6 +207,43 @@ impl ServerClient {
             .await
             .map_err(|e| network(&what, e))?;
         check(&what, resp).await?;
+        Ok(())
+    }
+
+    /// Streams artifact `name` of a job this worker holds into `dest` (a
+    /// resumed job's checkpoint and segments).
+    pub async fn download_artifact(
+        &self,
+        job_id: Uuid,
+        lease_token: &str,
+        name: &str,
+        dest: &Path,
+    ) -> Result<(), ClientError> {
+        let what = format!("downloading artifact {name}");
+        let resp = self
+            .request(
+                Method::GET,
+                &format!("/v1/worker/jobs/{job_id}/artifacts/{name}"),
+            )
+            .header(LEASE_TOKEN_HEADER, lease_token)
+            .send()
+            .await
+            .map_err(|e| network(&what, e))?;
+        let resp = check(&what, resp).await?;
+        if let Some(dir) = dest.parent() {
+            tokio::fs::create_dir_all(dir)
+                .await
+                .map_err(|e| io(&what, e))?;
+        }
+        let mut file = tokio::fs::File::create(dest)
+            .await
+            .map_err(|e| io(&what, e))?;
+        let mut body = resp.bytes_stream();
+        while let Some(chunk) = body.next().await {
+            let chunk = chunk.map_err(|e| network(&what, e))?;
+            file.write_all(&chunk).await.map_err(|e| io(&what, e))?;
+        }
+        file.flush().await.map_err(|e| io(&what, e))?;
         Ok(())
     }
 
@@ -306,6 +352,24 @@ impl ServerClient {
         check(what, resp).await?;
         Ok(())
     }
+}
+
+/// The header of the checkpoint `file`, which is left at its start.
+async fn checkpoint_header(
+    file: &mut tokio::fs::File,
+    what: &str,
+) -> Result<crate::checkpoint::Header, ClientError> {
+    let mut head = Vec::new();
+    (&mut *file)
+        .take(64 * 1024)
+        .read_to_end(&mut head)
+        .await
+        .map_err(|e| io(what, e))?;
+    file.rewind().await.map_err(|e| io(what, e))?;
+    crate::checkpoint::format::read_header(head.as_slice()).map_err(|e| ClientError::Protocol {
+        what: what.to_string(),
+        detail: e.to_string(),
+    })
 }
 
 fn network(what: &str, source: reqwest::Error) -> ClientError {

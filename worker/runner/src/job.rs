@@ -11,7 +11,10 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use aerosph_api::{BackendCapacity, ClaimRequest, ClaimResponse, Device, MeasuredRate, Progress};
+use aerosph_api::{
+    BackendCapacity, CHECKPOINT_ARTIFACT, ClaimRequest, ClaimResponse, Device, MeasuredRate,
+    Progress,
+};
 use tokio::sync::{mpsc, watch};
 use tokio_util::sync::CancellationToken;
 use tracing::{info, warn};
@@ -19,6 +22,7 @@ use uuid::Uuid;
 
 use crate::artifact::{Artifact, finished_files};
 use crate::backoff::Backoff;
+use crate::checkpoint;
 use crate::client::{ClientError, ServerClient};
 use crate::device::Capabilities;
 use crate::error::JobError;
@@ -127,11 +131,7 @@ pub async fn run(ctx: &Context, claim: ClaimResponse, shutdown: &CancellationTok
     let job_id = claim.job.id;
     info!(job = %job_id, attempt = claim.job.attempts, model = %claim.model.id, "job claimed");
     let stop = StopFlag::new();
-    let (progress_tx, progress_rx) = watch::channel(Progress {
-        duration_s: claim.job.scenario.duration_s,
-        message: Some("fetching the model".into()),
-        ..Progress::default()
-    });
+    let (progress_tx, progress_rx) = watch::channel(initial_progress(&claim));
     let (log_tx, log_rx) = mpsc::unbounded_channel();
     let heartbeats = Heartbeats::spawn(HeartbeatSetup {
         client: ctx.client.clone(),
@@ -173,6 +173,26 @@ pub async fn run(ctx: &Context, claim: ClaimResponse, shutdown: &CancellationTok
     outcome
 }
 
+/// Progress before the solver runs: where a resumed job will go on from
+/// (so progress does not drop back to 0 while it is set up), else 0.
+fn initial_progress(claim: &ClaimResponse) -> Progress {
+    let duration_s = claim.job.scenario.duration_s;
+    let mut p = Progress {
+        duration_s,
+        message: Some("fetching the model".into()),
+        ..Progress::default()
+    };
+    if let Some(r) = &claim.resume {
+        p.step = r.step;
+        p.sim_time_s = r.sim_time_s;
+        if duration_s > 0.0 {
+            p.fraction = (r.sim_time_s / duration_s).clamp(0.0, 1.0);
+        }
+        p.message = Some("resuming from a checkpoint".into());
+    }
+    p
+}
+
 /// Artifact names already stored on the server during this attempt.
 type Uploaded = Arc<Mutex<HashSet<String>>>;
 
@@ -204,6 +224,10 @@ async fn execute(
             Err(e) => return fail(e),
         };
     let metadata = run_metadata(ctx, claim, backend, &prepared);
+    let resume = match &claim.resume {
+        Some(r) => fetch_resume(ctx, claim, &r.artifact, &job_dir, &log_tx).await,
+        None => None,
+    };
     let (segment_tx, segment_rx) = mpsc::unbounded_channel::<Artifact>();
     let uploader = tokio::spawn(upload_while_running(
         ctx.client.clone(),
@@ -224,6 +248,10 @@ async fn execute(
         progress: progress_tx,
         log: log_tx,
         segments: segment_tx,
+        checkpoint_interval: (claim.checkpoint_interval_s.is_finite()
+            && claim.checkpoint_interval_s > 0.0)
+            .then(|| Duration::from_secs_f64(claim.checkpoint_interval_s.min(1e7))),
+        resume,
     };
     let result = match tokio::task::spawn_blocking(move || solve::run(input)).await {
         Ok(r) => r,
@@ -237,6 +265,68 @@ async fn execute(
         result,
         uploaded,
     }
+}
+
+/// Where a resumed job's downloads go: hidden, so never uploaded again.
+const RESUME_DIR: &str = ".resume";
+
+/// Downloads and verifies the job's checkpoint and the snapshot segments
+/// it counts. Any failure (download, corrupt or truncated file, another
+/// solver version) is said in the job's log and the job starts at t = 0.
+async fn fetch_resume(
+    ctx: &Context,
+    claim: &ClaimResponse,
+    artifact: &str,
+    job_dir: &Path,
+    log_tx: &mpsc::UnboundedSender<String>,
+) -> Option<solve::ResumeInput> {
+    match try_fetch_resume(ctx, claim, artifact, job_dir).await {
+        Ok(r) => Some(r),
+        Err(e) => {
+            warn!(job = %claim.job.id, error = %e, "not resuming from the checkpoint");
+            let _ = log_tx.send(format!(
+                "checkpoint refused: {e}; restarting from t = 0"
+            ));
+            None
+        }
+    }
+}
+
+async fn try_fetch_resume(
+    ctx: &Context,
+    claim: &ClaimResponse,
+    artifact: &str,
+    job_dir: &Path,
+) -> Result<solve::ResumeInput, String> {
+    let (id, lease) = (claim.job.id, claim.lease_token.as_str());
+    let dir = job_dir.join(RESUME_DIR);
+    let path = dir.join("checkpoint.ckpt");
+    if artifact != CHECKPOINT_ARTIFACT {
+        return Err(format!("unexpected checkpoint artifact {artifact:?}"));
+    }
+    ctx.client
+        .download_artifact(id, lease, artifact, &path)
+        .await
+        .map_err(|e| e.to_string())?;
+    let load_path = path.clone();
+    let loaded = tokio::task::spawn_blocking(move || {
+        checkpoint::resume::load(&load_path, &solve::solver_version())
+    })
+    .await
+    .map_err(|e| format!("the checkpoint reader died: {e}"))?
+    .map_err(|e| e.to_string())?;
+    let _ = tokio::fs::remove_file(&path).await;
+    let mut segments = Vec::new();
+    for k in 0..loaded.run.bridge.segments_written {
+        let name = crate::artifact::segment_name(k);
+        let dest = dir.join(&name);
+        ctx.client
+            .download_artifact(id, lease, &name, &dest)
+            .await
+            .map_err(|e| format!("fetching the segments so far: {e}"))?;
+        segments.push(dest);
+    }
+    Ok(solve::ResumeInput { loaded, segments })
 }
 
 /// Everything before the solver: the backend, a fresh job directory, the
@@ -336,6 +426,9 @@ async fn upload_while_running(
     stop: StopFlag,
     uploaded: Uploaded,
 ) {
+    // Failed uploads; a checkpoint goes up only once none is left, since
+    // a resumed job rebuilds its results from the segments before it.
+    let mut failed: Vec<Artifact> = Vec::new();
     while let Some(a) = rx.recv().await {
         if matches!(
             stop.reason(),
@@ -343,16 +436,48 @@ async fn upload_while_running(
         ) {
             continue;
         }
-        match upload_retrying(&client, job_id, &lease, &a).await {
-            Ok(()) => {
-                lock(&uploaded).insert(a.name);
+        if a.name == CHECKPOINT_ARTIFACT {
+            let mut still = Vec::new();
+            for f in std::mem::take(&mut failed) {
+                if !upload_one(&client, job_id, &lease, &f, &stop, &uploaded).await {
+                    still.push(f);
+                }
             }
-            Err(e) if e.is_lease_lost() => {
-                stop.stop(StopReason::LeaseLost);
+            failed = still;
+            if !failed.is_empty() {
+                warn!(job = %job_id, "earlier uploads failed; not uploading this checkpoint");
+                continue;
             }
-            Err(e) => {
-                warn!(job = %job_id, artifact = %a.name, error = %e, "upload failed; will retry at the end");
-            }
+        }
+        if !upload_one(&client, job_id, &lease, &a, &stop, &uploaded).await {
+            failed.push(a);
+        }
+    }
+}
+
+/// Uploads one artifact; false when it failed (and may be retried).
+async fn upload_one(
+    client: &ServerClient,
+    job_id: Uuid,
+    lease: &str,
+    a: &Artifact,
+    stop: &StopFlag,
+    uploaded: &Uploaded,
+) -> bool {
+    match upload_retrying(client, job_id, lease, a).await {
+        Ok(()) => {
+            lock(uploaded).insert(a.name.clone());
+            true
+        }
+        Err(e) if e.is_lease_lost() => {
+            stop.stop(StopReason::LeaseLost);
+            true
+        }
+        Err(e) => {
+            warn!(job = %job_id, artifact = %a.name, error = %e, "upload failed; will retry at the end");
+            // A replaced file (a newer checkpoint) is not on the server.
+            lock(uploaded).remove(&a.name);
+            false
         }
     }
 }
@@ -501,7 +626,14 @@ async fn upload_rest(
         source: e,
     })?;
     files.retain(|a| !lock(&executed.uploaded).contains(&a.name));
-    files.sort_by_key(|a| (a.name == "summary.json", a.name.clone()));
+    // A checkpoint after the segments it counts, summary.json last.
+    files.sort_by_key(|a| {
+        (
+            a.name == "summary.json",
+            a.name == CHECKPOINT_ARTIFACT,
+            a.name.clone(),
+        )
+    });
     for a in &files {
         upload_retrying(client, job_id, lease, a).await?;
         lock(&executed.uploaded).insert(a.name.clone());

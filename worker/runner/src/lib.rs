@@ -9,6 +9,7 @@
 mod artifact;
 mod backoff;
 mod bridge;
+pub mod checkpoint;
 pub mod cli_edge;
 pub mod client;
 mod cloud;

@@ -30,6 +30,9 @@ use serde::Serialize;
 use crate::maps::{MapSetup, Overlays};
 use crate::mcap::{McapWriteError, RunWriter};
 
+mod state;
+pub use state::{ProductsState, StoredGrid};
+
 pub use aerosph_api::scenario::PEDESTRIAN_HEIGHT_M;
 /// Slice name of the pedestrian-level plane.
 pub const PEDESTRIAN_SLICE: &str = "pedestrian";

@@ -4,6 +4,7 @@
 //! `summary.json`.
 
 use std::path::PathBuf;
+use std::time::Duration;
 
 use aerosph_api::{Device, Progress};
 use aerosph_fields::FrameTransform;
@@ -16,6 +17,8 @@ use tracing::info;
 
 use crate::artifact::Artifact;
 use crate::bridge::{Bridge, BridgeSetup};
+use crate::checkpoint::resume::Loaded;
+use crate::checkpoint::writer::{CheckpointWriter, Identity};
 use crate::error::JobError;
 use crate::maps::{MapSetup, crop_margin, speed_scale};
 use crate::mcap::RunMetadata;
@@ -34,6 +37,16 @@ pub struct SolveInput {
     pub progress: watch::Sender<Progress>,
     pub log: mpsc::UnboundedSender<String>,
     pub segments: mpsc::UnboundedSender<Artifact>,
+    /// Wall time between checkpoints (None: none).
+    pub checkpoint_interval: Option<Duration>,
+    /// A verified checkpoint to resume from.
+    pub resume: Option<ResumeInput>,
+}
+
+/// A checkpoint and the snapshot segments it counts, on disk.
+pub struct ResumeInput {
+    pub loaded: Loaded,
+    pub segments: Vec<PathBuf>,
 }
 
 pub fn solver_version() -> String {
@@ -189,6 +202,27 @@ fn snapshot_of(sim: &Simulation) -> Snapshot<'_> {
     }
 }
 
+/// The checkpoint, if it was written for this very case (the same
+/// particles); else the run starts at t = 0, saying why in the job's log.
+fn fits(
+    sim: &Simulation,
+    r: ResumeInput,
+    log: &mpsc::UnboundedSender<String>,
+) -> Option<ResumeInput> {
+    let (have, want) = (r.loaded.state.len(), sim.state.len());
+    let mut ids: Vec<u32> = r.loaded.state.id.clone();
+    ids.sort_unstable();
+    let same_ids = ids.iter().enumerate().all(|(i, &id)| id as usize == i);
+    if have == want && same_ids {
+        return Some(r);
+    }
+    let _ = log.send(format!(
+        "checkpoint refused: it holds {have} particles, this case builds {want}; \
+         restarting from t = 0"
+    ));
+    None
+}
+
 /// Runs the job's simulation. The returned JSON is `summary.json`.
 pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
     let SolveInput {
@@ -201,11 +235,14 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         progress,
         log,
         segments,
+        checkpoint_interval,
+        resume,
     } = input;
     let spec = &prepared.spec;
     let (mut sim, tunnel, estimate): (Simulation, _, _) =
         wind::build(&prepared).map_err(solver_error)?;
     sim.snapshot_interval = Some(spec.snapshot_interval_s);
+    let resume = resume.and_then(|r| fits(&sim, r, &log));
     let particles = sim.state.len();
     progress.send_modify(|p| {
         p.particles = particles as u64;
@@ -220,8 +257,39 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
     let frame = frame_transform(&prepared);
     let products_cfg = products_config(&prepared, job_dir.clone(), frame);
     let model = products_cfg.map.as_ref().map(|m| m.display.clone());
-    let products = Products::new(products_cfg)
+    let mut products = Products::new(products_cfg)
         .map_err(|e| JobError::permanent(format!("field products: {e}")))?;
+    let checkpoints = checkpoint_interval.map(|interval| {
+        CheckpointWriter::new(
+            interval,
+            &job_dir,
+            Identity {
+                solver_version: metadata.solver_version.clone(),
+                backend: backend.as_str().to_string(),
+                job_id: metadata.job_id.clone(),
+            },
+            segments.clone(),
+            log.clone(),
+        )
+    });
+    let mut resumed_from = serde_json::Value::Null;
+    let bridge_resume = resume.map(|r| {
+        let ResumeInput { loaded, segments } = r;
+        let Loaded { header, run, state } = loaded;
+        resumed_from = serde_json::json!({"step": header.step, "sim_time_s": header.sim_time_s});
+        let _ = log.send(format!(
+            "resuming from the checkpoint at step {} (t = {:.3} s), written on {}",
+            header.step, header.sim_time_s, header.backend
+        ));
+        sim.state = state;
+        sim.time = run.time;
+        sim.step = run.step;
+        sim.inflow = run.inflow;
+        sim.resume = Some(run.point);
+        products.restore(run.products);
+        (run.bridge, segments)
+    });
+    let resuming = bridge_resume.is_some();
 
     let mut bridge = Bridge::new(BridgeSetup {
         stop: stop.clone(),
@@ -236,18 +304,27 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         point_cloud_stride: spec.point_cloud_stride as usize,
         duration_s: spec.duration_s,
         snapshot_interval_s: spec.snapshot_interval_s,
+        checkpoints,
+        resume: bridge_resume,
     })
     .map_err(|e| JobError::permanent(format!("creating result.mcap: {e}")))?;
 
-    // The initial state is snapshot 0: what the run starts from.
-    bridge.snapshot(&snapshot_of(&sim));
+    // The initial state is snapshot 0: what the run starts from (a resumed
+    // run has it among its segments).
+    if !resuming {
+        bridge.snapshot(&snapshot_of(&sim));
+    }
     info!(particles, backend = %backend, "solver starting");
     let outcome = sim.run(be.as_mut(), spec.duration_s, &mut bridge);
 
     // A last snapshot at the end, unless the interval just wrote one; also
-    // after an early stop, so shutdown hands over the latest state.
+    // after an early stop, so shutdown hands over the latest state, unless
+    // a checkpoint did (the resumed run writes the snapshots to come).
     let eps = 1e-9 * spec.duration_s.max(1.0);
-    if bridge.error.is_none() && bridge.last_snapshot_t.is_none_or(|t| t < sim.time - eps) {
+    if bridge.error.is_none()
+        && !bridge.stopped_with_checkpoint
+        && bridge.last_snapshot_t.is_none_or(|t| t < sim.time - eps)
+    {
         bridge.snapshot(&snapshot_of(&sim));
     }
     let fields = bridge.finish();
@@ -267,6 +344,7 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
             "tunnel": tunnel,
             "estimate": estimate,
             "stopped": stopped,
+            "resumed_from": resumed_from,
             "fields": fields,
         }),
     );

@@ -24,6 +24,7 @@ pub mod grid;
 pub mod lattice;
 pub mod observer;
 pub mod physics;
+pub mod resume;
 pub mod riemann;
 pub mod sim;
 pub mod state;

@@ -2,9 +2,12 @@
 //! (every snapshot interval of simulated time). The job runner turns these
 //! into heartbeats and MCAP segments; returning `Control::Stop` ends the run
 //! after the current step (a cancelled job stops within one step).
+//! An observer may also ask for checkpoints: the driver then hands it the
+//! whole state and the run's cursor, enough to resume exactly.
 
 use crate::config::SimConfig;
 use crate::diagnostics::StepDiagnostics;
+use crate::resume::Checkpoint;
 use crate::state::State;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -24,6 +27,14 @@ pub struct Snapshot<'a> {
 pub trait Observer {
     fn on_step(&mut self, step: &StepDiagnostics) -> Control;
     fn on_snapshot(&mut self, snapshot: &Snapshot);
+    /// Asked after every step (after `on_step`, whose answer is `control`):
+    /// whether to take a checkpoint now. Taking one delivers a pending
+    /// snapshot first and downloads the state synchronously.
+    fn checkpoint_due(&mut self, _control: Control) -> bool {
+        false
+    }
+    /// A checkpoint taken because `checkpoint_due` said so.
+    fn on_checkpoint(&mut self, _checkpoint: Checkpoint) {}
 }
 
 /// Ignores everything.

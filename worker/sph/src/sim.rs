@@ -16,6 +16,14 @@
 //! downloaded synchronously (there is no next step to overlap), and one
 //! begun before an observer stop or a failing stage is still finished and
 //! delivered before `run` returns.
+//!
+//! # Checkpoints and resume
+//! After a step whose `Observer::checkpoint_due` says so, the driver
+//! delivers a pending snapshot, downloads the whole state and hands it with
+//! a [`ResumePoint`] (previous dt, next snapshot time, the dead particles
+//! BC may use next) to `Observer::on_checkpoint`. A `Simulation` given that
+//! state, `time`, `step`, `inflow` and `resume = Some(point)` continues
+//! bit for bit as the uninterrupted run on the same backend.
 
 use std::time::Instant;
 
@@ -26,6 +34,7 @@ use crate::config::SimConfig;
 use crate::diagnostics::{Diagnostics, StepDiagnostics};
 use crate::error::{BlowUpSite, SolverError, require_positive};
 use crate::observer::{Control, Observer, Snapshot};
+use crate::resume::{Checkpoint, ResumePoint};
 use crate::state::State;
 use crate::tunnel::inflow::InflowBook;
 
@@ -153,6 +162,9 @@ pub struct Simulation {
     pub step: u64,
     /// Snapshot every this many simulated seconds (None: none).
     pub snapshot_interval: Option<f64>,
+    /// Set to resume from a checkpoint: the next `run` starts from it
+    /// instead of a fresh kick-drift-kick sequence (taken by that run).
+    pub resume: Option<ResumePoint>,
 }
 
 impl Simulation {
@@ -166,6 +178,7 @@ impl Simulation {
             time: 0.0,
             step: 0,
             snapshot_interval: None,
+            resume: None,
         })
     }
 
@@ -265,6 +278,31 @@ impl Simulation {
         Ok(None)
     }
 
+    /// Delivers a pending snapshot (the checkpoint's products must include
+    /// it), then hands the whole state to the observer.
+    fn checkpoint(
+        &mut self,
+        backend: &mut dyn Backend,
+        observer: &mut dyn Observer,
+        pending: &mut Option<PendingSnapshot>,
+        point: ResumePoint,
+        stages: &mut StageTimings,
+    ) -> Result<(), SolverError> {
+        self.deliver(backend, observer, pending, stages)?;
+        let mut state = State::new();
+        let t = Instant::now();
+        backend.download(&mut state)?;
+        stages.snapshot_download += t.elapsed().as_secs_f64();
+        observer.on_checkpoint(Checkpoint {
+            step: self.step,
+            time: self.time,
+            state,
+            inflow: self.inflow.clone(),
+            point,
+        });
+        Ok(())
+    }
+
     /// BC, SP, DC and HFC of one step, timed.
     fn stages_before_us(
         &mut self,
@@ -309,12 +347,22 @@ impl Simulation {
             ));
         }
         backend.upload(&self.state, &self.config)?;
+        let resume = self.resume.take();
+        if let Some(r) = &resume {
+            backend.set_previous_dt(r.previous_dt)?;
+        }
         let start = Instant::now();
         let mut stages = StageTimings::default();
-        let mut dead_available = self.state.counts().dead as usize;
+        let mut dead_available = match &resume {
+            Some(r) => r.dead_available as usize,
+            None => self.state.counts().dead as usize,
+        };
         let mut tally = StepTally::new();
         let mut stopped = false;
-        let mut next_snapshot = self.snapshot_interval.map(|iv| self.time + iv);
+        let mut next_snapshot = match &resume {
+            Some(r) => r.next_snapshot,
+            None => self.snapshot_interval.map(|iv| self.time + iv),
+        };
         let eps = 1e-12 * t_end.max(1.0);
         let mut pending: Option<PendingSnapshot> = None;
         while self.time < t_end - eps {
@@ -357,7 +405,16 @@ impl Simulation {
                 pending = self.snapshot(backend, observer, last, &mut stages)?;
                 next_snapshot = self.snapshot_interval.map(|iv| ns + iv);
             }
-            if observer.on_step(&step_diag) == Control::Stop {
+            let control = observer.on_step(&step_diag);
+            if observer.checkpoint_due(control) {
+                let point = ResumePoint {
+                    previous_dt: backend.previous_dt(),
+                    next_snapshot,
+                    dead_available: dead_available as u64,
+                };
+                self.checkpoint(backend, observer, &mut pending, point, &mut stages)?;
+            }
+            if control == Control::Stop {
                 stopped = true;
                 break;
             }
@@ -641,5 +698,101 @@ mod tests {
         };
         assert!(e.to_string().contains("injected SP failure"), "{e}");
         same_snapshots(&all.snapshots[..1], &snaps);
+    }
+
+    /// Snapshots everything, stops after step `stop_at` and takes a
+    /// checkpoint after step `checkpoint_at`.
+    struct Checkpointer {
+        checkpoint_at: u64,
+        stop_at: Option<u64>,
+        steps: u64,
+        taken: Option<Checkpoint>,
+        snapshots: Snaps,
+    }
+
+    impl Checkpointer {
+        fn new(checkpoint_at: u64, stop_at: Option<u64>) -> Self {
+            Checkpointer {
+                checkpoint_at,
+                stop_at,
+                steps: 0,
+                taken: None,
+                snapshots: Vec::new(),
+            }
+        }
+    }
+
+    impl Observer for Checkpointer {
+        fn on_step(&mut self, d: &StepDiagnostics) -> Control {
+            self.steps = d.step + 1;
+            if self.stop_at == Some(self.steps) {
+                Control::Stop
+            } else {
+                Control::Continue
+            }
+        }
+        fn on_snapshot(&mut self, s: &Snapshot) {
+            self.snapshots.push((s.step, s.time, s.state.clone()));
+        }
+        fn checkpoint_due(&mut self, _: Control) -> bool {
+            self.steps == self.checkpoint_at
+        }
+        fn on_checkpoint(&mut self, c: Checkpoint) {
+            self.taken = Some(c);
+        }
+    }
+
+    /// Runs to a checkpoint at step `at` and stops there, then resumes a
+    /// fresh simulation and backend from it: the snapshots of both parts
+    /// and the final state are those of the uninterrupted run, bit for bit.
+    fn resume_matches_the_uninterrupted_run(at: u64, full: &Taken, interval: f64, t_end: f64) {
+        let mut first = tunnel();
+        first.snapshot_interval = Some(interval);
+        let mut obs = Checkpointer::new(at, Some(at));
+        first
+            .run(&mut CpuBackend::new(), t_end, &mut obs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let ckpt = obs.taken.take().unwrap_or_else(|| panic!("no checkpoint at {at}"));
+        assert_eq!(ckpt.step, at);
+        assert!(ckpt.point.previous_dt.is_some());
+        let mut snaps = std::mem::take(&mut obs.snapshots);
+
+        let mut second = tunnel();
+        second.snapshot_interval = Some(interval);
+        second.state = ckpt.state;
+        second.time = ckpt.time;
+        second.step = ckpt.step;
+        second.inflow = ckpt.inflow;
+        second.resume = Some(ckpt.point);
+        let mut obs = Checkpointer::new(u64::MAX, None);
+        let summary = second
+            .run(&mut CpuBackend::new(), t_end, &mut obs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        snaps.extend(obs.snapshots);
+        same_snapshots(&full.snapshots, &snaps);
+        assert_eq!(second.step, full.summary.steps);
+        assert_eq!(summary.steps, full.summary.steps - at);
+        assert_eq!(second.time.to_bits(), full.summary.time.to_bits());
+        assert!(
+            second.state == full.final_state,
+            "the resumed run's final state differs (checkpoint at step {at})"
+        );
+    }
+
+    #[test]
+    fn a_run_resumed_from_a_checkpoint_is_the_uninterrupted_run_bit_for_bit() {
+        let t_end = time_after(40);
+        let interval = t_end / 4.0;
+        let full = run_with(&mut CpuBackend::new(), interval, t_end, None)
+            .unwrap_or_else(|(e, _)| panic!("{e}"));
+        assert_eq!(full.snapshots.len(), 4);
+        // BC recycled particles during the run, so the inflow book and the
+        // dead count of the cursor matter.
+        assert!(full.summary.last.counts.inflow > 0);
+        // Between two snapshots, and right on a snapshot's step (its
+        // download still pending when the checkpoint is asked for).
+        resume_matches_the_uninterrupted_run(13, &full, interval, t_end);
+        let on_snapshot = full.snapshots[1].0;
+        resume_matches_the_uninterrupted_run(on_snapshot, &full, interval, t_end);
     }
 }

@@ -145,6 +145,30 @@ impl<W: Write + Seek> RunWriter<W> {
         self.write(ch, sim_time_s, &data)
     }
 
+    /// Appends a message read from another run file (a snapshot segment),
+    /// on a channel of the same topic, schema and encoding, at its own log
+    /// time: a resumed job rebuilds its `result.mcap` so far this way.
+    pub fn copy_message(&mut self, m: &mcap::Message<'_>) -> Result<(), McapWriteError> {
+        let ch = match self.channels.get(&m.channel.topic) {
+            Some(&id) => id,
+            None => {
+                let schema_id = match &m.channel.schema {
+                    Some(s) => self.inner.add_schema(&s.name, &s.encoding, &s.data)?,
+                    None => 0,
+                };
+                let id = self.inner.add_channel(
+                    schema_id,
+                    &m.channel.topic,
+                    &m.channel.message_encoding,
+                    &m.channel.metadata,
+                )?;
+                self.channels.insert(m.channel.topic.clone(), id);
+                id
+            }
+        };
+        self.write_at(ch, m.log_time, m.publish_time, &m.data)
+    }
+
     /// Writes the summary section and footer and hands back the sink.
     pub fn finish(mut self) -> Result<W, McapWriteError> {
         self.inner.finish()?;
@@ -157,11 +181,21 @@ impl<W: Write + Seek> RunWriter<W> {
         sim_time_s: f64,
         data: &[u8],
     ) -> Result<(), McapWriteError> {
+        self.write_at(channel_id, sim_time_ns(sim_time_s), wall_clock_ns(), data)
+    }
+
+    fn write_at(
+        &mut self,
+        channel_id: u16,
+        log_time: u64,
+        publish_time: u64,
+        data: &[u8],
+    ) -> Result<(), McapWriteError> {
         let header = MessageHeader {
             channel_id,
             sequence: self.sequence,
-            log_time: sim_time_ns(sim_time_s),
-            publish_time: wall_clock_ns(),
+            log_time,
+            publish_time,
         };
         self.sequence = self.sequence.wrapping_add(1);
         self.inner.write_to_known_channel(&header, data)?;
