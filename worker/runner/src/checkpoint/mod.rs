@@ -31,6 +31,9 @@ use crate::products::ProductsState;
 
 pub use format::{CheckpointError, Header};
 
+#[cfg(test)]
+mod tests;
+
 /// Where the bridge stands in `result.mcap` and its progress records.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BridgeState {

@@ -150,6 +150,8 @@ impl Mock {
             lease_duration_s: 60.0,
             // Fast heartbeats keep the tests short.
             heartbeat_interval_s: 0.3,
+            checkpoint_interval_s: 0.0,
+            resume: None,
         });
         self.state.queued.notify_waiters();
         job_id
