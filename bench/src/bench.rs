@@ -24,7 +24,7 @@ use aerosph_sph::{CpuBackend, SolverError};
 use anyhow::{Context, bail};
 use serde_json::{Value, json};
 
-mod cases;
+pub(crate) mod cases;
 mod rows;
 mod walk;
 mod warps;

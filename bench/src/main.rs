@@ -2,6 +2,7 @@
 //! binaries (the server and the worker do not depend on this crate).
 
 mod bench;
+mod checkpoint;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -19,11 +20,14 @@ enum Command {
     Verify(verify::Args),
     /// Throughput benchmark of a backend.
     Bench(bench::Args),
+    /// What one job checkpoint costs: download, encode, write (and read).
+    Checkpoint(checkpoint::Args),
 }
 
 fn main() -> std::process::ExitCode {
     aerosph_runner::cli_edge::run_main(|| match Cli::parse().command {
         Command::Verify(a) => verify::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Checkpoint(a) => checkpoint::run(a),
     })
 }

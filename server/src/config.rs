@@ -100,7 +100,9 @@ impl Config {
         }
         let ck = self.checkpoint_interval_s;
         if !(ck.is_finite() && (0.0..1e7).contains(&ck)) {
-            bail!("checkpoint_interval_s must be 0 (off) or a positive number of seconds, got {ck}");
+            bail!(
+                "checkpoint_interval_s must be 0 (off) or a positive number of seconds, got {ck}"
+            );
         }
         Ok(())
     }
@@ -289,7 +291,10 @@ mod tests {
 
     #[test]
     fn the_checkpoint_interval_defaults_to_600_s_and_0_turns_it_off() {
-        assert_eq!(Args::default().resolve().unwrap().checkpoint_interval_s, 600.0);
+        assert_eq!(
+            Args::default().resolve().unwrap().checkpoint_interval_s,
+            600.0
+        );
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("c.toml");
         std::fs::write(&path, "checkpoint_interval_s = 0\n").unwrap();

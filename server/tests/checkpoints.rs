@@ -32,8 +32,10 @@ async fn queued_job(c: &Client, url: &str) -> String {
     let model: Value = r.json().await.unwrap();
     let r = c
         .post(format!("{url}/v1/jobs"))
-        .json(&json!({"model_id": model["id"], "wind": {"speed_m_s": 10.0, "direction_deg": 270.0},
-                      "duration_s": 1.0}))
+        .json(
+            &json!({"model_id": model["id"], "wind": {"speed_m_s": 10.0, "direction_deg": 270.0},
+                      "duration_s": 1.0}),
+        )
         .send()
         .await
         .unwrap();
@@ -133,7 +135,10 @@ async fn a_reclaimed_job_resumes_from_its_latest_checkpoint() {
         get(&c, &url, &id, token, ckpt).await,
         (StatusCode::OK, b"second".to_vec())
     );
-    assert_eq!(get(&c, &url, &id, "wrong", ckpt).await.0, StatusCode::CONFLICT);
+    assert_eq!(
+        get(&c, &url, &id, "wrong", ckpt).await.0,
+        StatusCode::CONFLICT
+    );
     assert_eq!(
         get(&c, &url, &id, token, "checkpoints/none.ckpt").await.0,
         StatusCode::NOT_FOUND
@@ -146,7 +151,10 @@ async fn a_reclaimed_job_resumes_from_its_latest_checkpoint() {
         json!({"artifact": ckpt, "sim_time_s": 0.5, "step": 240})
     );
     // The old lease reads nothing any more; the new one does.
-    assert_eq!(get(&c, &url, &id, token, ckpt).await.0, StatusCode::CONFLICT);
+    assert_eq!(
+        get(&c, &url, &id, token, ckpt).await.0,
+        StatusCode::CONFLICT
+    );
     let token = second["lease_token"].as_str().unwrap();
     assert_eq!(
         get(&c, &url, &id, token, seg).await,

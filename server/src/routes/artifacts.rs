@@ -103,7 +103,9 @@ fn lease_token(headers: &HeaderMap) -> ApiResult<String> {
         .get(LEASE_TOKEN_HEADER)
         .and_then(|v| v.to_str().ok())
         .map(str::to_string)
-        .ok_or_else(|| ApiError::bad_request(format!("the {LEASE_TOKEN_HEADER} header is required")))
+        .ok_or_else(|| {
+            ApiError::bad_request(format!("the {LEASE_TOKEN_HEADER} header is required"))
+        })
 }
 
 /// Refuses a lease that does not hold the running job (404 for no job).

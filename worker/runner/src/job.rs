@@ -284,9 +284,7 @@ async fn fetch_resume(
         Ok(r) => Some(r),
         Err(e) => {
             warn!(job = %claim.job.id, error = %e, "not resuming from the checkpoint");
-            let _ = log_tx.send(format!(
-                "checkpoint refused: {e}; restarting from t = 0"
-            ));
+            let _ = log_tx.send(format!("checkpoint refused: {e}; restarting from t = 0"));
             None
         }
     }

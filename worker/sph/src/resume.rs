@@ -37,4 +37,3 @@ pub struct Checkpoint {
     /// The driver's own cursor and the integrator state.
     pub point: ResumePoint,
 }
-

@@ -752,7 +752,10 @@ mod tests {
         first
             .run(&mut CpuBackend::new(), t_end, &mut obs)
             .unwrap_or_else(|e| panic!("{e}"));
-        let ckpt = obs.taken.take().unwrap_or_else(|| panic!("no checkpoint at {at}"));
+        let ckpt = obs
+            .taken
+            .take()
+            .unwrap_or_else(|| panic!("no checkpoint at {at}"));
         assert_eq!(ckpt.step, at);
         assert!(ckpt.point.previous_dt.is_some());
         let mut snaps = std::mem::take(&mut obs.snapshots);

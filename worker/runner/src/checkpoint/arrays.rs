@@ -14,31 +14,106 @@ compile_error!("checkpoints store the arrays' native bytes, which must be little
 pub fn sections(s: &State) -> Vec<Section<'_>> {
     use bytemuck::cast_slice as b;
     vec![
-        Section { name: "pos", bytes: b(&s.pos) },
-        Section { name: "vel", bytes: b(&s.vel) },
-        Section { name: "rho", bytes: b(&s.rho) },
-        Section { name: "u", bytes: b(&s.u) },
-        Section { name: "p", bytes: b(&s.p) },
-        Section { name: "mass", bytes: b(&s.mass) },
-        Section { name: "h", bytes: b(&s.h) },
-        Section { name: "kind", bytes: &s.kind },
-        Section { name: "flags", bytes: &s.flags },
-        Section { name: "id", bytes: b(&s.id) },
-        Section { name: "vel_half", bytes: b(&s.vel_half) },
-        Section { name: "rho_half", bytes: b(&s.rho_half) },
-        Section { name: "u_half", bytes: b(&s.u_half) },
-        Section { name: "alpha", bytes: b(&s.alpha) },
-        Section { name: "acc", bytes: b(&s.acc) },
-        Section { name: "drho", bytes: b(&s.drho) },
-        Section { name: "du", bytes: b(&s.du) },
-        Section { name: "div_v", bytes: b(&s.div_v) },
-        Section { name: "shear_rate", bytes: b(&s.shear_rate) },
-        Section { name: "vorticity", bytes: b(&s.vorticity) },
-        Section { name: "p_pert", bytes: b(&s.p_pert) },
-        Section { name: "rho_pert", bytes: b(&s.rho_pert) },
-        Section { name: "sound", bytes: b(&s.sound) },
-        Section { name: "wall_vel", bytes: b(&s.wall_vel) },
-        Section { name: "wall_vel_visc", bytes: b(&s.wall_vel_visc) },
+        Section {
+            name: "pos",
+            bytes: b(&s.pos),
+        },
+        Section {
+            name: "vel",
+            bytes: b(&s.vel),
+        },
+        Section {
+            name: "rho",
+            bytes: b(&s.rho),
+        },
+        Section {
+            name: "u",
+            bytes: b(&s.u),
+        },
+        Section {
+            name: "p",
+            bytes: b(&s.p),
+        },
+        Section {
+            name: "mass",
+            bytes: b(&s.mass),
+        },
+        Section {
+            name: "h",
+            bytes: b(&s.h),
+        },
+        Section {
+            name: "kind",
+            bytes: &s.kind,
+        },
+        Section {
+            name: "flags",
+            bytes: &s.flags,
+        },
+        Section {
+            name: "id",
+            bytes: b(&s.id),
+        },
+        Section {
+            name: "vel_half",
+            bytes: b(&s.vel_half),
+        },
+        Section {
+            name: "rho_half",
+            bytes: b(&s.rho_half),
+        },
+        Section {
+            name: "u_half",
+            bytes: b(&s.u_half),
+        },
+        Section {
+            name: "alpha",
+            bytes: b(&s.alpha),
+        },
+        Section {
+            name: "acc",
+            bytes: b(&s.acc),
+        },
+        Section {
+            name: "drho",
+            bytes: b(&s.drho),
+        },
+        Section {
+            name: "du",
+            bytes: b(&s.du),
+        },
+        Section {
+            name: "div_v",
+            bytes: b(&s.div_v),
+        },
+        Section {
+            name: "shear_rate",
+            bytes: b(&s.shear_rate),
+        },
+        Section {
+            name: "vorticity",
+            bytes: b(&s.vorticity),
+        },
+        Section {
+            name: "p_pert",
+            bytes: b(&s.p_pert),
+        },
+        Section {
+            name: "rho_pert",
+            bytes: b(&s.rho_pert),
+        },
+        Section {
+            name: "sound",
+            bytes: b(&s.sound),
+        },
+        Section {
+            name: "wall_vel",
+            bytes: b(&s.wall_vel),
+        },
+        Section {
+            name: "wall_vel_visc",
+            bytes: b(&s.wall_vel_visc),
+        },
     ]
 }
 

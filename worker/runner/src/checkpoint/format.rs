@@ -125,7 +125,8 @@ pub fn write<W: Write>(
     let head = serde_json::to_vec(header)?;
     w.write_all(MAGIC).map_err(io)?;
     w.write_all(&FORMAT_VERSION.to_le_bytes()).map_err(io)?;
-    w.write_all(&(head.len() as u32).to_le_bytes()).map_err(io)?;
+    w.write_all(&(head.len() as u32).to_le_bytes())
+        .map_err(io)?;
     w.write_all(&head).map_err(io)?;
     w.write_all(&(sections.len() as u32).to_le_bytes())
         .map_err(io)?;
@@ -340,7 +341,9 @@ pub fn parse<'a>(bytes: &'a [u8], expected_solver: &str) -> Result<Parsed<'a>, C
             let raw = c.u32("frame length")?;
             let len = c.u32("frame length")?;
             if raw as usize > FRAME_BYTES {
-                return Err(CheckpointError::Malformed(format!("section {name} frame size")));
+                return Err(CheckpointError::Malformed(format!(
+                    "section {name} frame size"
+                )));
             }
             sum += u64::from(raw);
             frames.push((raw, c.take(len as usize, "frame")?));
@@ -353,7 +356,9 @@ pub fn parse<'a>(bytes: &'a [u8], expected_solver: &str) -> Result<Parsed<'a>, C
         sections.push((name, StoredSection { raw_len, frames }));
     }
     if c.at != body_end {
-        return Err(CheckpointError::Malformed("bytes after the last section".into()));
+        return Err(CheckpointError::Malformed(
+            "bytes after the last section".into(),
+        ));
     }
     Ok(Parsed { header, sections })
 }

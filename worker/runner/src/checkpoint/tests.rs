@@ -101,7 +101,11 @@ fn run(
 
 /// The checkpoint of `dir` with the segments it counts.
 fn resume_input(dir: &Path) -> ResumeInput {
-    let loaded = load(&dir.join("checkpoints/latest.ckpt"), &solve::solver_version()).unwrap();
+    let loaded = load(
+        &dir.join("checkpoints/latest.ckpt"),
+        &solve::solver_version(),
+    )
+    .unwrap();
     let segments: Vec<PathBuf> = (0..loaded.run.bridge.segments_written)
         .map(|k| dir.join(segment_name(k)))
         .collect();
@@ -147,12 +151,25 @@ fn a_job_resumed_from_its_shutdown_checkpoint_writes_the_uninterrupted_result() 
     let at = input.loaded.header.step;
     assert!(at > 0 && at < full.summary["steps"].as_u64().unwrap());
     let written = input.loaded.run.bridge.segments_written;
-    assert_eq!(stopped.summary["snapshots"].as_u64(), Some(u64::from(written)));
-    assert!(stopped.log.iter().any(|l| l.starts_with("checkpoint at step")), "{:?}", stopped.log);
+    assert_eq!(
+        stopped.summary["snapshots"].as_u64(),
+        Some(u64::from(written))
+    );
+    assert!(
+        stopped
+            .log
+            .iter()
+            .any(|l| l.starts_with("checkpoint at step")),
+        "{:?}",
+        stopped.log
+    );
 
     let resumed = run(&second, hour, Some(input), None);
     assert!(
-        resumed.log.iter().any(|l| l.starts_with("resuming from the checkpoint")),
+        resumed
+            .log
+            .iter()
+            .any(|l| l.starts_with("resuming from the checkpoint")),
         "{:?}",
         resumed.log
     );
@@ -188,7 +205,11 @@ fn a_job_resumed_from_its_shutdown_checkpoint_writes_the_uninterrupted_result() 
 fn periodic_checkpoints_are_written_while_the_run_goes_on() {
     let tmp = tempfile::tempdir().unwrap();
     let ran = run(tmp.path(), Some(Duration::ZERO), None, None);
-    let n = ran.log.iter().filter(|l| l.starts_with("checkpoint at step")).count();
+    let n = ran
+        .log
+        .iter()
+        .filter(|l| l.starts_with("checkpoint at step"))
+        .count();
     assert!(n >= 2, "{:?}", ran.log);
     let input = resume_input(tmp.path());
     assert!(input.loaded.header.step > 0);

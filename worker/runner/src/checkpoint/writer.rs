@@ -135,14 +135,19 @@ impl CheckpointWriter {
                     }
                     Err(e) => {
                         warn!(error = %e, "checkpoint not written");
-                        let _ = log.send(format!("checkpoint at step {} not written: {e}", header.step));
+                        let _ = log.send(format!(
+                            "checkpoint at step {} not written: {e}",
+                            header.step
+                        ));
                     }
                 }
             });
         match spawned {
             Ok(h) => self.in_flight = Some(h),
             Err(e) => {
-                let _ = self.log.send(format!("checkpoint not written: no thread: {e}"));
+                let _ = self
+                    .log
+                    .send(format!("checkpoint not written: no thread: {e}"));
             }
         }
     }

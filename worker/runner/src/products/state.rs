@@ -83,6 +83,10 @@ impl Products {
         self.probes = s.probes;
         self.averager = s.averager;
         self.snapshots = s.snapshots;
-        self.last_grids = s.last_grids.into_iter().map(StoredGrid::into_grid).collect();
+        self.last_grids = s
+            .last_grids
+            .into_iter()
+            .map(StoredGrid::into_grid)
+            .collect();
     }
 }
