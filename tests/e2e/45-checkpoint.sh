@@ -150,7 +150,9 @@ stop_worker ck-fallback
 events_summary "$job"
 check "truncated: the job log says the checkpoint was refused and why" \
   jpy 'any("checkpoint refused" in l and ("truncated" in l or "checksum" in l) and "t = 0" in l for l in b["logs"])'
-check "truncated: the second run started from 0" jpy 'len(b["runs"]) == 2 and b["runs"][1] and b["runs"][1][0] < 0.5'
+# (Its first beats may show the claimed checkpoint's progress until the
+# worker has read the file.)
+check "truncated: the second run started again from 0" jpy 'len(b["runs"]) == 2 and b["runs"][1] and min(b["runs"][1]) < 0.1'
 result_check "$job"
 check "truncated: result.mcap holds every snapshot once" \
   jpy "b['snapshots'] == $snapshots and b['distinct'] == $snapshots and b['on_the_grid']"
