@@ -8,7 +8,8 @@
 #   3. bench.json   the table at ~1/4/16/32 M with the fastest variant,
 #      bench.log    the CPU's rate in the same run (snapshot costs with
 #                   SNAPSHOT_REPS=1: ~30 s more, past BENCH_TIMEOUT's 170)
-#   4. verify.log   CPU/CUDA cross-check of every case (+ verify.json)
+#   4. verify.log   CPU/CUDA cross-check of every case (+ verify.json);
+#                   with CHECKPOINT=1 also one job checkpoint's cost at 4 M
 #   5. orifice.json with ORIFICE_TIMEOUT=60, the orifice case on the GPU
 #                   (its stage times; verify runs it too), or,
 #      with NCU=1, ncu.txt: Nsight Compute's view of one hfc_rates launch
@@ -52,6 +53,13 @@ timeout "${BENCH_TIMEOUT:-170}" "$BIN" bench --backend cuda --case stadium \
 echo "bench exit $?" >> "$OUT/bench.log"
 timeout "${VERIFY_TIMEOUT:-200}" "$BIN" verify --backends cpu,cuda --steps 10 --out "$OUT/verify.json" > "$OUT/verify.log" 2>&1
 echo "verify exit $?" >> "$OUT/verify.log"
+# CHECKPOINT=1: what one job checkpoint costs at 4 M (issue 20: ≤ 2 s),
+# appended to verify.log (the file count stays at 8).
+if [ -n "${CHECKPOINT:-}" ]; then
+  timeout "${CHECKPOINT_TIMEOUT:-90}" "$BIN" checkpoint --backend cuda --case stadium \
+    --particles "${CHECKPOINT_SIZES:-4000000}" --dir /tmp >> "$OUT/verify.log" 2>&1
+  echo "checkpoint exit $?" >> "$OUT/verify.log"
+fi
 if [ -n "${NCU:-}" ]; then
   NCU_BIN=$(command -v ncu || ls /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
   # Line information lets the source counters name the .cu lines that stall.
