@@ -144,7 +144,8 @@ ckpt="$E2E_DATA/jobs/$job/checkpoints/latest.ckpt"
 size=$(stat -c %s "$ckpt")
 truncate -s $((size / 2)) "$ckpt"
 start_worker ck-fallback
-check "truncated: another worker completes it" wait_job "$job" "j['state']=='succeeded'" "${E2E_JOB_TIMEOUT_S:-240}"
+# The whole job again from t = 0: twice the time of the others.
+check "truncated: another worker completes it" wait_job "$job" "j['state']=='succeeded'" $((2 * ${E2E_JOB_TIMEOUT_S:-240}))
 check "truncated: attempts = 2" eq "$(jf .attempts)" 2
 stop_worker ck-fallback
 events_summary "$job"
