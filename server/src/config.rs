@@ -49,6 +49,9 @@ pub struct Config {
     pub queue: QueuePolicy,
     /// Where models and artifacts are stored, and upload bounds.
     pub storage: StorageConfig,
+    /// Checkpoints: wall seconds between two, told to workers in the claim
+    /// answer; 0 = none.
+    pub checkpoint_interval_s: f64,
 }
 
 pub const DEFAULT_LISTEN: &str = "127.0.0.1:8080";
@@ -123,6 +126,7 @@ impl QueuePolicy {
 }
 
 // --- end of queue limits and retention ---
+pub const DEFAULT_CHECKPOINT_INTERVAL_S: f64 = 600.0;
 
 impl Config {
     /// Defaults for a single-machine run in `data_dir` (used by tests).
@@ -145,6 +149,7 @@ impl Config {
             cors_origins: Vec::new(),
             queue: QueuePolicy::default(),
             storage: StorageConfig::default(),
+            checkpoint_interval_s: DEFAULT_CHECKPOINT_INTERVAL_S,
         }
     }
 
@@ -185,6 +190,12 @@ impl Config {
             if !ok {
                 bail!("allowed host {h:?} is not a host name, `name:port` or `[v6]:port`");
             }
+        }
+        let ck = self.checkpoint_interval_s;
+        if !(ck.is_finite() && (0.0..1e7).contains(&ck)) {
+            bail!(
+                "checkpoint_interval_s must be 0 (off) or a positive number of seconds, got {ck}"
+            );
         }
         Ok(())
     }
@@ -263,6 +274,9 @@ pub struct Args {
     pub retention_days: Option<f64>,
     #[command(flatten)]
     pub storage: StorageArgs,
+    /// Wall seconds between a job's checkpoints, 0 = none [default: 600].
+    #[arg(long, env = "AEROSPH_CHECKPOINT_INTERVAL_S")]
+    pub checkpoint_interval_s: Option<f64>,
 }
 
 /// The `--config` file: the same settings as the flags, snake_case keys.
@@ -292,6 +306,7 @@ pub struct FileConfig {
     pub object_store_url: Option<String>,
     pub max_job_artifact_bytes: Option<u64>,
     pub max_concurrent_uploads: Option<usize>,
+    pub checkpoint_interval_s: Option<f64>,
 }
 
 impl FileConfig {
@@ -376,6 +391,10 @@ impl Args {
             },
             queue,
             storage,
+            checkpoint_interval_s: self
+                .checkpoint_interval_s
+                .or(file.checkpoint_interval_s)
+                .unwrap_or(d.checkpoint_interval_s),
         };
         cfg.check()?;
         Ok(cfg)
@@ -521,6 +540,27 @@ mod tests {
         let negative = Args {
             retention_days: Some(-1.0),
             ..Args::default()
+        };
+        assert!(negative.resolve().is_err());
+    }
+
+    #[test]
+    fn the_checkpoint_interval_defaults_to_600_s_and_0_turns_it_off() {
+        assert_eq!(
+            Args::default().resolve().unwrap().checkpoint_interval_s,
+            600.0
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.toml");
+        std::fs::write(&path, "checkpoint_interval_s = 0\n").unwrap();
+        let args = Args {
+            config: Some(path),
+            ..Args::default()
+        };
+        assert_eq!(args.clone().resolve().unwrap().checkpoint_interval_s, 0.0);
+        let negative = Args {
+            checkpoint_interval_s: Some(-1.0),
+            ..args
         };
         assert!(negative.resolve().is_err());
     }
