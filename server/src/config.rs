@@ -13,6 +13,8 @@ use serde::Deserialize;
 pub struct Config {
     pub listen: SocketAddr,
     pub data_dir: PathBuf,
+    /// `sqlite://…` or `postgres://…`; `None` = `<data_dir>/aerosph.db`.
+    pub database_url: Option<String>,
     /// Embedded workers to run in-process (0 = none).
     pub workers: usize,
     /// Bearer token for `/v1/models` and `/v1/jobs`; `None` = open (loopback only).
@@ -50,6 +52,7 @@ impl Config {
         Config {
             listen: DEFAULT_LISTEN.parse().expect("constant address parses"),
             data_dir: data_dir.into(),
+            database_url: None,
             workers: 1,
             client_token: None,
             worker_token: None,
@@ -93,6 +96,9 @@ impl Config {
         if self.max_attempts == 0 {
             bail!("max attempts must be at least 1");
         }
+        if let Some(url) = &self.database_url {
+            crate::db::Kind::of_url(url)?;
+        }
         Ok(())
     }
 }
@@ -107,6 +113,10 @@ pub struct Args {
     /// Database, models and artifacts live here [default: ./data].
     #[arg(long, env = "AEROSPH_DATA_DIR")]
     pub data_dir: Option<PathBuf>,
+    /// `sqlite://PATH` or `postgres://USER:PASSWORD@HOST/DB` (several
+    /// servers may share a Postgres database) [default: sqlite in the data directory].
+    #[arg(long, env = "AEROSPH_DATABASE_URL", hide_env_values = true)]
+    pub database_url: Option<String>,
     /// Embedded workers (0 = none) [default: 1].
     #[arg(long, env = "AEROSPH_WORKERS")]
     pub workers: Option<usize>,
@@ -152,6 +162,7 @@ pub struct Args {
 pub struct FileConfig {
     pub listen: Option<SocketAddr>,
     pub data_dir: Option<PathBuf>,
+    pub database_url: Option<String>,
     pub workers: Option<usize>,
     pub client_token: Option<String>,
     pub worker_token: Option<String>,
@@ -192,6 +203,7 @@ impl Args {
         let cfg = Config {
             listen: self.listen.or(file.listen).unwrap_or(d.listen),
             data_dir: self.data_dir.or(file.data_dir).unwrap_or(d.data_dir),
+            database_url: non_empty(self.database_url).or(non_empty(file.database_url)),
             workers: self.workers.or(file.workers).unwrap_or(d.workers),
             client_token: non_empty(self.client_token).or(non_empty(file.client_token)),
             worker_token: non_empty(self.worker_token).or(non_empty(file.worker_token)),
@@ -268,6 +280,36 @@ mod tests {
         assert!(args.clone().resolve().is_err());
         args.worker_token = Some("w".repeat(20));
         assert!(args.resolve().is_ok());
+    }
+
+    #[test]
+    fn the_database_url_comes_from_the_flag_or_the_file_and_names_a_database() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("aerosph.toml");
+        std::fs::write(&path, "database_url = \"postgres://db.internal/aerosph\"\n").unwrap();
+        let from_file = Args {
+            config: Some(path.clone()),
+            ..Args::default()
+        };
+        assert_eq!(
+            from_file.resolve().unwrap().database_url.as_deref(),
+            Some("postgres://db.internal/aerosph")
+        );
+        let flag = Args {
+            config: Some(path),
+            database_url: Some("sqlite:///srv/a.db".into()),
+            ..Args::default()
+        };
+        assert_eq!(
+            flag.resolve().unwrap().database_url.as_deref(),
+            Some("sqlite:///srv/a.db")
+        );
+        assert_eq!(Args::default().resolve().unwrap().database_url, None);
+        let bad = Args {
+            database_url: Some("mysql://h/d".into()),
+            ..Args::default()
+        };
+        assert!(bad.resolve().is_err());
     }
 
     #[test]

@@ -2,10 +2,9 @@
 
 use aerosph_api::{Job, JobState, Progress, Scenario};
 use sqlx::AssertSqlSafe;
-use sqlx::SqlitePool;
 use uuid::Uuid;
 
-use crate::db::to_time;
+use crate::db::{Db, on_db, to_time};
 use crate::error::ApiError;
 
 /// Columns every job query selects (and `RETURNING`s), matching [`JobRow`].
@@ -80,16 +79,15 @@ impl JobRow {
     }
 }
 
-pub async fn get(db: &SqlitePool, id: Uuid) -> Result<Option<JobRow>, ApiError> {
-    Ok(sqlx::query_as(AssertSqlSafe(format!(
-        "SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1"
-    )))
-    .bind(id.to_string())
-    .fetch_optional(db)
-    .await?)
+pub async fn get(db: &Db, id: Uuid) -> Result<Option<JobRow>, ApiError> {
+    let sql = format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1");
+    Ok(on_db!(db, p => sqlx::query_as(AssertSqlSafe(sql))
+        .bind(id.to_string())
+        .fetch_optional(p)
+        .await)?)
 }
 
-pub async fn get_api(db: &SqlitePool, id: Uuid) -> Result<Job, ApiError> {
+pub async fn get_api(db: &Db, id: Uuid) -> Result<Job, ApiError> {
     match get(db, id).await? {
         Some(row) => row.to_api(),
         None => Err(ApiError::not_found("job", id)),
@@ -107,27 +105,27 @@ pub struct ListFilter {
 }
 
 /// Newest first; returns one row more than `limit` when another page exists.
-pub async fn list(db: &SqlitePool, f: &ListFilter) -> Result<Vec<JobRow>, ApiError> {
-    let mut q = sqlx::QueryBuilder::new(format!("SELECT {JOB_COLUMNS} FROM jobs WHERE 1 = 1"));
-    if let Some(s) = f.state {
-        q.push(" AND state = ").push_bind(s.as_str());
-    }
-    if let Some(m) = f.model_id {
-        q.push(" AND model_id = ").push_bind(m.to_string());
-    }
-    if let Some(c) = f.before {
-        q.push(" AND id < ").push_bind(c.to_string());
-    }
-    q.push(" ORDER BY id DESC LIMIT ")
-        .push_bind(i64::from(f.limit) + 1);
-    Ok(q.build_query_as().fetch_all(db).await?)
+pub async fn list(db: &Db, f: &ListFilter) -> Result<Vec<JobRow>, ApiError> {
+    // Built once per driver: the builder writes that driver's placeholders.
+    Ok(on_db!(db, p => {
+        let mut q = sqlx::QueryBuilder::new(format!("SELECT {JOB_COLUMNS} FROM jobs WHERE 1 = 1"));
+        if let Some(s) = f.state {
+            q.push(" AND state = ").push_bind(s.as_str());
+        }
+        if let Some(m) = f.model_id {
+            q.push(" AND model_id = ").push_bind(m.to_string());
+        }
+        if let Some(c) = f.before {
+            q.push(" AND id < ").push_bind(c.to_string());
+        }
+        q.push(" ORDER BY id DESC LIMIT ")
+            .push_bind(i64::from(f.limit) + 1);
+        q.build_query_as().fetch_all(p).await
+    })?)
 }
 
 /// The number of jobs in each state that has any.
-pub async fn count_by_state(db: &SqlitePool) -> Result<Vec<(String, i64)>, ApiError> {
-    Ok(
-        sqlx::query_as("SELECT state, COUNT(*) FROM jobs GROUP BY state")
-            .fetch_all(db)
-            .await?,
-    )
+pub async fn count_by_state(db: &Db) -> Result<Vec<(String, i64)>, ApiError> {
+    let sql = "SELECT state, COUNT(*) FROM jobs GROUP BY state";
+    Ok(on_db!(db, p => sqlx::query_as(sql).fetch_all(p).await)?)
 }

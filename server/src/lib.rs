@@ -11,11 +11,13 @@
 //! - persistence, the only place with SQL: `queue` (the job state machine,
 //!   one conditional UPDATE per transition, each committed with its event),
 //!   one store per table (`model_store`, `job_store`, `artifact_store`,
-//!   `event_store`, `worker_store`), `db` (SQLite pool, migrations, ping);
+//!   `event_store`, `worker_store`), `db` (the SQLite or Postgres pool, each
+//!   query written once for both; migrations, ping);
 //! - `estimate` (what a job will cost: the geometry's layout, the tunnel's
 //!   plan and time step, the fleet's measured rates; no SQL);
 //! - `config` (flags/env/file), `storage` (atomic files), `hub` (in-process
-//!   wake-ups for long-polls and SSE), `metrics` (request counters),
+//!   wake-ups for long-polls and SSE), `fanout` (the hub across servers on
+//!   Postgres: LISTEN/NOTIFY), `metrics` (request counters),
 //!   `embedded` (in-process workers, HTTP only).
 
 pub mod app;
@@ -30,6 +32,7 @@ pub mod error;
 pub mod estimate;
 pub mod event_store;
 pub mod extract;
+pub mod fanout;
 pub mod hub;
 pub mod job_store;
 pub mod metrics;
@@ -62,6 +65,7 @@ pub struct Server {
     workers: Vec<JoinHandle<()>>,
     serve: JoinHandle<std::io::Result<()>>,
     reaper: JoinHandle<()>,
+    fanout: Vec<JoinHandle<()>>,
 }
 
 impl Server {
@@ -93,6 +97,9 @@ impl Server {
         }
         self.state.shutdown.cancel();
         self.reaper.abort();
+        for f in self.fanout {
+            f.abort();
+        }
         self.serve
             .await
             .context("the HTTP server task")?
@@ -108,7 +115,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
     tokio::fs::create_dir_all(&cfg.data_dir)
         .await
         .with_context(|| format!("creating the data directory {}", cfg.data_dir.display()))?;
-    let db = db::open(&cfg.data_dir).await?;
+    let db = db::open(cfg.database_url.as_deref(), &cfg.data_dir).await?;
     let storage = storage::Storage::open(&cfg.data_dir)
         .await
         .with_context(|| format!("preparing storage in {}", cfg.data_dir.display()))?;
@@ -126,13 +133,19 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         .await
         .with_context(|| format!("listening on {}", cfg.listen))?;
     let addr = listener.local_addr()?;
+    let hub = Arc::new(hub::Hub::default());
+    let shutdown = CancellationToken::new();
+    let fanout = match &db {
+        db::Db::Postgres(pool) => fanout::spawn(pool.clone(), hub.clone(), shutdown.clone()),
+        db::Db::Sqlite(_) => Vec::new(),
+    };
     let state = AppState(Arc::new(Shared {
         db,
         storage,
-        hub: hub::Hub::default(),
+        hub,
         metrics: metrics::Metrics::default(),
         worker_token: worker_token.clone(),
-        shutdown: CancellationToken::new(),
+        shutdown,
         model_files: tokio::sync::Mutex::new(()),
         config: cfg,
     }));
@@ -163,6 +176,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         workers,
         serve,
         reaper,
+        fanout,
     })
 }
 

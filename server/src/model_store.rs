@@ -2,10 +2,9 @@
 
 use aerosph_api::{BBox, Model, StlFormat, Units};
 use sqlx::AssertSqlSafe;
-use sqlx::SqlitePool;
 use uuid::Uuid;
 
-use crate::db::to_time;
+use crate::db::{Db, on_db, on_tx, to_time};
 use crate::error::ApiError;
 
 pub const MODEL_COLUMNS: &str = "id, name, units, format, triangles, degenerate_triangles, \
@@ -74,34 +73,31 @@ impl ModelRow {
 }
 
 /// A model that has not been deleted.
-pub async fn get(db: &SqlitePool, id: Uuid) -> Result<Option<ModelRow>, ApiError> {
-    Ok(sqlx::query_as(AssertSqlSafe(format!(
-        "SELECT {MODEL_COLUMNS} FROM models WHERE id = $1 AND deleted_at IS NULL"
-    )))
-    .bind(id.to_string())
-    .fetch_optional(db)
-    .await?)
+pub async fn get(db: &Db, id: Uuid) -> Result<Option<ModelRow>, ApiError> {
+    let sql = format!("SELECT {MODEL_COLUMNS} FROM models WHERE id = $1 AND deleted_at IS NULL");
+    Ok(on_db!(db, p => sqlx::query_as(AssertSqlSafe(sql))
+        .bind(id.to_string())
+        .fetch_optional(p)
+        .await)?)
 }
 
 /// Any model, deleted or not (jobs keep naming theirs).
-pub async fn get_any(db: &SqlitePool, id: &str) -> Result<Option<ModelRow>, ApiError> {
-    Ok(sqlx::query_as(AssertSqlSafe(format!(
-        "SELECT {MODEL_COLUMNS} FROM models WHERE id = $1"
-    )))
-    .bind(id)
-    .fetch_optional(db)
-    .await?)
+pub async fn get_any(db: &Db, id: &str) -> Result<Option<ModelRow>, ApiError> {
+    let sql = format!("SELECT {MODEL_COLUMNS} FROM models WHERE id = $1");
+    Ok(on_db!(db, p => sqlx::query_as(AssertSqlSafe(sql))
+        .bind(id)
+        .fetch_optional(p)
+        .await)?)
 }
 
-pub async fn insert(db: &SqlitePool, m: &Model) -> Result<(), ApiError> {
+pub async fn insert(db: &Db, m: &Model) -> Result<(), ApiError> {
     let warnings = serde_json::to_string(&m.warnings)
         .map_err(|e| ApiError::internal("encoding a model's warnings", e))?;
-    sqlx::query(
-        "INSERT INTO models (id, name, units, format, triangles, degenerate_triangles, \
+    let sql = "INSERT INTO models (id, name, units, format, triangles, degenerate_triangles, \
          bbox_min_x, bbox_min_y, bbox_min_z, bbox_max_x, bbox_max_y, bbox_max_z, sha256, bytes, \
          watertight, open_edges, volume_m3, created_at, warnings) \
-         VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, $16, $17, $18, $19)",
-    )
+         VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, $16, $17, $18, $19)";
+    on_db!(db, p => sqlx::query(sql)
     .bind(m.id.to_string())
     .bind(&m.name)
     .bind(m.units.as_str())
@@ -120,69 +116,79 @@ pub async fn insert(db: &SqlitePool, m: &Model) -> Result<(), ApiError> {
     .bind(m.open_edges as i64)
     .bind(m.volume_m3)
     .bind(crate::db::ms(m.created_at))
-    .bind(warnings)
-    .execute(db)
-    .await?;
+    .bind(&warnings)
+    .execute(p)
+    .await
+    .map(|r| r.rows_affected()))?;
     Ok(())
 }
 
 /// The oldest live model stored from the same bytes with the same units
 /// (an upload of it again is that model, not a copy).
 pub async fn find_live_copy(
-    db: &SqlitePool,
+    db: &Db,
     sha256: &str,
     units: Units,
 ) -> Result<Option<ModelRow>, ApiError> {
-    Ok(sqlx::query_as(AssertSqlSafe(format!(
+    let sql = format!(
         "SELECT {MODEL_COLUMNS} FROM models WHERE sha256 = $1 AND units = $2 \
          AND deleted_at IS NULL ORDER BY id LIMIT 1"
-    )))
-    .bind(sha256)
-    .bind(units.as_str())
-    .fetch_optional(db)
-    .await?)
+    );
+    Ok(on_db!(db, p => sqlx::query_as(AssertSqlSafe(sql))
+        .bind(sha256)
+        .bind(units.as_str())
+        .fetch_optional(p)
+        .await)?)
 }
 
 /// Every model not deleted, newest first.
-pub async fn list_live(db: &SqlitePool) -> Result<Vec<ModelRow>, ApiError> {
-    Ok(sqlx::query_as(AssertSqlSafe(format!(
-        "SELECT {MODEL_COLUMNS} FROM models WHERE deleted_at IS NULL ORDER BY id DESC"
-    )))
-    .fetch_all(db)
-    .await?)
+pub async fn list_live(db: &Db) -> Result<Vec<ModelRow>, ApiError> {
+    let sql =
+        format!("SELECT {MODEL_COLUMNS} FROM models WHERE deleted_at IS NULL ORDER BY id DESC");
+    Ok(on_db!(db, p => sqlx::query_as(AssertSqlSafe(sql)).fetch_all(p).await)?)
 }
 
-/// Marks model `id` deleted unless a queued or running job uses it (one
-/// statement, so a submit cannot slip in between); `false` when it is in use.
-pub async fn mark_deleted(db: &SqlitePool, id: &str) -> Result<bool, ApiError> {
-    let r = sqlx::query(
-        "UPDATE models SET deleted_at = $1 WHERE id = $2 AND deleted_at IS NULL AND NOT EXISTS \
-         (SELECT 1 FROM jobs WHERE jobs.model_id = models.id AND jobs.state IN ('queued', 'running'))",
-    )
-    .bind(crate::db::now_ms())
-    .bind(id)
-    .execute(db)
-    .await?;
-    Ok(r.rows_affected() > 0)
+/// Marks model `id` deleted unless a queued or running job uses it; `false`
+/// when it is in use. The model's row is locked first (a submit holds it
+/// shared while it inserts its job), so the check below sees every job
+/// committed before it and none can be added until this commits.
+pub async fn mark_deleted(db: &Db, id: &str) -> Result<bool, ApiError> {
+    let mut tx = db.begin().await?;
+    let lock = format!("SELECT id FROM models WHERE id = $1{}", tx.for_update());
+    let update = "UPDATE models SET deleted_at = $1 WHERE id = $2 AND deleted_at IS NULL \
+         AND NOT EXISTS (SELECT 1 FROM jobs WHERE jobs.model_id = models.id \
+         AND jobs.state IN ('queued', 'running'))";
+    // SQLite skips the lock: its one writer makes the UPDATE atomic, and a
+    // read before it could not become a write once another commit landed.
+    let locks = tx.locks_rows();
+    let deleted = on_tx!(&mut tx, c => {
+        if locks {
+            sqlx::query(AssertSqlSafe(lock)).bind(id).execute(&mut *c).await?;
+        }
+        sqlx::query(update)
+            .bind(crate::db::now_ms())
+            .bind(id)
+            .execute(&mut *c)
+            .await?
+            .rows_affected()
+            > 0
+    });
+    tx.commit().await?;
+    Ok(deleted)
 }
 
 /// Live models stored in the file of this content hash.
-pub async fn count_live_with_sha256(db: &SqlitePool, sha256: &str) -> Result<i64, ApiError> {
-    let (n,): (i64,) =
-        sqlx::query_as("SELECT COUNT(*) FROM models WHERE sha256 = $1 AND deleted_at IS NULL")
-            .bind(sha256)
-            .fetch_one(db)
-            .await?;
+pub async fn count_live_with_sha256(db: &Db, sha256: &str) -> Result<i64, ApiError> {
+    let sql = "SELECT COUNT(*) FROM models WHERE sha256 = $1 AND deleted_at IS NULL";
+    let (n,): (i64,) = on_db!(db, p => sqlx::query_as(sql).bind(sha256).fetch_one(p).await)?;
     Ok(n)
 }
 
 /// Bytes of the live models' files (each stored file counted once).
-pub async fn stored_bytes(db: &SqlitePool) -> Result<i64, ApiError> {
-    let (bytes,): (i64,) = sqlx::query_as(
-        "SELECT COALESCE(SUM(bytes), 0) FROM (SELECT sha256, MAX(bytes) AS bytes FROM models \
-         WHERE deleted_at IS NULL GROUP BY sha256) AS files",
-    )
-    .fetch_one(db)
-    .await?;
+pub async fn stored_bytes(db: &Db) -> Result<i64, ApiError> {
+    // The cast: Postgres sums BIGINTs as NUMERIC.
+    let sql = "SELECT CAST(COALESCE(SUM(bytes), 0) AS BIGINT) FROM (SELECT sha256, \
+         MAX(bytes) AS bytes FROM models WHERE deleted_at IS NULL GROUP BY sha256) AS files";
+    let (bytes,): (i64,) = on_db!(db, p => sqlx::query_as(sql).fetch_one(p).await)?;
     Ok(bytes)
 }

@@ -7,8 +7,10 @@
 //! Attempts count claims. A lease that expires, or a retryable failure, puts
 //! the job back to `queued` while `attempts < max_attempts`, else fails it
 //! with the reason. A clean release (worker shutdown) gives the attempt back.
-//! On Postgres the claim's inner SELECT would add `FOR UPDATE SKIP LOCKED`;
-//! SQLite serialises writers, which makes the statement atomic as it is.
+//! On Postgres the claim's and the reaper's inner SELECTs add `FOR UPDATE
+//! SKIP LOCKED` (concurrent claims take different jobs, several servers'
+//! reapers never requeue a job twice); SQLite serialises writers, which
+//! makes each statement atomic as it is.
 
 use std::time::Duration;
 
@@ -16,10 +18,9 @@ use aerosph_api::{
     ArtifactInfo, Device, Estimate, EventKind, JobState, LogEvent, Progress, Scenario, StateEvent,
 };
 use sqlx::AssertSqlSafe;
-use sqlx::{SqliteConnection, SqlitePool};
 use uuid::Uuid;
 
-use crate::db::{ms, now_ms, to_time};
+use crate::db::{Db, Tx, ms, now_ms, on_tx, to_time};
 use crate::error::ApiError;
 use crate::hub::Hub;
 use crate::job_store::{JOB_COLUMNS, JobRow};
@@ -34,7 +35,7 @@ pub struct Claimed {
 }
 
 pub struct Queue<'a> {
-    pub db: &'a SqlitePool,
+    pub db: &'a Db,
     pub hub: &'a Hub,
     pub lease: Duration,
     /// Claims a new job gets before a lost lease fails it.
@@ -54,7 +55,7 @@ pub fn random_token() -> String {
 /// nothing changed and the transaction rolls back; with one, its state
 /// event is recorded in the same transaction, which then commits.
 async fn commit_transition(
-    mut tx: sqlx::Transaction<'_, sqlx::Sqlite>,
+    mut tx: Tx,
     row: Option<JobRow>,
     now: i64,
 ) -> Result<Option<JobRow>, ApiError> {
@@ -67,7 +68,7 @@ async fn commit_transition(
     Ok(Some(row))
 }
 
-async fn state_event(conn: &mut SqliteConnection, row: &JobRow, now: i64) -> Result<(), ApiError> {
+async fn state_event(tx: &mut Tx, row: &JobRow, now: i64) -> Result<(), ApiError> {
     let ev = StateEvent {
         state: row.state()?,
         attempts: row.attempts.max(0) as u32,
@@ -79,12 +80,12 @@ async fn state_event(conn: &mut SqliteConnection, row: &JobRow, now: i64) -> Res
         .id
         .parse()
         .map_err(|e| ApiError::internal("reading a job id", e))?;
-    event_store::push(conn, id, EventKind::State, &ev, now).await?;
+    event_store::push(tx, id, EventKind::State, &ev, now).await?;
     Ok(())
 }
 
 async fn log_event(
-    conn: &mut SqliteConnection,
+    tx: &mut Tx,
     job: Uuid,
     source: &str,
     message: String,
@@ -95,22 +96,24 @@ async fn log_event(
         source: source.to_string(),
         at: to_time(now),
     };
-    event_store::push(conn, job, EventKind::Log, &ev, now).await?;
+    event_store::push(tx, job, EventKind::Log, &ev, now).await?;
     Ok(())
 }
 
 /// Checks that `token` holds the lease on `id` inside the caller's
-/// transaction (taking SQLite's write lock, so the answer holds until commit).
-async fn hold_lease(conn: &mut SqliteConnection, id: Uuid, token: &str) -> Result<(), ApiError> {
-    let r = sqlx::query(
-        "UPDATE jobs SET updated_at = $1 WHERE id = $2 AND state = 'running' AND lease_token = $3",
-    )
-    .bind(now_ms())
-    .bind(id.to_string())
-    .bind(token)
-    .execute(conn)
-    .await?;
-    if r.rows_affected() == 1 {
+/// transaction (taking SQLite's write lock, or the row's lock on Postgres,
+/// so the answer holds until commit).
+async fn hold_lease(tx: &mut Tx, id: Uuid, token: &str) -> Result<(), ApiError> {
+    let sql =
+        "UPDATE jobs SET updated_at = $1 WHERE id = $2 AND state = 'running' AND lease_token = $3";
+    let updated = on_tx!(tx, c => sqlx::query(sql)
+        .bind(now_ms())
+        .bind(id.to_string())
+        .bind(token)
+        .execute(c)
+        .await
+        .map(|r| r.rows_affected()))?;
+    if updated == 1 {
         Ok(())
     } else {
         Err(ApiError::lease_lost(id))
@@ -133,23 +136,26 @@ impl Queue<'_> {
             .map_err(|e| ApiError::internal("encoding an estimate", e))?;
         let mut tx = self.db.begin().await?;
         // The model check and the insert are one statement, so a concurrent
-        // delete cannot slip between them.
-        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
+        // delete cannot slip between them (on Postgres the model row is held
+        // shared until commit; `model_store::mark_deleted` locks it).
+        let sql = format!(
             "INSERT INTO jobs (id, model_id, state, scenario, backend, created_at, updated_at, \
              attempts, max_attempts, cancel_requested, estimate) \
              SELECT $1, $2, 'queued', $3, $4, $5, $5, 0, $6, FALSE, $7 \
-             WHERE EXISTS (SELECT 1 FROM models WHERE id = $2 AND deleted_at IS NULL) \
-             RETURNING {JOB_COLUMNS}"
-        )))
-        .bind(id.to_string())
-        .bind(scenario.model_id.to_string())
-        .bind(scenario_json)
-        .bind(scenario.backend.as_str())
-        .bind(now)
-        .bind(i64::from(self.max_attempts))
-        .bind(estimate_json)
-        .fetch_optional(&mut *tx)
-        .await?;
+             WHERE EXISTS (SELECT 1 FROM models WHERE id = $2 AND deleted_at IS NULL{}) \
+             RETURNING {JOB_COLUMNS}",
+            tx.for_share()
+        );
+        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+            .bind(id.to_string())
+            .bind(scenario.model_id.to_string())
+            .bind(&scenario_json)
+            .bind(scenario.backend.as_str())
+            .bind(now)
+            .bind(i64::from(self.max_attempts))
+            .bind(&estimate_json)
+            .fetch_optional(c)
+            .await)?;
         let Some(row) = commit_transition(tx, row, now).await? else {
             return Ok(None);
         };
@@ -170,23 +176,25 @@ impl Queue<'_> {
         let cuda = devices.contains(&Device::Cuda);
         let cpu = devices.contains(&Device::Cpu);
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
+        let sql = format!(
             "UPDATE jobs SET state = 'running', lease_token = $1, lease_expires_at = $2, \
              worker_id = $3, attempts = attempts + 1, started_at = COALESCE(started_at, $4), \
              updated_at = $4, error = NULL \
              WHERE state = 'queued' AND id = (SELECT id FROM jobs WHERE state = 'queued' \
                AND (backend = 'auto' OR ($5 AND backend = 'cuda') OR ($6 AND backend = 'cpu')) \
-               ORDER BY id LIMIT 1) \
-             RETURNING {JOB_COLUMNS}"
-        )))
-        .bind(&token)
-        .bind(expires)
-        .bind(worker_id)
-        .bind(now)
-        .bind(cuda)
-        .bind(cpu)
-        .fetch_optional(&mut *tx)
-        .await?;
+               ORDER BY id LIMIT 1{}) \
+             RETURNING {JOB_COLUMNS}",
+            tx.skip_locked()
+        );
+        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+            .bind(&token)
+            .bind(expires)
+            .bind(worker_id)
+            .bind(now)
+            .bind(cuda)
+            .bind(cpu)
+            .fetch_optional(c)
+            .await)?;
         let Some(row) = commit_transition(tx, row, now).await? else {
             return Ok(None);
         };
@@ -217,17 +225,18 @@ impl Queue<'_> {
             None => None,
         };
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
+        let sql = format!(
             "UPDATE jobs SET lease_expires_at = $1, updated_at = $2, progress = COALESCE($3, progress) \
              WHERE id = $4 AND state = 'running' AND lease_token = $5 RETURNING {JOB_COLUMNS}"
-        )))
-        .bind(expires)
-        .bind(now)
-        .bind(progress_json)
-        .bind(id.to_string())
-        .bind(token)
-        .fetch_optional(&mut *tx)
-        .await?;
+        );
+        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+            .bind(expires)
+            .bind(now)
+            .bind(&progress_json)
+            .bind(id.to_string())
+            .bind(token)
+            .fetch_optional(c)
+            .await)?;
         let Some(row) = row else {
             tx.rollback().await?;
             return Err(ApiError::lease_lost(id));
@@ -241,15 +250,16 @@ impl Queue<'_> {
             event_store::push(&mut tx, id, EventKind::Progress, p, now).await?;
         }
         if row.cancel_requested {
-            let done: JobRow = sqlx::query_as(AssertSqlSafe(format!(
+            let sql = format!(
                 "UPDATE jobs SET state = 'cancelled', finished_at = $1, updated_at = $1, \
                  lease_token = NULL, lease_expires_at = NULL, error = 'cancelled by request' \
                  WHERE id = $2 RETURNING {JOB_COLUMNS}"
-            )))
-            .bind(now)
-            .bind(id.to_string())
-            .fetch_one(&mut *tx)
-            .await?;
+            );
+            let done: JobRow = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+                .bind(now)
+                .bind(id.to_string())
+                .fetch_one(c)
+                .await)?;
             state_event(&mut tx, &done, now).await?;
         }
         tx.commit().await?;
@@ -262,7 +272,8 @@ impl Queue<'_> {
 
     /// Records an artifact of job `id` uploaded under lease `token`: the
     /// lease is checked, then `store_file` (the rename into place) runs and
-    /// the row and its event are written, all under SQLite's write lock, so
+    /// the row and its event are written, all under SQLite's write lock (the
+    /// job row's lock on Postgres), so
     /// the lease cannot be reaped between the check and the rename. `true`
     /// when it replaced an artifact of the same name.
     pub async fn add_artifact(
@@ -386,13 +397,13 @@ impl Queue<'_> {
         log: Option<String>,
     ) -> Result<JobRow, ApiError> {
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(sql))
+        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
             .bind(now)
-            .bind(text)
+            .bind(&text)
             .bind(id.to_string())
             .bind(token)
-            .fetch_optional(&mut *tx)
-            .await?;
+            .fetch_optional(c)
+            .await)?;
         let Some(row) = row else {
             tx.rollback().await?;
             return Err(ApiError::lease_lost(id));
@@ -411,7 +422,7 @@ impl Queue<'_> {
     pub async fn cancel(&self, id: Uuid) -> Result<JobRow, ApiError> {
         let now = now_ms();
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
+        let sql = format!(
             "UPDATE jobs SET \
              cancel_requested = CASE WHEN state = 'running' THEN TRUE ELSE cancel_requested END, \
              finished_at = CASE WHEN state = 'queued' THEN $1 ELSE finished_at END, \
@@ -419,11 +430,12 @@ impl Queue<'_> {
              state = CASE WHEN state = 'queued' THEN 'cancelled' ELSE state END, \
              updated_at = $1 \
              WHERE id = $2 AND state IN ('queued', 'running') RETURNING {JOB_COLUMNS}"
-        )))
-        .bind(now)
-        .bind(id.to_string())
-        .fetch_optional(&mut *tx)
-        .await?;
+        );
+        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+            .bind(now)
+            .bind(id.to_string())
+            .fetch_optional(c)
+            .await)?;
         let Some(row) = row else {
             tx.rollback().await?;
             let existing = crate::job_store::get(self.db, id).await?;
@@ -458,7 +470,9 @@ impl Queue<'_> {
     pub async fn reap(&self) -> Result<usize, ApiError> {
         let now = now_ms();
         let mut tx = self.db.begin().await?;
-        let rows: Vec<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
+        // The rows are picked (and on Postgres locked, passing over any that
+        // a heartbeat or another server's reaper holds) by the inner SELECT.
+        let sql = format!(
             "UPDATE jobs SET \
              state = CASE WHEN cancel_requested THEN 'cancelled' \
                      WHEN attempts >= max_attempts THEN 'failed' ELSE 'queued' END, \
@@ -468,11 +482,15 @@ impl Queue<'_> {
                      ELSE NULL END, \
              finished_at = CASE WHEN cancel_requested OR attempts >= max_attempts THEN $1 ELSE NULL END, \
              lease_token = NULL, lease_expires_at = NULL, updated_at = $1 \
-             WHERE state = 'running' AND lease_expires_at < $1 RETURNING {JOB_COLUMNS}"
-        )))
-        .bind(now)
-        .fetch_all(&mut *tx)
-        .await?;
+             WHERE state = 'running' AND lease_expires_at < $1 AND id IN (SELECT id FROM jobs \
+               WHERE state = 'running' AND lease_expires_at < $1{}) \
+             RETURNING {JOB_COLUMNS}",
+            tx.skip_locked()
+        );
+        let rows: Vec<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+            .bind(now)
+            .fetch_all(c)
+            .await)?;
         let mut requeued = false;
         for row in &rows {
             let id: Uuid = row

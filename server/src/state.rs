@@ -7,7 +7,7 @@ use std::ops::Deref;
 use std::sync::Arc;
 use std::time::Duration;
 
-use sqlx::SqlitePool;
+use crate::db::Db;
 use tokio_util::sync::CancellationToken;
 
 use crate::config::Config;
@@ -18,9 +18,9 @@ use crate::storage::Storage;
 
 pub struct Shared {
     pub config: Config,
-    pub db: SqlitePool,
+    pub db: Db,
     pub storage: Storage,
-    pub hub: Hub,
+    pub hub: Arc<Hub>,
     pub metrics: Metrics,
     /// The enforced worker token (configured, or generated at start).
     pub worker_token: String,

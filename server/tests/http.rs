@@ -1,6 +1,9 @@
 //! The server through real HTTP: each test starts it in-process on a free
 //! loopback port with its own data directory, and plays client and worker
-//! with reqwest.
+//! with reqwest. With `AEROSPH_TEST_DATABASE_URL` set every test runs on
+//! its own Postgres database instead of SQLite (tests/run.sh runs both).
+
+mod common;
 
 use std::time::Duration;
 
@@ -15,6 +18,7 @@ async fn start(dir: &std::path::Path, tweak: impl FnOnce(&mut Config)) -> Server
     cfg.listen = "127.0.0.1:0".parse().unwrap();
     cfg.workers = 0;
     cfg.worker_token = Some(WORKER_TOKEN.into());
+    cfg.database_url = common::database_url_for(dir).await;
     tweak(&mut cfg);
     aerosph_server::start(cfg).await.expect("server starts")
 }

@@ -272,7 +272,7 @@ fn is_terminal_state(ev: &EventRow) -> bool {
 
 /// The replay of [`REPLAY`], the newest log line beyond the cap turned into
 /// the note that says how many were left out.
-async fn replay_rows(db: &sqlx::SqlitePool, job: Uuid) -> sqlx::Result<Vec<EventRow>> {
+async fn replay_rows(db: &crate::db::Db, job: Uuid) -> sqlx::Result<Vec<EventRow>> {
     let rows = event_store::replay(db, job, REPLAY).await?;
     Ok(rows
         .into_iter()
@@ -362,10 +362,19 @@ impl EventStream {
                     return None;
                 }
             }
-            // Resumed after the terminal event: nothing more will come.
+            // Resumed after the terminal event: nothing more will come. The
+            // job may also have ended between the two reads (another server
+            // on Postgres): its terminal event committed with the state, so
+            // one more read finds it.
             match job_store::get(&self.st.db, self.job).await {
                 Ok(Some(row)) if row.state().map(JobState::is_terminal).unwrap_or(true) => {
-                    return None;
+                    match event_store::after(&self.st.db, self.job, self.last, 256).await {
+                        Ok(rows) if !rows.is_empty() => {
+                            self.pending.extend(rows);
+                            continue;
+                        }
+                        _ => return None,
+                    }
                 }
                 Ok(Some(_)) => {}
                 _ => return None,
