@@ -14,12 +14,19 @@ use aerosph_server::{Config, Server};
 use futures::StreamExt;
 use reqwest::{Client, StatusCode};
 use serde_json::{Value, json};
+use sqlx::Connection;
 
 const WORKER_TOKEN: &str = "multi-worker-token-0123456789";
 
 /// Two servers sharing a fresh Postgres database and `dir`; `None` (and a
 /// SKIPPED line) without a test Postgres.
 async fn two_servers(dir: &std::path::Path, lease_s: f64) -> Option<(Server, Server)> {
+    let (a, b, _) = two_servers_on(dir, lease_s).await?;
+    Some((a, b))
+}
+
+/// The same, with the database's URL.
+async fn two_servers_on(dir: &std::path::Path, lease_s: f64) -> Option<(Server, Server, String)> {
     let Some(admin) = common::postgres_admin_url() else {
         println!("SKIPPED: AEROSPH_TEST_DATABASE_URL is not set");
         return None;
@@ -36,7 +43,7 @@ async fn two_servers(dir: &std::path::Path, lease_s: f64) -> Option<(Server, Ser
     };
     let a = aerosph_server::start(cfg()).await.expect("server A starts");
     let b = aerosph_server::start(cfg()).await.expect("server B starts");
-    Some((a, b))
+    Some((a, b, url))
 }
 
 fn cube_stl() -> Vec<u8> {
@@ -152,6 +159,37 @@ async fn twelve_workers_racing_through_two_servers_claim_each_job_once() {
         assert_eq!(j["state"], "running");
         assert_eq!(j["attempts"], 1, "claimed once: {j}");
     }
+    a.shutdown().await.unwrap();
+    b.shutdown().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_claim_passes_over_a_job_another_claim_is_taking() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some((a, b, db_url)) = two_servers_on(dir.path(), 60.0).await else {
+        return;
+    };
+    let c = Client::new();
+    let model = upload_cube(&c, &a.url()).await;
+    let first = submit(&c, &a.url(), &model).await;
+    let second = submit(&c, &a.url(), &model).await;
+    // A claim in flight elsewhere: the oldest job's row, locked until rollback.
+    let mut other = sqlx::PgConnection::connect(&db_url).await.unwrap();
+    sqlx::query("BEGIN").execute(&mut other).await.unwrap();
+    sqlx::query("SELECT id FROM jobs WHERE id = $1 FOR UPDATE")
+        .bind(&first)
+        .execute(&mut other)
+        .await
+        .unwrap();
+    let won = tokio::time::timeout(Duration::from_secs(5), claim(&c, &b.url(), "passer", 0.0))
+        .await
+        .expect("the claim does not wait for the other transaction");
+    assert_eq!(won.0, StatusCode::OK);
+    assert_eq!(won.1["job"]["id"], second.as_str(), "it took the next job");
+    sqlx::query("ROLLBACK").execute(&mut other).await.unwrap();
+    let (s, v) = claim(&c, &a.url(), "later", 0.0).await;
+    assert_eq!(s, StatusCode::OK);
+    assert_eq!(v["job"]["id"], first.as_str());
     a.shutdown().await.unwrap();
     b.shutdown().await.unwrap();
 }
