@@ -6,12 +6,15 @@
 #      so the CUDA kernels compile-check without a GPU);
 #   2. the formatting and lint gates: cargo fmt --check, and cargo clippy
 #      over every target with warnings as errors;
-#   3. cargo test --workspace --release, then aerosph-sph's decomposition
+#   3. cargo test --workspace --release, then the server's tests again on a
+#      throw-away Postgres cluster (tests/pg.sh, AEROSPH_TEST_DATABASE_URL),
+#      aerosph-sph's decomposition
 #      tests with its off-by-default `decomp` feature; the release binaries,
 #      checking that the worker's build after the server's compiles nothing
 #      shared again (tests/one-build.sh);
 #   4. the curl end-to-end suite (tests/e2e) against a freshly started
-#      server and separate worker processes;
+#      server and separate worker processes, then the multi-server suite
+#      (tests/multi: two servers on one Postgres);
 #   5. the browser test of the dashboard (tests/browser/run.sh); outside CI
 #      it may be SKIPPED for a prerequisite it cannot install, and the
 #      summary then says so.
@@ -57,6 +60,19 @@ cargo clippy --workspace --all-targets --features aerosph-sph/decomp -- -D warni
 
 step "cargo test --workspace --release --no-fail-fast"
 cargo test --workspace --release --no-fail-fast || status=1
+# Exit 77 of tests/pg.sh: no Postgres outside CI (with CI=true it fails).
+skipped=""
+skip() { skipped="${skipped:+$skipped; }$*"; }
+step "the server's tests on Postgres (tests/pg.sh: a throw-away cluster)"
+pg_dir="$(mktemp -d)"
+trap '"$root/tests/pg.sh" stop "$pg_dir" >/dev/null 2>&1; rm -rf "$pg_dir"' EXIT
+pg_rc=0
+pg_url=$("$root/tests/pg.sh" start "$pg_dir") || pg_rc=$?
+case "$pg_rc" in
+  0) AEROSPH_TEST_DATABASE_URL="$pg_url" cargo test --release -p aerosph-server --no-fail-fast || status=1 ;;
+  77) skip "the server's Postgres tests: tests/pg.sh could not start Postgres" ;;
+  *) status=1 ;;
+esac
 step "cargo test --release -p aerosph-sph --features decomp --lib --test decomp_equivalence"
 cargo test --release -p aerosph-sph --features decomp --no-fail-fast --lib --test decomp_equivalence || status=1
 
@@ -69,14 +85,22 @@ export AEROSPH_WORKER_BIN="$target/release/aerosph-worker"
 step "curl end-to-end suite (tests/e2e)"
 E2E_PY="$venv/bin/python" "$root/tests/e2e/run.sh" || status=1
 
+step "multi-server suite (tests/multi: two servers, one Postgres)"
+multi=0
+"$root/tests/multi/run.sh" || multi=$?
+case "$multi" in
+  0) ;;
+  77) skip "multi-server suite: tests/pg.sh could not start Postgres" ;;
+  *) status=1 ;;
+esac
+
 step "browser test (tests/browser/run.sh)"
 # Exit 77: skipped outside CI for a prerequisite it could not install.
-skipped=""
 browser=0
 "$root/tests/browser/run.sh" || browser=$?
 case "$browser" in
   0) ;;
-  77) skipped="browser test: $(cat "$root/tests/out/browser-skipped.txt" 2>/dev/null || echo 'no reason recorded')" ;;
+  77) skip "browser test: $(cat "$root/tests/out/browser-skipped.txt" 2>/dev/null || echo 'no reason recorded')" ;;
   *) status=1 ;;
 esac
 

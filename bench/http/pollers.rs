@@ -6,12 +6,14 @@
 //!     --url http://127.0.0.1:8080 --job <id> [--token T] [--pollers 200]
 //!     [--interval-ms 100] [--seconds 20] [--max-requests 400000]
 //!
-//! `--interval-ms 0` polls back to back (closed loop, saturation).
+//! `--interval-ms 0` polls back to back (closed loop, saturation). `--url`
+//! may be repeated (several servers on one database): poller i polls url
+//! i mod n, as a round-robin balancer would place its connection.
 
 use std::time::{Duration, Instant};
 
 struct Opts {
-    url: String,
+    urls: Vec<String>,
     job: String,
     token: Option<String>,
     pollers: usize,
@@ -22,7 +24,7 @@ struct Opts {
 
 fn parse() -> Result<Opts, String> {
     let mut o = Opts {
-        url: String::new(),
+        urls: Vec::new(),
         job: String::new(),
         token: None,
         pollers: 200,
@@ -34,7 +36,7 @@ fn parse() -> Result<Opts, String> {
     while let Some(a) = args.next() {
         let mut v = || args.next().ok_or_else(|| format!("{a} needs a value"));
         match a.as_str() {
-            "--url" => o.url = v()?,
+            "--url" => o.urls.push(v()?),
             "--job" => o.job = v()?,
             "--token" => o.token = Some(v()?),
             "--pollers" => o.pollers = v()?.parse().map_err(|e| format!("--pollers: {e}"))?,
@@ -49,16 +51,21 @@ fn parse() -> Result<Opts, String> {
             other => return Err(format!("unknown argument {other}")),
         }
     }
-    if o.url.is_empty() || o.job.is_empty() {
+    if o.urls.is_empty() || o.job.is_empty() {
         return Err("--url and --job are required".into());
     }
-    let host = reqwest::Url::parse(&o.url).map_err(|e| format!("--url: {e}"))?;
-    let loopback = matches!(
-        host.host_str(),
-        Some("127.0.0.1" | "localhost" | "[::1]" | "::1")
-    );
-    if !loopback {
-        return Err("this load generator only targets loopback servers".into());
+    for url in &o.urls {
+        let host = reqwest::Url::parse(url).map_err(|e| format!("--url: {e}"))?;
+        let loopback = matches!(
+            host.host_str(),
+            Some("127.0.0.1" | "localhost" | "[::1]" | "::1")
+        );
+        if !loopback {
+            return Err("this load generator only targets loopback servers".into());
+        }
+    }
+    if o.urls.len() > 16 {
+        return Err("at most 16 --url".into());
     }
     if !(o.seconds > 0.0 && o.seconds <= 120.0) || o.pollers == 0 || o.pollers > 2000 {
         return Err("--seconds must be in (0, 120] and --pollers in 1 … 2000".into());
@@ -77,7 +84,11 @@ fn pct(sorted: &[f64], p: f64) -> f64 {
 #[tokio::main]
 async fn main() -> Result<(), String> {
     let o = parse()?;
-    let url = format!("{}/v1/jobs/{}", o.url.trim_end_matches('/'), o.job);
+    let urls: Vec<String> = o
+        .urls
+        .iter()
+        .map(|u| format!("{}/v1/jobs/{}", u.trim_end_matches('/'), o.job))
+        .collect();
     let budget = o.max_requests / o.pollers;
     let end = Instant::now() + Duration::from_secs_f64(o.seconds);
     let started = Instant::now();
@@ -89,7 +100,7 @@ async fn main() -> Result<(), String> {
             .pool_max_idle_per_host(1)
             .build()
             .map_err(|e| e.to_string())?;
-        let url = url.clone();
+        let url = urls[i % urls.len()].clone();
         let token = o.token.clone();
         let interval = o.interval;
         tasks.push(tokio::spawn(async move {
@@ -135,7 +146,8 @@ async fn main() -> Result<(), String> {
     let wall = started.elapsed().as_secs_f64();
     all.sort_by(|a, b| a.total_cmp(b));
     println!(
-        "{{\"pollers\":{},\"interval_ms\":{},\"requests\":{},\"errors\":{},\"wall_s\":{:.2},\"req_per_s\":{:.0},\"p50_ms\":{:.3},\"p90_ms\":{:.3},\"p99_ms\":{:.3},\"max_ms\":{:.3}}}",
+        "{{\"servers\":{},\"pollers\":{},\"interval_ms\":{},\"requests\":{},\"errors\":{},\"wall_s\":{:.2},\"req_per_s\":{:.0},\"p50_ms\":{:.3},\"p90_ms\":{:.3},\"p99_ms\":{:.3},\"max_ms\":{:.3}}}",
+        urls.len(),
         o.pollers,
         o.interval.as_millis(),
         all.len(),
