@@ -78,6 +78,8 @@ pub mod codes {
     pub const TOO_LARGE: &str = "payload_too_large";
     /// 415.
     pub const UNSUPPORTED_MEDIA_TYPE: &str = "unsupported_media_type";
+    /// 410: the finished job's artifacts were deleted by the retention period.
+    pub const OUTPUTS_EXPIRED: &str = "outputs_expired";
     /// 421: the request's `Host` is not one this server answers to (see
     /// `--allowed-host`).
     pub const MISDIRECTED_REQUEST: &str = "misdirected_request";

@@ -77,6 +77,17 @@ pub async fn upsert(
     Ok(existed > 0)
 }
 
+/// Deletes every artifact row of `job` inside the caller's transaction
+/// (retention; the files are deleted after it commits).
+pub async fn delete_all(tx: &mut Tx, job: Uuid) -> Result<u64, ApiError> {
+    let sql = "DELETE FROM artifacts WHERE job_id = $1";
+    Ok(on_tx!(tx, c => sqlx::query(sql)
+        .bind(job.to_string())
+        .execute(c)
+        .await
+        .map(|r| r.rows_affected()))?)
+}
+
 /// Bytes of every stored artifact.
 pub async fn stored_bytes(db: &Db) -> Result<i64, ApiError> {
     // The cast: Postgres sums BIGINTs as NUMERIC.

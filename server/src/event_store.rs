@@ -40,6 +40,17 @@ pub async fn push(
     Ok(id)
 }
 
+/// Deletes the progress, artifact and log events of `job` inside the
+/// caller's transaction (retention); its state events stay.
+pub async fn delete_outputs(tx: &mut Tx, job: Uuid) -> sqlx::Result<u64> {
+    let sql = "DELETE FROM job_events WHERE job_id = $1 AND kind <> 'state'";
+    on_tx!(tx, c => sqlx::query(sql)
+        .bind(job.to_string())
+        .execute(c)
+        .await
+        .map(|r| r.rows_affected()))
+}
+
 /// Events of `job` with ids above `after`, oldest first, at most `limit`.
 pub async fn after(db: &Db, job: Uuid, after: i64, limit: i64) -> sqlx::Result<Vec<EventRow>> {
     let sql =

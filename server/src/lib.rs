@@ -17,6 +17,8 @@
 //!   query written once for both; migrations, ping);
 //! - `estimate` (what a job will cost: the geometry's layout, the tunnel's
 //!   plan and time step, the fleet's measured rates; no SQL);
+//! - `retention` (the sweep that deletes finished jobs' outputs),
+//!   `log_limit` (the per-job token bucket of worker log lines);
 //! - `config` (flags/env/file), `storage` (atomic files), `hub` (in-process
 //!   wake-ups for long-polls and SSE), `fanout` (the hub across servers on
 //!   Postgres: LISTEN/NOTIFY), `metrics` (request counters),
@@ -37,11 +39,13 @@ pub mod extract;
 pub mod fanout;
 pub mod hub;
 pub mod job_store;
+pub mod log_limit;
 pub mod metrics;
 pub mod model_store;
 pub mod openapi;
 pub mod origin_guard;
 pub mod queue;
+pub mod retention;
 pub mod routes;
 pub mod serve;
 pub mod state;
@@ -70,6 +74,7 @@ pub struct Server {
     serve: JoinHandle<()>,
     reaper: JoinHandle<()>,
     fanout: Vec<JoinHandle<()>>,
+    retention: JoinHandle<()>,
 }
 
 impl Server {
@@ -104,6 +109,7 @@ impl Server {
         for f in self.fanout {
             f.abort();
         }
+        self.retention.abort();
         self.serve.await.context("the HTTP server task")?;
         self.state.db.close().await;
         Ok(())
@@ -154,6 +160,7 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
         config: cfg,
     }));
     let reaper = tokio::spawn(reap_forever(state.clone()));
+    let retention = tokio::spawn(retention::sweep_forever(state.clone()));
     let app = app::router(state.clone());
     let stop = state.shutdown.clone();
     let serve = tokio::spawn(serve::serve(
@@ -182,6 +189,7 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
         serve,
         reaper,
         fanout,
+        retention,
     })
 }
 

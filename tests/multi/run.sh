@@ -25,6 +25,9 @@ export E2E_RESULTS="$E2E_DIR/results"
 : >"$E2E_RESULTS"
 unset AEROSPH_WORKER_TOKEN AEROSPH_CLIENT_TOKEN AEROSPH_DATABASE_URL
 
+# Long leases: nothing here loses a worker, and a loaded machine must not
+# reap the curl worker's lease between its claim and its completion.
+export E2E_LEASE_S="${E2E_LEASE_S:-30}"
 . "$root/tests/e2e/lib.sh"
 url_a="$E2E_URL"
 url_b="http://127.0.0.1:$port_b"
@@ -159,7 +162,8 @@ submitter() {
 pids=()
 for s in 1 2 3 4; do submitter "$s" & pids+=($!); done
 sleep 1.5
-kill -9 "$(cat "$E2E_DIR/server-a.pid")"; rm -f "$E2E_DIR/server-a.pid"
+pid_a=$(cat "$E2E_DIR/server-a.pid")
+kill -9 "$pid_a"; wait "$pid_a" 2>/dev/null; rm -f "$E2E_DIR/server-a.pid"
 for p in "${pids[@]}"; do wait "$p"; done
 acked=$(sort -u "$E2E_DIR/acked" | grep -c .)
 check "A acknowledged submissions before it was killed ($acked)" test "$acked" -gt 0
