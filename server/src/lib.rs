@@ -19,7 +19,9 @@
 //!   plan and time step, the fleet's measured rates; no SQL);
 //! - `retention` (the sweep that deletes finished jobs' outputs),
 //!   `log_limit` (the per-job token bucket of worker log lines);
-//! - `config` (flags/env/file), `storage` (atomic files), `hub` (in-process
+//! - `config` (flags/env/file), `storage` (uploads → `temp_file`, the
+//!   `blob_store` of models and artifacts: local folder or S3; `sweep` of
+//!   orphaned objects), `hub` (in-process
 //!   wake-ups for long-polls and SSE), `fanout` (the hub across servers on
 //!   Postgres: LISTEN/NOTIFY), `metrics` (request counters),
 //!   `embedded` (in-process workers, HTTP only).
@@ -27,6 +29,7 @@
 pub mod app;
 pub mod artifact_store;
 pub mod auth;
+pub mod blob_store;
 pub mod config;
 pub mod dashboard;
 pub mod db;
@@ -50,6 +53,8 @@ pub mod routes;
 pub mod serve;
 pub mod state;
 pub mod storage;
+pub mod sweep;
+pub mod temp_file;
 pub mod worker_store;
 
 use std::net::SocketAddr;
@@ -123,7 +128,7 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
         .await
         .with_context(|| format!("creating the data directory {}", cfg.data_dir.display()))?;
     let db = db::open(cfg.database_url.as_deref(), &cfg.data_dir).await?;
-    let storage = storage::Storage::open(&cfg.data_dir)
+    let storage = storage::Storage::open(&cfg.data_dir, &cfg.storage)
         .await
         .with_context(|| format!("preparing storage in {}", cfg.data_dir.display()))?;
     let worker_token = match &cfg.worker_token {
@@ -161,6 +166,7 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
     }));
     let reaper = tokio::spawn(reap_forever(state.clone()));
     let retention = tokio::spawn(retention::sweep_forever(state.clone()));
+    tokio::spawn(sweep_once(state.clone()));
     let app = app::router(state.clone());
     let stop = state.shutdown.clone();
     let serve = tokio::spawn(serve::serve(
@@ -191,6 +197,15 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
         fanout,
         retention,
     })
+}
+
+/// Removes artifact objects left by a crash (see `sweep`), once at start.
+async fn sweep_once(st: AppState) {
+    match sweep::orphans(&st.storage, &st.db).await {
+        Ok(0) => {}
+        Ok(n) => tracing::info!(objects = n, "orphaned artifact objects removed"),
+        Err(e) => tracing::warn!(error = ?e.body.error.message, "orphan sweep failed"),
+    }
 }
 
 /// Returns expired leases to the queue, a few times per lease.

@@ -6,13 +6,15 @@
 //!
 //! Rows go first, in one transaction that only one server's sweep can win,
 //! so the API never lists an artifact whose file is gone; a crash between
-//! that commit and the file deletion leaves the job's folder behind (disk
-//! only, never a wrong answer).
+//! that commit and the object deletion leaves the objects behind (disk
+//! only, never a wrong answer) until the start-up `sweep` of objects that no
+//! row names removes them.
 
 use std::time::Duration;
 
 use uuid::Uuid;
 
+use crate::blob_store::StoreError;
 use crate::db::now_ms;
 use crate::error::ApiError;
 use crate::job_store;
@@ -28,14 +30,13 @@ pub fn sweep_interval(retention: Duration) -> Duration {
     (retention / 4).clamp(Duration::from_millis(200), Duration::from_secs(600))
 }
 
-/// Deletes the stored artifact files of `job`. The one place that knows
-/// where a job's files live for deletion (the storage layer may replace it).
-pub async fn delete_job_files(storage: &Storage, job: Uuid) -> std::io::Result<()> {
-    let dir = storage.jobs_dir().join(job.to_string());
-    match tokio::fs::remove_dir_all(&dir).await {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
-        _ => Ok(()),
-    }
+/// Deletes the stored objects of `job` (its artifacts, every version),
+/// in whichever store the server uses.
+pub async fn delete_job_files(storage: &Storage, job: Uuid) -> Result<u64, StoreError> {
+    storage
+        .store()
+        .delete_prefix(&Storage::job_prefix(job))
+        .await
 }
 
 /// One sweep: expires the outputs of up to `BATCH` jobs finished before
