@@ -12,8 +12,10 @@
 //! Worker log lines pass a per-job token bucket (`log_limit`) kept on the
 //! row. Retention (`expire_outputs`) deletes a finished job's artifact rows
 //! and its non-state events, and marks the job.
-//! On Postgres the claim's inner SELECT would add `FOR UPDATE SKIP LOCKED`;
-//! SQLite serialises writers, which makes the statement atomic as it is.
+//! On Postgres the claim's and the reaper's inner SELECTs add `FOR UPDATE
+//! SKIP LOCKED` (concurrent claims take different jobs, several servers'
+//! reapers never requeue a job twice); SQLite serialises writers, which
+//! makes each statement atomic as it is.
 
 use std::time::Duration;
 
@@ -21,10 +23,9 @@ use aerosph_api::{
     ArtifactInfo, Device, Estimate, EventKind, JobState, LogEvent, Progress, Scenario, StateEvent,
 };
 use sqlx::AssertSqlSafe;
-use sqlx::{SqliteConnection, SqlitePool};
 use uuid::Uuid;
 
-use crate::db::{ms, now_ms, to_time};
+use crate::db::{Db, Tx, ms, now_ms, on_tx, to_time};
 use crate::error::ApiError;
 use crate::hub::Hub;
 use crate::job_store::{JOB_COLUMNS, JobRow};
@@ -40,7 +41,7 @@ pub struct Claimed {
 }
 
 pub struct Queue<'a> {
-    pub db: &'a SqlitePool,
+    pub db: &'a Db,
     pub hub: &'a Hub,
     pub lease: Duration,
     /// Claims a new job gets before a lost lease fails it.
@@ -68,7 +69,7 @@ pub fn random_token() -> String {
 /// nothing changed and the transaction rolls back; with one, its state
 /// event is recorded in the same transaction, which then commits.
 async fn commit_transition(
-    mut tx: sqlx::Transaction<'_, sqlx::Sqlite>,
+    mut tx: Tx,
     row: Option<JobRow>,
     now: i64,
 ) -> Result<Option<JobRow>, ApiError> {
@@ -81,7 +82,7 @@ async fn commit_transition(
     Ok(Some(row))
 }
 
-async fn state_event(conn: &mut SqliteConnection, row: &JobRow, now: i64) -> Result<(), ApiError> {
+async fn state_event(tx: &mut Tx, row: &JobRow, now: i64) -> Result<(), ApiError> {
     let ev = StateEvent {
         state: row.state()?,
         attempts: row.attempts.max(0) as u32,
@@ -93,12 +94,12 @@ async fn state_event(conn: &mut SqliteConnection, row: &JobRow, now: i64) -> Res
         .id
         .parse()
         .map_err(|e| ApiError::internal("reading a job id", e))?;
-    event_store::push(conn, id, EventKind::State, &ev, now).await?;
+    event_store::push(tx, id, EventKind::State, &ev, now).await?;
     Ok(())
 }
 
 async fn log_event(
-    conn: &mut SqliteConnection,
+    tx: &mut Tx,
     job: Uuid,
     source: &str,
     message: String,
@@ -109,22 +110,24 @@ async fn log_event(
         source: source.to_string(),
         at: to_time(now),
     };
-    event_store::push(conn, job, EventKind::Log, &ev, now).await?;
+    event_store::push(tx, job, EventKind::Log, &ev, now).await?;
     Ok(())
 }
 
 /// Checks that `token` holds the lease on `id` inside the caller's
-/// transaction (taking SQLite's write lock, so the answer holds until commit).
-async fn hold_lease(conn: &mut SqliteConnection, id: Uuid, token: &str) -> Result<(), ApiError> {
-    let r = sqlx::query(
-        "UPDATE jobs SET updated_at = $1 WHERE id = $2 AND state = 'running' AND lease_token = $3",
-    )
-    .bind(now_ms())
-    .bind(id.to_string())
-    .bind(token)
-    .execute(conn)
-    .await?;
-    if r.rows_affected() == 1 {
+/// transaction (taking SQLite's write lock, or the row's lock on Postgres,
+/// so the answer holds until commit).
+async fn hold_lease(tx: &mut Tx, id: Uuid, token: &str) -> Result<(), ApiError> {
+    let sql =
+        "UPDATE jobs SET updated_at = $1 WHERE id = $2 AND state = 'running' AND lease_token = $3";
+    let updated = on_tx!(tx, c => sqlx::query(sql)
+        .bind(now_ms())
+        .bind(id.to_string())
+        .bind(token)
+        .execute(c)
+        .await
+        .map(|r| r.rows_affected()))?;
+    if updated == 1 {
         Ok(())
     } else {
         Err(ApiError::lease_lost(id))
@@ -147,23 +150,26 @@ impl Queue<'_> {
             .map_err(|e| ApiError::internal("encoding an estimate", e))?;
         let mut tx = self.db.begin().await?;
         // The model check and the insert are one statement, so a concurrent
-        // delete cannot slip between them.
-        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
+        // delete cannot slip between them (on Postgres the model row is held
+        // shared until commit; `model_store::mark_deleted` locks it).
+        let sql = format!(
             "INSERT INTO jobs (id, model_id, state, scenario, backend, created_at, updated_at, \
              attempts, max_attempts, cancel_requested, estimate) \
              SELECT $1, $2, 'queued', $3, $4, $5, $5, 0, $6, FALSE, $7 \
-             WHERE EXISTS (SELECT 1 FROM models WHERE id = $2 AND deleted_at IS NULL) \
-             RETURNING {JOB_COLUMNS}"
-        )))
-        .bind(id.to_string())
-        .bind(scenario.model_id.to_string())
-        .bind(scenario_json)
-        .bind(scenario.backend.as_str())
-        .bind(now)
-        .bind(i64::from(self.max_attempts))
-        .bind(estimate_json)
-        .fetch_optional(&mut *tx)
-        .await?;
+             WHERE EXISTS (SELECT 1 FROM models WHERE id = $2 AND deleted_at IS NULL{}) \
+             RETURNING {JOB_COLUMNS}",
+            tx.for_share()
+        );
+        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+            .bind(id.to_string())
+            .bind(scenario.model_id.to_string())
+            .bind(&scenario_json)
+            .bind(scenario.backend.as_str())
+            .bind(now)
+            .bind(i64::from(self.max_attempts))
+            .bind(&estimate_json)
+            .fetch_optional(c)
+            .await)?;
         let Some(row) = commit_transition(tx, row, now).await? else {
             return Ok(None);
         };
@@ -184,23 +190,25 @@ impl Queue<'_> {
         let cuda = devices.contains(&Device::Cuda);
         let cpu = devices.contains(&Device::Cpu);
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
+        let sql = format!(
             "UPDATE jobs SET state = 'running', lease_token = $1, lease_expires_at = $2, \
              worker_id = $3, attempts = attempts + 1, started_at = COALESCE(started_at, $4), \
              updated_at = $4, error = NULL \
              WHERE state = 'queued' AND id = (SELECT id FROM jobs WHERE state = 'queued' \
                AND (backend = 'auto' OR ($5 AND backend = 'cuda') OR ($6 AND backend = 'cpu')) \
-               ORDER BY id LIMIT 1) \
-             RETURNING {JOB_COLUMNS}"
-        )))
-        .bind(&token)
-        .bind(expires)
-        .bind(worker_id)
-        .bind(now)
-        .bind(cuda)
-        .bind(cpu)
-        .fetch_optional(&mut *tx)
-        .await?;
+               ORDER BY id LIMIT 1{}) \
+             RETURNING {JOB_COLUMNS}",
+            tx.skip_locked()
+        );
+        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+            .bind(&token)
+            .bind(expires)
+            .bind(worker_id)
+            .bind(now)
+            .bind(cuda)
+            .bind(cpu)
+            .fetch_optional(c)
+            .await)?;
         let Some(row) = commit_transition(tx, row, now).await? else {
             return Ok(None);
         };
@@ -231,17 +239,18 @@ impl Queue<'_> {
             None => None,
         };
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
+        let sql = format!(
             "UPDATE jobs SET lease_expires_at = $1, updated_at = $2, progress = COALESCE($3, progress) \
              WHERE id = $4 AND state = 'running' AND lease_token = $5 RETURNING {JOB_COLUMNS}"
-        )))
-        .bind(expires)
-        .bind(now)
-        .bind(progress_json)
-        .bind(id.to_string())
-        .bind(token)
-        .fetch_optional(&mut *tx)
-        .await?;
+        );
+        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+            .bind(expires)
+            .bind(now)
+            .bind(&progress_json)
+            .bind(id.to_string())
+            .bind(token)
+            .fetch_optional(c)
+            .await)?;
         let Some(row) = row else {
             tx.rollback().await?;
             return Err(ApiError::lease_lost(id));
@@ -253,15 +262,16 @@ impl Queue<'_> {
             event_store::push(&mut tx, id, EventKind::Progress, p, now).await?;
         }
         if row.cancel_requested {
-            let done: JobRow = sqlx::query_as(AssertSqlSafe(format!(
+            let sql = format!(
                 "UPDATE jobs SET state = 'cancelled', finished_at = $1, updated_at = $1, \
                  lease_token = NULL, lease_expires_at = NULL, error = 'cancelled by request' \
                  WHERE id = $2 RETURNING {JOB_COLUMNS}"
-            )))
-            .bind(now)
-            .bind(id.to_string())
-            .fetch_one(&mut *tx)
-            .await?;
+            );
+            let done: JobRow = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+                .bind(now)
+                .bind(id.to_string())
+                .fetch_one(c)
+                .await)?;
             state_event(&mut tx, &done, now).await?;
         }
         tx.commit().await?;
@@ -278,17 +288,17 @@ impl Queue<'_> {
     /// the row.
     async fn write_worker_log(
         &self,
-        conn: &mut SqliteConnection,
+        tx: &mut Tx,
         id: Uuid,
         source: &str,
         log: Vec<String>,
         now: i64,
     ) -> Result<(), ApiError> {
-        let (tokens, at, pending): (Option<f64>, Option<i64>, i64) =
-            sqlx::query_as("SELECT log_tokens, log_tokens_at, log_dropped FROM jobs WHERE id = $1")
+        let read = "SELECT log_tokens, log_tokens_at, log_dropped FROM jobs WHERE id = $1";
+        let (tokens, at, pending): (Option<f64>, Option<i64>, i64) = on_tx!(&mut *tx, c => sqlx::query_as(read)
                 .bind(id.to_string())
-                .fetch_one(&mut *conn)
-                .await?;
+                .fetch_one(c)
+                .await)?;
         let pending = pending.max(0) as u64;
         if log.is_empty() && pending == 0 {
             return Ok(());
@@ -301,20 +311,21 @@ impl Queue<'_> {
         let a = log_limit::admit(bucket, now, per_minute, lines, pending);
         for line in log.into_iter().take(a.admitted) {
             let line: String = line.chars().take(MAX_LINE_CHARS).collect();
-            log_event(conn, id, source, line, now).await?;
+            log_event(tx, id, source, line, now).await?;
         }
         if let Some(n) = a.notice {
-            log_event(conn, id, "server", log_limit::notice(n, per_minute), now).await?;
+            log_event(tx, id, "server", log_limit::notice(n, per_minute), now).await?;
         }
-        sqlx::query(
-            "UPDATE jobs SET log_tokens = $1, log_tokens_at = $2, log_dropped = $3 WHERE id = $4",
-        )
-        .bind(a.bucket.tokens)
-        .bind(a.bucket.at_ms)
-        .bind(a.pending.min(i64::MAX as u64) as i64)
-        .bind(id.to_string())
-        .execute(conn)
-        .await?;
+        let store =
+            "UPDATE jobs SET log_tokens = $1, log_tokens_at = $2, log_dropped = $3 WHERE id = $4";
+        on_tx!(tx, c => sqlx::query(store)
+            .bind(a.bucket.tokens)
+            .bind(a.bucket.at_ms)
+            .bind(a.pending.min(i64::MAX as u64) as i64)
+            .bind(id.to_string())
+            .execute(c)
+            .await
+            .map(|r| r.rows_affected()))?;
         Ok(())
     }
 
@@ -342,7 +353,7 @@ impl Queue<'_> {
             ))
             .details(serde_json::json!({"name": info.name, "conflicts_with": other})));
         }
-        let besides = artifact_store::bytes_besides(&mut *tx, id, &info.name).await?;
+        let besides = artifact_store::bytes_besides_in(&mut tx, id, &info.name).await?;
         if besides.saturating_add(info.bytes) > max_job_bytes {
             return Err(job_bytes_exceeded(max_job_bytes, besides));
         }
@@ -466,15 +477,15 @@ impl Queue<'_> {
     pub async fn expire_outputs(&self, id: Uuid) -> Result<bool, ApiError> {
         let now = now_ms();
         let mut tx = self.db.begin().await?;
-        let r = sqlx::query(
-            "UPDATE jobs SET outputs_expired_at = $1, updated_at = $1 WHERE id = $2 \
-             AND state IN ('succeeded', 'failed', 'cancelled') AND outputs_expired_at IS NULL",
-        )
-        .bind(now)
-        .bind(id.to_string())
-        .execute(&mut *tx)
-        .await?;
-        if r.rows_affected() != 1 {
+        let sql = "UPDATE jobs SET outputs_expired_at = $1, updated_at = $1 WHERE id = $2 \
+             AND state IN ('succeeded', 'failed', 'cancelled') AND outputs_expired_at IS NULL";
+        let updated = on_tx!(&mut tx, c => sqlx::query(sql)
+            .bind(now)
+            .bind(id.to_string())
+            .execute(c)
+            .await
+            .map(|r| r.rows_affected()))?;
+        if updated != 1 {
             tx.rollback().await?;
             return Ok(false);
         }
@@ -496,13 +507,13 @@ impl Queue<'_> {
         log: Option<String>,
     ) -> Result<JobRow, ApiError> {
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(sql))
+        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
             .bind(now)
-            .bind(text)
+            .bind(&text)
             .bind(id.to_string())
             .bind(token)
-            .fetch_optional(&mut *tx)
-            .await?;
+            .fetch_optional(c)
+            .await)?;
         let Some(row) = row else {
             tx.rollback().await?;
             return Err(ApiError::lease_lost(id));
@@ -521,7 +532,7 @@ impl Queue<'_> {
     pub async fn cancel(&self, id: Uuid) -> Result<JobRow, ApiError> {
         let now = now_ms();
         let mut tx = self.db.begin().await?;
-        let row: Option<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
+        let sql = format!(
             "UPDATE jobs SET \
              cancel_requested = CASE WHEN state = 'running' THEN TRUE ELSE cancel_requested END, \
              finished_at = CASE WHEN state = 'queued' THEN $1 ELSE finished_at END, \
@@ -529,11 +540,12 @@ impl Queue<'_> {
              state = CASE WHEN state = 'queued' THEN 'cancelled' ELSE state END, \
              updated_at = $1 \
              WHERE id = $2 AND state IN ('queued', 'running') RETURNING {JOB_COLUMNS}"
-        )))
-        .bind(now)
-        .bind(id.to_string())
-        .fetch_optional(&mut *tx)
-        .await?;
+        );
+        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+            .bind(now)
+            .bind(id.to_string())
+            .fetch_optional(c)
+            .await)?;
         let Some(row) = row else {
             tx.rollback().await?;
             let existing = crate::job_store::get(self.db, id).await?;
@@ -568,7 +580,9 @@ impl Queue<'_> {
     pub async fn reap(&self) -> Result<usize, ApiError> {
         let now = now_ms();
         let mut tx = self.db.begin().await?;
-        let rows: Vec<JobRow> = sqlx::query_as(AssertSqlSafe(format!(
+        // The rows are picked (and on Postgres locked, passing over any that
+        // a heartbeat or another server's reaper holds) by the inner SELECT.
+        let sql = format!(
             "UPDATE jobs SET \
              state = CASE WHEN cancel_requested THEN 'cancelled' \
                      WHEN attempts >= max_attempts THEN 'failed' ELSE 'queued' END, \
@@ -578,11 +592,15 @@ impl Queue<'_> {
                      ELSE NULL END, \
              finished_at = CASE WHEN cancel_requested OR attempts >= max_attempts THEN $1 ELSE NULL END, \
              lease_token = NULL, lease_expires_at = NULL, updated_at = $1 \
-             WHERE state = 'running' AND lease_expires_at < $1 RETURNING {JOB_COLUMNS}"
-        )))
-        .bind(now)
-        .fetch_all(&mut *tx)
-        .await?;
+             WHERE state = 'running' AND lease_expires_at < $1 AND id IN (SELECT id FROM jobs \
+               WHERE state = 'running' AND lease_expires_at < $1{}) \
+             RETURNING {JOB_COLUMNS}",
+            tx.skip_locked()
+        );
+        let rows: Vec<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
+            .bind(now)
+            .fetch_all(c)
+            .await)?;
         let mut requeued = false;
         for row in &rows {
             let id: Uuid = row

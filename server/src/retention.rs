@@ -14,11 +14,11 @@ use std::time::Duration;
 
 use uuid::Uuid;
 
+use crate::blob_store::StoreError;
 use crate::db::now_ms;
 use crate::error::ApiError;
 use crate::job_store;
 use crate::state::AppState;
-use crate::blob_store::StoreError;
 use crate::storage::Storage;
 
 /// Jobs one sweep handles; the next sweep goes on.

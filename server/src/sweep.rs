@@ -6,7 +6,7 @@
 
 use std::collections::{BTreeMap, HashSet};
 
-use sqlx::SqlitePool;
+use crate::db::Db;
 use uuid::Uuid;
 
 use crate::artifact_store;
@@ -19,7 +19,7 @@ use crate::storage::Storage;
 pub const ORPHAN_MIN_AGE_MS: i64 = 24 * 3600 * 1000;
 
 /// One pass over `jobs/`; the number of objects removed.
-pub async fn orphans(storage: &Storage, db: &SqlitePool) -> Result<u64, ApiError> {
+pub async fn orphans(storage: &Storage, db: &Db) -> Result<u64, ApiError> {
     let objects = storage
         .store()
         .list("jobs")
