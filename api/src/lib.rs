@@ -11,7 +11,9 @@ pub mod estimate;
 pub mod event;
 pub mod job;
 pub mod model;
+pub mod pedestrian_field;
 pub mod scenario;
+pub mod study;
 pub mod validate;
 pub mod warning;
 pub mod worker;
@@ -24,10 +26,14 @@ pub use estimate::{
 pub use event::{EventKind, LogEvent, StateEvent};
 pub use job::{Job, JobList, JobState, Progress};
 pub use model::{BBox, Model, ModelList, StlFormat, Units};
+pub use pedestrian_field::{
+    PEDESTRIAN_FIELD_ARTIFACT, PEDESTRIAN_FIELD_VERSION, PedestrianField, PedestrianFieldError,
+};
 pub use scenario::{
     Air, Device, DomainSpec, Outputs, Probe, Resolution, Scenario, SliceAxis, VerticalSlice, Wind,
     WindProfile,
 };
+pub use study::{Climate, Criteria, SectorClimate};
 pub use validate::{FieldError, ValidationErrors};
 pub use warning::Warning;
 pub use worker::{
