@@ -10,6 +10,12 @@
 //!   a check that every particle array came back bit for bit.
 //!
 //! Prints one table row per size and repetition's median.
+//!
+//! With `--resume-on B`, also the backend-neutral resume: a checkpoint
+//! taken on `--backend` at `--resume-particles`, written and read back
+//! through the job's format, then stepped on `--resume-steps` both on a
+//! fresh `--backend` and on a fresh `B`; the two states must agree within
+//! verify's k-step tolerance (`aerosph_sph::compare`).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -30,7 +36,7 @@ use serde_json::json;
 
 use crate::bench::cases;
 
-const SOLVER: &str = "aerosph-dev checkpoint bench";
+pub(crate) const SOLVER: &str = "aerosph-dev checkpoint bench";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -55,6 +61,16 @@ pub struct Args {
     /// Write the results as JSON here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Also resume a checkpoint of `--backend` on this backend (cpu or
+    /// cuda) and compare the two continuations.
+    #[arg(long)]
+    pub resume_on: Option<String>,
+    /// Particle target of the resume check.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub resume_particles: u64,
+    /// Steps both continuations take after the checkpoint.
+    #[arg(long, default_value_t = 5)]
+    pub resume_steps: u64,
 }
 
 /// Seconds of each part of one checkpoint.
@@ -75,15 +91,26 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// The run part of a checkpoint with empty products (the particle arrays
 /// are what costs).
 fn run_part(step: u64, time: f64, previous_dt: Option<f64>) -> anyhow::Result<RunPart> {
+    let point = ResumePoint {
+        previous_dt,
+        next_snapshot: None,
+        dead_available: 0,
+    };
+    empty_run_part(step, time, None, point)
+}
+
+/// A run part with `inflow` and `point` and empty products and bridge.
+pub(crate) fn empty_run_part(
+    step: u64,
+    time: f64,
+    inflow: Option<aerosph_sph::tunnel::inflow::InflowBook>,
+    point: ResumePoint,
+) -> anyhow::Result<RunPart> {
     Ok(RunPart {
         step,
         time,
-        inflow: None,
-        point: ResumePoint {
-            previous_dt,
-            next_snapshot: None,
-            dead_available: 0,
-        },
+        inflow,
+        point,
         bridge: BridgeState {
             segments_written: 0,
             last_snapshot_t: None,
@@ -142,7 +169,7 @@ fn one(
     })
 }
 
-fn backend(name: &str) -> anyhow::Result<Box<dyn Backend>> {
+pub(crate) fn backend(name: &str) -> anyhow::Result<Box<dyn Backend>> {
     match name {
         "cuda" => Ok(Box::new(
             CudaBackend::new(None).context("starting the CUDA backend")?,
@@ -211,6 +238,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "total_s": download + enc + write, "read_s": read, "bytes": bytes,
             "threads": rayon_threads(),
         }));
+    }
+    if let Some(on) = &args.resume_on {
+        rows.push(crate::checkpoint_resume::check(&args, on, &path)?);
     }
     if let Some(out) = &args.out {
         std::fs::write(out, serde_json::to_vec_pretty(&rows)?)

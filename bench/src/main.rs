@@ -3,6 +3,8 @@
 
 mod bench;
 mod checkpoint;
+mod checkpoint_resume;
+mod memory;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -22,6 +24,8 @@ enum Command {
     Bench(bench::Args),
     /// What one job checkpoint costs: download, encode, write (and read).
     Checkpoint(checkpoint::Args),
+    /// The worker's memory check on this machine: free memory, and which sizes it refuses.
+    Memory(memory::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -29,5 +33,6 @@ fn main() -> std::process::ExitCode {
         Command::Verify(a) => verify::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Checkpoint(a) => checkpoint::run(a),
+        Command::Memory(a) => memory::run(a),
     })
 }

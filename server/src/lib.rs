@@ -45,6 +45,7 @@ pub mod hub;
 pub mod job_store;
 pub mod log_limit;
 pub mod metrics;
+pub mod model_lock;
 pub mod model_store;
 pub mod openapi;
 pub mod origin_guard;
@@ -162,7 +163,7 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
         metrics: metrics::Metrics::default(),
         worker_token: worker_token.clone(),
         shutdown,
-        model_files: tokio::sync::Mutex::new(()),
+        model_files: model_lock::ModelFiles::default(),
         config: cfg,
     }));
     let reaper = tokio::spawn(reap_forever(state.clone()));

@@ -26,8 +26,9 @@ pub struct Shared {
     pub worker_token: String,
     /// Cancelled when the server stops: long-polls and SSE streams end.
     pub shutdown: CancellationToken,
-    /// Serialises model file commits with deletes of unreferenced files.
-    pub model_files: tokio::sync::Mutex<()>,
+    /// Serialises model file commits with deletes of unreferenced files
+    /// (across servers on Postgres).
+    pub model_files: crate::model_lock::ModelFiles,
 }
 
 #[derive(Clone)]

@@ -75,7 +75,7 @@ impl Storage {
     pub async fn receive<S, E>(&self, body: S, limit: u64) -> Result<TempFile, UploadError>
     where
         S: Stream<Item = Result<bytes::Bytes, E>>,
-        E: std::fmt::Display,
+        E: std::error::Error + 'static,
     {
         self.tmp.receive(body, limit).await
     }

@@ -46,12 +46,27 @@ pub enum UploadError {
     TooLarge { limit: u64 },
     #[error("reading the request body failed: {0}")]
     Body(String),
+    #[error("the request body stalled for longer than the body idle timeout")]
+    Stalled,
     #[error("writing {path}: {source}")]
     Io {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
+}
+
+/// A body stream's error: the idle timeout's (tower-http) anywhere in its
+/// chain is a stall, anything else a broken body.
+fn body_error(e: &(dyn std::error::Error + 'static)) -> UploadError {
+    let mut src = Some(e);
+    while let Some(s) = src {
+        if s.is::<tower_http::timeout::TimeoutError>() {
+            return UploadError::Stalled;
+        }
+        src = s.source();
+    }
+    UploadError::Body(e.to_string())
 }
 
 pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> UploadError + '_ {
@@ -101,14 +116,14 @@ impl TempDir {
     pub async fn receive<S, E>(&self, body: S, limit: u64) -> Result<TempFile, UploadError>
     where
         S: Stream<Item = Result<bytes::Bytes, E>>,
-        E: std::fmt::Display,
+        E: std::error::Error + 'static,
     {
         let mut body = std::pin::pin!(body);
         let (mut tmp, file) = self.create().await?;
         let mut out = tokio::io::BufWriter::with_capacity(1 << 20, file);
         let mut hasher = Sha256::new();
         while let Some(chunk) = body.next().await {
-            let chunk = chunk.map_err(|e| UploadError::Body(e.to_string()))?;
+            let chunk = chunk.map_err(|e| body_error(&e))?;
             tmp.bytes += chunk.len() as u64;
             if tmp.bytes > limit {
                 return Err(UploadError::TooLarge { limit });

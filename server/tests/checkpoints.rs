@@ -2,34 +2,15 @@
 //! checkpoint upload recording its sim time and step, the re-claim's
 //! `resume`, and the lease holder's artifact download.
 
-use aerosph_server::{Config, Server};
+mod support;
+
 use reqwest::{Client, StatusCode};
 use serde_json::{Value, json};
-
-const WORKER_TOKEN: &str = "test-worker-token-0123456789";
-
-async fn start(dir: &std::path::Path) -> Server {
-    let mut cfg = Config::local(dir);
-    cfg.listen = "127.0.0.1:0".parse().unwrap();
-    cfg.workers = 0;
-    cfg.worker_token = Some(WORKER_TOKEN.into());
-    cfg.checkpoint_interval_s = 7.5;
-    aerosph_server::start(cfg).await.expect("server starts")
-}
+use support::{WORKER_TOKEN, start, upload_cube};
 
 /// Uploads a 10 m cube and submits a job on it: the job id.
 async fn queued_job(c: &Client, url: &str) -> String {
-    let mut stl = Vec::new();
-    aerosph_geometry::stl::write_binary(&mut stl, &aerosph_geometry::samples::cube(10.0)).unwrap();
-    let r = c
-        .post(format!("{url}/v1/models?name=cube"))
-        .header("content-type", "application/octet-stream")
-        .body(stl)
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status(), StatusCode::CREATED);
-    let model: Value = r.json().await.unwrap();
+    let model = upload_cube(c, url, 10.0).await;
     let r = c
         .post(format!("{url}/v1/jobs"))
         .json(
@@ -45,15 +26,9 @@ async fn queued_job(c: &Client, url: &str) -> String {
 }
 
 async fn claim(c: &Client, url: &str) -> Value {
-    let r = c
-        .post(format!("{url}/v1/worker/claim?wait_s=0"))
-        .bearer_auth(WORKER_TOKEN)
-        .json(&json!({"worker_id": "test/ckpt", "backends": ["cpu"]}))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status(), StatusCode::OK);
-    r.json().await.unwrap()
+    let (status, claim) = support::claim(c, url, "test/ckpt").await;
+    assert_eq!(status, StatusCode::OK);
+    claim
 }
 
 async fn put(
@@ -100,7 +75,7 @@ async fn release(c: &Client, url: &str, id: &str, lease: &Value) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_reclaimed_job_resumes_from_its_latest_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
-    let s = start(dir.path()).await;
+    let s = start(dir.path(), |c| c.checkpoint_interval_s = 7.5).await;
     let (c, url) = (Client::new(), s.url());
     let id = queued_job(&c, &url).await;
 

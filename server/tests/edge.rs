@@ -5,54 +5,14 @@
 
 use std::time::{Duration, Instant};
 
-use aerosph_server::{Config, Server};
+mod support;
+
 use reqwest::{Client, Method, StatusCode};
 use serde_json::{Value, json};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 
-async fn start(dir: &std::path::Path, tweak: impl FnOnce(&mut Config)) -> Server {
-    let mut cfg = Config::local(dir);
-    cfg.listen = "127.0.0.1:0".parse().unwrap();
-    cfg.workers = 0;
-    cfg.worker_token = Some("test-worker-token-0123456789".into());
-    tweak(&mut cfg);
-    aerosph_server::start(cfg).await.expect("server starts")
-}
-
-/// A binary STL of the cube [0, 10]³ (12 triangles, 684 bytes).
-fn cube_stl() -> Vec<u8> {
-    let e = 10.0f32;
-    let p = |i: usize| {
-        [
-            if i & 1 != 0 { e } else { 0.0 },
-            if i & 2 != 0 { e } else { 0.0 },
-            if i & 4 != 0 { e } else { 0.0 },
-        ]
-    };
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let mut b = vec![0u8; 80];
-    b.extend_from_slice(&12u32.to_le_bytes());
-    for q in quads {
-        for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
-            b.extend_from_slice(&[0u8; 12]);
-            for v in t {
-                for c in p(v) {
-                    b.extend_from_slice(&c.to_le_bytes());
-                }
-            }
-            b.extend_from_slice(&[0u8; 2]);
-        }
-    }
-    b
-}
+use support::{cube_stl, start};
 
 async fn models(c: &Client, url: &str) -> Vec<Value> {
     let r = c.get(format!("{url}/v1/models")).send().await.unwrap();
@@ -259,12 +219,9 @@ async fn a_stalled_upload_is_cut_off_and_a_slow_steady_one_succeeds() {
     s.write_all(&stl[..68]).await.unwrap();
     let start = Instant::now();
     let (text, closed) = read_until_closed(&mut s, Duration::from_secs(6)).await;
-    assert!(
-        closed || text.starts_with("HTTP/1.1 4"),
-        "a stalled upload still open after {:?}: {text:?}",
-        start.elapsed()
-    );
-    assert!(text.is_empty() || text.starts_with("HTTP/1.1 4"), "{text}");
+    assert!(closed, "a stalled upload still open after {:?}: {text:?}", start.elapsed());
+    assert!(text.starts_with("HTTP/1.1 408"), "{text:?}");
+    assert!(text.contains(r#""code":"timeout""#), "{text:?}");
 
     // A JSON body that stalls answers 408 with the error body.
     let mut s = TcpStream::connect(server.addr()).await.unwrap();

@@ -3,76 +3,14 @@
 //! with reqwest. With `AEROSPH_TEST_DATABASE_URL` set every test runs on
 //! its own Postgres database instead of SQLite (tests/run.sh runs both).
 
-mod common;
+mod support;
 
 use std::time::Duration;
 
-use aerosph_server::{Config, Server};
+use aerosph_server::Config;
+use support::{WORKER_TOKEN, binary_stl, claim, cube, job, start, upload_cube, worker_post};
 use reqwest::{Client, StatusCode};
 use serde_json::{Value, json};
-
-const WORKER_TOKEN: &str = "test-worker-token-0123456789";
-
-async fn start(dir: &std::path::Path, tweak: impl FnOnce(&mut Config)) -> Server {
-    let mut cfg = Config::local(dir);
-    cfg.listen = "127.0.0.1:0".parse().unwrap();
-    cfg.workers = 0;
-    cfg.worker_token = Some(WORKER_TOKEN.into());
-    cfg.database_url = common::database_url_for(dir).await;
-    tweak(&mut cfg);
-    aerosph_server::start(cfg).await.expect("server starts")
-}
-
-/// A binary STL written here, independently of the geometry crate's writer.
-fn binary_stl(tris: &[[[f32; 3]; 3]]) -> Vec<u8> {
-    let mut b = vec![0u8; 80];
-    b.extend_from_slice(&(tris.len() as u32).to_le_bytes());
-    for t in tris {
-        b.extend_from_slice(&[0u8; 12]);
-        for v in t {
-            for c in v {
-                b.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-        b.extend_from_slice(&[0u8; 2]);
-    }
-    b
-}
-
-/// The 12 triangles of the cube [0, e]³, outward normals.
-fn cube(e: f32) -> Vec<[[f32; 3]; 3]> {
-    let p = |i: usize| {
-        [
-            if i & 1 != 0 { e } else { 0.0 },
-            if i & 2 != 0 { e } else { 0.0 },
-            if i & 4 != 0 { e } else { 0.0 },
-        ]
-    };
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    quads
-        .iter()
-        .flat_map(|q| [[p(q[0]), p(q[1]), p(q[2])], [p(q[0]), p(q[2]), p(q[3])]])
-        .collect()
-}
-
-async fn upload_cube(c: &Client, url: &str) -> Value {
-    let r = c
-        .post(format!("{url}/v1/models?name=cube"))
-        .header("content-type", "application/octet-stream")
-        .body(binary_stl(&cube(10.0)))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status(), StatusCode::CREATED);
-    r.json().await.unwrap()
-}
 
 fn scenario(model: &str) -> Value {
     json!({"model_id": model, "wind": {"speed_m_s": 10.0, "direction_deg": 270.0}, "duration_s": 1.0})
@@ -91,7 +29,7 @@ async fn submit(c: &Client, url: &str, model: &str) -> Value {
 
 /// Uploads the cube: its model id.
 async fn cube_id(c: &Client, url: &str) -> String {
-    upload_cube(c, url).await["id"]
+    upload_cube(c, url, 10.0).await["id"]
         .as_str()
         .unwrap()
         .to_string()
@@ -105,45 +43,6 @@ async fn queued_job(c: &Client, url: &str) -> (String, String) {
         .unwrap()
         .to_string();
     (model, id)
-}
-
-async fn claim(c: &Client, url: &str, worker: &str) -> (StatusCode, Value) {
-    let r = c
-        .post(format!("{url}/v1/worker/claim?wait_s=0"))
-        .bearer_auth(WORKER_TOKEN)
-        .json(&json!({"worker_id": worker, "backends": ["cpu"]}))
-        .send()
-        .await
-        .unwrap();
-    let s = r.status();
-    let body = if s == StatusCode::OK {
-        r.json().await.unwrap()
-    } else {
-        Value::Null
-    };
-    (s, body)
-}
-
-async fn worker_post(c: &Client, url: &str, path: &str, body: Value) -> (StatusCode, Value) {
-    let r = c
-        .post(format!("{url}{path}"))
-        .bearer_auth(WORKER_TOKEN)
-        .json(&body)
-        .send()
-        .await
-        .unwrap();
-    let s = r.status();
-    (s, r.json().await.unwrap_or(Value::Null))
-}
-
-async fn job(c: &Client, url: &str, id: &str) -> Value {
-    c.get(format!("{url}/v1/jobs/{id}"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap()
 }
 
 /// Reads an SSE stream to its end: (id, event, data) triples.
@@ -184,7 +83,7 @@ async fn bad_stl_is_refused_and_creates_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let s = start(dir.path(), |_| {}).await;
     let (c, url) = (Client::new(), s.url());
-    let good = upload_cube(&c, &url).await;
+    let good = upload_cube(&c, &url, 10.0).await;
     assert_eq!(good["triangles"], 12);
     assert_eq!(good["watertight"], true);
     assert_eq!(good["format"], "binary");
@@ -1029,7 +928,7 @@ async fn uploads_warn_about_units_and_meshes_and_duplicates_return_the_model() {
             (st, r.json::<Value>().await.unwrap())
         }
     };
-    let first = upload_cube(&c, &url).await;
+    let first = upload_cube(&c, &url, 10.0).await;
     assert_eq!(first["warnings"], json!([]));
     let (st, again) = up("name=cube", binary_stl(&cube(10.0))).await;
     assert_eq!(st, StatusCode::OK, "{again}");

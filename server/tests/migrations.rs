@@ -3,7 +3,7 @@
 //! column of the same kind and nullability. The Postgres half runs where
 //! `AEROSPH_TEST_DATABASE_URL` is set (tests/run.sh's Postgres pass).
 
-mod common;
+mod support;
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -113,11 +113,11 @@ async fn both_databases_end_with_the_same_tables_and_columns() {
             .any(|(t, c, _, _)| t == "jobs" && c == "state"),
         "the SQLite schema was read: {sqlite:?}"
     );
-    let Some(admin) = common::postgres_admin_url() else {
+    let Some(admin) = support::db::postgres_admin_url() else {
         println!("SKIPPED the Postgres half: AEROSPH_TEST_DATABASE_URL is not set");
         return;
     };
-    let url = common::fresh_postgres_database(&admin).await;
+    let url = support::db::fresh_postgres_database(&admin).await;
     let postgres = postgres_columns(&url).await;
     let only_sqlite: Vec<_> = sqlite.difference(&postgres).collect();
     let only_postgres: Vec<_> = postgres.difference(&sqlite).collect();

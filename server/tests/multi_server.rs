@@ -5,7 +5,7 @@
 //! reapers requeue an expired lease once. Runs where
 //! `AEROSPH_TEST_DATABASE_URL` is set (tests/run.sh's Postgres pass).
 
-mod common;
+mod support;
 
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
@@ -15,6 +15,7 @@ use futures::StreamExt;
 use reqwest::{Client, StatusCode};
 use serde_json::{Value, json};
 use sqlx::Connection;
+use support::cube_stl;
 
 const WORKER_TOKEN: &str = "multi-worker-token-0123456789";
 
@@ -27,11 +28,11 @@ async fn two_servers(dir: &std::path::Path, lease_s: f64) -> Option<(Server, Ser
 
 /// The same, with the database's URL.
 async fn two_servers_on(dir: &std::path::Path, lease_s: f64) -> Option<(Server, Server, String)> {
-    let Some(admin) = common::postgres_admin_url() else {
+    let Some(admin) = support::db::postgres_admin_url() else {
         println!("SKIPPED: AEROSPH_TEST_DATABASE_URL is not set");
         return None;
     };
-    let url = common::fresh_postgres_database(&admin).await;
+    let url = support::db::fresh_postgres_database(&admin).await;
     let cfg = || {
         let mut cfg = Config::local(dir);
         cfg.listen = "127.0.0.1:0".parse().unwrap();
@@ -44,12 +45,6 @@ async fn two_servers_on(dir: &std::path::Path, lease_s: f64) -> Option<(Server, 
     let a = aerosph_server::start(cfg()).await.expect("server A starts");
     let b = aerosph_server::start(cfg()).await.expect("server B starts");
     Some((a, b, url))
-}
-
-fn cube_stl() -> Vec<u8> {
-    let mut out = Vec::new();
-    aerosph_geometry::stl::write_binary(&mut out, &aerosph_geometry::samples::cube(10.0)).unwrap();
-    out
 }
 
 async fn upload_cube(c: &Client, url: &str) -> String {
@@ -314,4 +309,43 @@ async fn two_reapers_requeue_an_expired_lease_once() {
     assert_eq!(expiries, 1, "one reaper handled the lease: {events:?}");
     a.shutdown().await.unwrap();
     b.shutdown().await.unwrap();
+}
+
+/// An upload's file commit on one server and a delete's file removal on
+/// another exclude each other for one sha256 (Postgres advisory lock), and
+/// a guard dropped without `release` (a client gone mid-request) frees it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn model_file_locks_exclude_each_other_across_servers() {
+    use aerosph_server::model_lock::ModelFiles;
+    let Some(admin) = support::db::postgres_admin_url() else {
+        println!("SKIPPED: AEROSPH_TEST_DATABASE_URL is not set");
+        return;
+    };
+    let url = support::db::fresh_postgres_database(&admin).await;
+    let dir = tempfile::tempdir().unwrap();
+    let db_a = aerosph_server::db::open(Some(&url), dir.path()).await.unwrap();
+    let db_b = aerosph_server::db::open(Some(&url), dir.path()).await.unwrap();
+    let (files_a, files_b) = (ModelFiles::default(), ModelFiles::default());
+    let sha = "0123456789abcdef".repeat(4);
+    let other = "fedcba9876543210".repeat(4);
+
+    let held = files_a.lock(&db_a, &sha).await.unwrap();
+    let waiting = tokio::time::timeout(Duration::from_millis(400), files_b.lock(&db_b, &sha)).await;
+    assert!(waiting.is_err(), "server B took the lock server A holds");
+    let unrelated = tokio::time::timeout(Duration::from_secs(5), files_b.lock(&db_b, &other))
+        .await
+        .expect("another file's lock is free")
+        .unwrap();
+    unrelated.release().await;
+
+    drop(held);
+    let t = Instant::now();
+    let taken = tokio::time::timeout(Duration::from_secs(5), files_b.lock(&db_b, &sha))
+        .await
+        .expect("a dropped guard frees the lock")
+        .unwrap();
+    println!("lock free {:?} after the drop", t.elapsed());
+    taken.release().await;
+    db_a.close().await;
+    db_b.close().await;
 }

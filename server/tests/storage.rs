@@ -208,6 +208,41 @@ async fn a_deleted_models_stl_is_404_for_workers() {
     s.shutdown().await.unwrap();
 }
 
+/// Makes every UPDATE of an artifact row fail (`on`), or no longer: the
+/// crash between "stored" and "committed", made to happen, on either database.
+async fn artifact_updates_fail(dir: &std::path::Path, on: bool) {
+    use sqlx::Connection;
+    match support::db::database_url_for(dir).await {
+        None => {
+            let db = dir.join("aerosph.db");
+            let mut c = sqlx::SqliteConnection::connect(&format!("sqlite://{}", db.display()))
+                .await
+                .unwrap();
+            let sql = if on {
+                "CREATE TRIGGER simulated_crash BEFORE UPDATE ON artifacts \
+                 BEGIN SELECT RAISE(ABORT, 'simulated crash before the commit'); END"
+            } else {
+                "DROP TRIGGER simulated_crash"
+            };
+            sqlx::raw_sql(sql).execute(&mut c).await.unwrap();
+            c.close().await.unwrap();
+        }
+        Some(url) => {
+            let mut c = sqlx::PgConnection::connect(&url).await.unwrap();
+            let sql = if on {
+                "CREATE FUNCTION simulated_crash() RETURNS trigger LANGUAGE plpgsql AS \
+                 $$ BEGIN RAISE EXCEPTION 'simulated crash before the commit'; END $$; \
+                 CREATE TRIGGER simulated_crash BEFORE UPDATE ON artifacts \
+                 FOR EACH ROW EXECUTE FUNCTION simulated_crash();"
+            } else {
+                "DROP TRIGGER simulated_crash ON artifacts; DROP FUNCTION simulated_crash();"
+            };
+            sqlx::raw_sql(sql).execute(&mut c).await.unwrap();
+            c.close().await.unwrap();
+        }
+    }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_replace_whose_commit_fails_keeps_the_old_artifact_whole() {
     let dir = tempfile::tempdir().unwrap();
@@ -220,26 +255,10 @@ async fn a_replace_whose_commit_fails_keeps_the_old_artifact_whole() {
 
     // The database refuses the row's update: the crash between "stored" and
     // "committed", made to happen.
-    let db = sqlx::SqlitePool::connect(&format!(
-        "sqlite://{}",
-        dir.path().join("aerosph.db").display()
-    ))
-    .await
-    .unwrap();
-    sqlx::query(
-        "CREATE TRIGGER simulated_crash BEFORE UPDATE ON artifacts \
-         BEGIN SELECT RAISE(ABORT, 'simulated crash before the commit'); END",
-    )
-    .execute(&db)
-    .await
-    .unwrap();
+    artifact_updates_fail(dir.path(), true).await;
     let (st, _) = put_artifact(&c, &url, &id, &token, "summary.json", "{\"version\": 2}").await;
     assert_eq!(st, StatusCode::INTERNAL_SERVER_ERROR);
-    sqlx::query("DROP TRIGGER simulated_crash")
-        .execute(&db)
-        .await
-        .unwrap();
-    db.close().await;
+    artifact_updates_fail(dir.path(), false).await;
 
     let (st, body) = get_artifact(&c, &url, &id, "summary.json", None).await;
     assert_eq!(st, StatusCode::OK);

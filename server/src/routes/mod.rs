@@ -7,7 +7,8 @@ pub mod models;
 pub mod ops;
 pub mod worker;
 
-use axum::http::HeaderMap;
+use aerosph_api::codes;
+use axum::http::{HeaderMap, StatusCode};
 use axum::http::header::CONTENT_LENGTH;
 use uuid::Uuid;
 
@@ -38,6 +39,11 @@ pub fn received_error(e: UploadError, storing: &str) -> ApiError {
     match e {
         UploadError::TooLarge { limit } => ApiError::too_large(limit),
         UploadError::Body(m) => ApiError::bad_request(format!("reading the upload failed: {m}")),
+        UploadError::Stalled => ApiError::new(
+            StatusCode::REQUEST_TIMEOUT,
+            codes::TIMEOUT,
+            "the upload stalled for longer than the body idle timeout",
+        ),
         e @ UploadError::Io { .. } => ApiError::internal(storing, e),
     }
 }

@@ -7,7 +7,6 @@ use axum::extract::{FromRequest, Multipart, Path, Request, State};
 use axum::http::header::{ACCEPT, CONTENT_TYPE, LOCATION, RETRY_AFTER};
 use axum::http::{HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
-use futures::TryStreamExt;
 use serde::Deserialize;
 use uuid::Uuid;
 
@@ -84,10 +83,11 @@ pub async fn upload(
     {
         // Serialised with deletes, which unlink files no live model uses,
         // and with other uploads, so two copies cannot both be new.
-        let _files = st.model_files.lock().await;
+        let files = lock_files(&st, &model.sha256).await?;
         if let Some(existing) = model_store::find_live_copy(&st.db, &model.sha256, units).await? {
             let existing = existing.to_api()?;
             tracing::info!(id = %existing.id, sha256 = %existing.sha256, "upload deduplicated");
+            files.release().await;
             return Ok(located(StatusCode::OK, existing));
         }
         st.storage
@@ -95,9 +95,20 @@ pub async fn upload(
             .await
             .map_err(|e| ApiError::internal("storing an upload", e))?;
         model_store::insert(&st.db, &model).await?;
+        files.release().await;
     }
     tracing::info!(id = %model.id, sha256 = %model.sha256, triangles = model.triangles, "model stored");
     Ok(located(StatusCode::CREATED, model))
+}
+
+async fn lock_files<'a>(
+    st: &'a AppState,
+    sha256: &str,
+) -> ApiResult<crate::model_lock::ModelFilesGuard<'a>> {
+    st.model_files
+        .lock(&st.db, sha256)
+        .await
+        .map_err(|e| ApiError::internal("locking the model's file", e))
 }
 
 /// 503 with `Retry-After`: `limit` uploads are being received and validated.
@@ -207,10 +218,9 @@ async fn receive_multipart(
                     .to_string()
             })
             .filter(|f| !f.is_empty());
-        let stream = field.map_err(|e| e.body_text());
         let tmp = st
             .storage
-            .receive(stream, limit)
+            .receive(field, limit)
             .await
             .map_err(upload_error)?;
         return Ok((tmp, file_name));
@@ -367,7 +377,7 @@ pub async fn download(
     responses((status = 204), (status = 404, body = ErrorBody), (status = 409, body = ErrorBody)))]
 pub async fn delete(State(st): State<AppState>, Path(id): Path<String>) -> ApiResult<Response> {
     let m = live_model(&st, &id).await?;
-    let _files = st.model_files.lock().await;
+    let files = lock_files(&st, &m.sha256).await?;
     if !model_store::mark_deleted(&st.db, &m.id).await? {
         return Err(ApiError::conflict(format!(
             "model {id} is used by a queued or running job; cancel it or wait for it to finish"
@@ -379,6 +389,7 @@ pub async fn delete(State(st): State<AppState>, Path(id): Path<String>) -> ApiRe
             tracing::warn!(key, error = %e, "could not remove a deleted model's file");
         }
     }
+    files.release().await;
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 

@@ -1,7 +1,11 @@
-//! What the storage tests share: a server on a free port, STL bytes written
-//! here, and the worker's side of a job (claim, artifact upload).
+//! What the server's test binaries share: a server on a free port (on
+//! SQLite, or on its own Postgres database when `AEROSPH_TEST_DATABASE_URL`
+//! is set: `db`), STL bytes written here, and the worker's side of a job
+//! (claim, artifact upload).
 
 #![allow(dead_code)] // each test binary uses a part
+
+pub mod db;
 
 use aerosph_server::{Config, Server};
 use reqwest::{Client, StatusCode};
@@ -14,6 +18,7 @@ pub async fn start(dir: &std::path::Path, tweak: impl FnOnce(&mut Config)) -> Se
     cfg.listen = "127.0.0.1:0".parse().unwrap();
     cfg.workers = 0;
     cfg.worker_token = Some(WORKER_TOKEN.into());
+    cfg.database_url = db::database_url_for(dir).await;
     tweak(&mut cfg);
     aerosph_server::start(cfg).await.expect("server starts")
 }
@@ -57,6 +62,11 @@ pub fn cube(e: f32) -> Vec<[[f32; 3]; 3]> {
         .collect()
 }
 
+/// A binary STL of the cube [0, 10]³ (12 triangles, 684 bytes).
+pub fn cube_stl() -> Vec<u8> {
+    binary_stl(&cube(10.0))
+}
+
 /// Uploads the cube of edge `e`: the model.
 pub async fn upload_cube(c: &Client, url: &str, e: f32) -> Value {
     let r = c
@@ -95,6 +105,48 @@ pub async fn running_job(c: &Client, url: &str) -> (Value, String, String) {
     let claim: Value = r.json().await.unwrap();
     let token = claim["lease_token"].as_str().unwrap().to_string();
     (model, job["id"].as_str().unwrap().to_string(), token)
+}
+
+/// Claims a job as `worker` without waiting: the status and the claim (or null).
+pub async fn claim(c: &Client, url: &str, worker: &str) -> (StatusCode, Value) {
+    let r = c
+        .post(format!("{url}/v1/worker/claim?wait_s=0"))
+        .bearer_auth(WORKER_TOKEN)
+        .json(&json!({"worker_id": worker, "backends": ["cpu"]}))
+        .send()
+        .await
+        .unwrap();
+    let s = r.status();
+    let body = if s == StatusCode::OK {
+        r.json().await.unwrap()
+    } else {
+        Value::Null
+    };
+    (s, body)
+}
+
+/// POSTs `body` to the worker route `path`: the status and the answer.
+pub async fn worker_post(c: &Client, url: &str, path: &str, body: Value) -> (StatusCode, Value) {
+    let r = c
+        .post(format!("{url}{path}"))
+        .bearer_auth(WORKER_TOKEN)
+        .json(&body)
+        .send()
+        .await
+        .unwrap();
+    let s = r.status();
+    (s, r.json().await.unwrap_or(Value::Null))
+}
+
+/// The job `id` as `GET /v1/jobs/{id}` answers it.
+pub async fn job(c: &Client, url: &str, id: &str) -> Value {
+    c.get(format!("{url}/v1/jobs/{id}"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap()
 }
 
 /// PUTs artifact `name` of `job`: the status and the body.

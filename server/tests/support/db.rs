@@ -1,7 +1,4 @@
-// Each test binary uses only some of these helpers.
-#![allow(dead_code)]
-
-//! What the server's test binaries share: the database a test server uses.
+//! The database a test server uses.
 //! With `AEROSPH_TEST_DATABASE_URL` (a Postgres server's URL, as tests/run.sh
 //! sets from tests/pg.sh) every test data directory gets its own fresh
 //! Postgres database; without it the server's default SQLite file.
