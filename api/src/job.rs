@@ -163,6 +163,9 @@ pub struct Job {
     /// answer 410 `outputs_expired`); null while they are kept.
     #[serde(default, with = "time::serde::rfc3339::option")]
     pub outputs_expired_at: Option<OffsetDateTime>,
+    /// The comfort study this job computes one direction of, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study_id: Option<Uuid>,
 }
 
 /// One page of `GET /v1/jobs` (newest first).

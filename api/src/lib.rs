@@ -33,7 +33,10 @@ pub use scenario::{
     Air, Device, DomainSpec, Outputs, Probe, Resolution, Scenario, SliceAxis, VerticalSlice, Wind,
     WindProfile,
 };
-pub use study::{Climate, Criteria, SectorClimate};
+pub use study::{
+    Climate, Criteria, FittedClimate, SectorClimate, Study, StudyArea, StudyJob, StudyList,
+    StudyProgress, StudyRequest, StudyState,
+};
 pub use validate::{FieldError, ValidationErrors};
 pub use warning::Warning;
 pub use worker::{

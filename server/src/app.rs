@@ -24,7 +24,7 @@ use crate::config::Config;
 use crate::error::{ApiError, for_status};
 use crate::metrics::UNMATCHED;
 use crate::origin_guard::{self, OriginGuard};
-use crate::routes::{artifacts, jobs, models, ops, worker};
+use crate::routes::{artifacts, jobs, models, ops, studies, worker};
 use crate::state::AppState;
 use crate::{auth, openapi};
 
@@ -40,6 +40,11 @@ pub fn router(st: AppState) -> Router {
         .route("/v1/jobs/{id}", get(jobs::get))
         .route("/v1/jobs/{id}/cancel", post(jobs::cancel))
         .route("/v1/jobs/{id}/artifacts", get(artifacts::list))
+        .route("/v1/studies", post(studies::submit).get(studies::list))
+        .route("/v1/studies/{id}", get(studies::get))
+        .route("/v1/studies/{id}/cancel", post(studies::cancel))
+        .route("/v1/studies/{id}/artifacts", get(studies::artifacts))
+        .route("/v1/climates/{id}", get(studies::get_climate))
         .layer(timeout);
     let client_streaming = Router::new()
         .route(
@@ -48,7 +53,16 @@ pub fn router(st: AppState) -> Router {
         )
         .route("/v1/models/{id}/stl", get(models::download))
         .route("/v1/jobs/{id}/events", get(jobs::events))
-        .route("/v1/jobs/{id}/artifacts/{*name}", get(artifacts::download));
+        .route("/v1/jobs/{id}/artifacts/{*name}", get(artifacts::download))
+        .route("/v1/studies/{id}/events", get(studies::events))
+        .route(
+            "/v1/studies/{id}/artifacts/{*name}",
+            get(studies::download),
+        )
+        .route(
+            "/v1/climates",
+            post(studies::fit_climate).layer(DefaultBodyLimit::disable()),
+        );
     let client = client_quick
         .merge(client_streaming)
         .route_layer(from_fn_with_state(st.clone(), auth::client));

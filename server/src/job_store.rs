@@ -10,7 +10,7 @@ use crate::error::ApiError;
 /// Columns every job query selects (and `RETURNING`s), matching [`JobRow`].
 pub const JOB_COLUMNS: &str = "id, model_id, state, scenario, created_at, started_at, finished_at, \
      attempts, max_attempts, worker_id, lease_token, lease_expires_at, cancel_requested, \
-     progress, error, summary, estimate, releases, outputs_expired_at";
+     progress, error, summary, estimate, releases, outputs_expired_at, study_id";
 
 #[derive(Debug, Clone, sqlx::FromRow)]
 pub struct JobRow {
@@ -33,6 +33,7 @@ pub struct JobRow {
     pub estimate: Option<String>,
     pub releases: i64,
     pub outputs_expired_at: Option<i64>,
+    pub study_id: Option<String>,
 }
 
 fn corrupt(what: &str, e: impl std::fmt::Display) -> ApiError {
@@ -79,6 +80,10 @@ impl JobRow {
             estimate,
             releases: self.releases.max(0) as u32,
             outputs_expired_at: self.outputs_expired_at.map(to_time),
+            study_id: match &self.study_id {
+                Some(s) => Some(s.parse().map_err(|e| corrupt("study id", e))?),
+                None => None,
+            },
         })
     }
 }
@@ -103,6 +108,8 @@ pub async fn get_api(db: &Db, id: Uuid) -> Result<Job, ApiError> {
 pub struct ListFilter {
     pub state: Option<JobState>,
     pub model_id: Option<Uuid>,
+    /// Only the jobs of this study.
+    pub study_id: Option<Uuid>,
     /// Only jobs older than this one (the cursor).
     pub before: Option<Uuid>,
     pub limit: u32,
@@ -118,6 +125,9 @@ pub async fn list(db: &Db, f: &ListFilter) -> Result<Vec<JobRow>, ApiError> {
         }
         if let Some(m) = f.model_id {
             q.push(" AND model_id = ").push_bind(m.to_string());
+        }
+        if let Some(st) = f.study_id {
+            q.push(" AND study_id = ").push_bind(st.to_string());
         }
         if let Some(c) = f.before {
             q.push(" AND id < ").push_bind(c.to_string());

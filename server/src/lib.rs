@@ -13,10 +13,14 @@
 //! - persistence, the only place with SQL: `queue` (the job state machine,
 //!   one conditional UPDATE per transition, each committed with its event),
 //!   one store per table (`model_store`, `job_store`, `artifact_store`,
-//!   `event_store`, `worker_store`, `checkpoint_store`), `db` (the SQLite or Postgres pool, each
+//!   `event_store`, `worker_store`, `checkpoint_store`, `study_store`: the
+//!   comfort studies' rows, events, artifacts and fitted climates), `db` (the SQLite or Postgres pool, each
 //!   query written once for both; migrations, ping);
 //! - `estimate` (what a job will cost: the geometry's layout, the tunnel's
 //!   plan and time step, the fleet's measured rates; no SQL);
+//! - `study_request` (a study's body decoded field by field, its job
+//!   scenarios), `study_follow` (the loop that moves studies along their
+//!   jobs), `study_aggregate` (the comfort aggregation under its lease);
 //! - `retention` (the sweep that deletes finished jobs' outputs),
 //!   `log_limit` (the per-job token bucket of worker log lines);
 //! - `config` (flags/env/file), `storage` (uploads → `temp_file`, the
@@ -54,6 +58,10 @@ pub mod routes;
 pub mod serve;
 pub mod state;
 pub mod storage;
+pub mod study_aggregate;
+pub mod study_follow;
+pub mod study_request;
+pub mod study_store;
 pub mod sweep;
 pub mod temp_file;
 pub mod worker_store;
@@ -81,6 +89,7 @@ pub struct Server {
     reaper: JoinHandle<()>,
     fanout: Vec<JoinHandle<()>>,
     retention: JoinHandle<()>,
+    studies: JoinHandle<()>,
 }
 
 impl Server {
@@ -116,6 +125,7 @@ impl Server {
             f.abort();
         }
         self.retention.abort();
+        self.studies.abort();
         self.serve.await.context("the HTTP server task")?;
         self.state.db.close().await;
         Ok(())
@@ -167,6 +177,7 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
     }));
     let reaper = tokio::spawn(reap_forever(state.clone()));
     let retention = tokio::spawn(retention::sweep_forever(state.clone()));
+    let studies = tokio::spawn(study_follow::follow_forever(state.clone()));
     tokio::spawn(sweep_once(state.clone()));
     let app = app::router(state.clone());
     let stop = state.shutdown.clone();
@@ -197,6 +208,7 @@ pub async fn start(mut cfg: Config) -> anyhow::Result<Server> {
         reaper,
         fanout,
         retention,
+        studies,
     })
 }
 

@@ -50,6 +50,15 @@ use crate::routes;
         routes::worker::fail,
         routes::worker::release,
         routes::models::worker_download,
+        routes::studies::submit,
+        routes::studies::list,
+        routes::studies::get,
+        routes::studies::cancel,
+        routes::studies::events,
+        routes::studies::artifacts,
+        routes::studies::download,
+        routes::studies::fit_climate,
+        routes::studies::get_climate,
     ),
     components(schemas(
         aerosph_api::StateEvent,
@@ -63,6 +72,7 @@ use crate::routes;
     tags(
         (name = "models", description = "STL geometry"),
         (name = "jobs", description = "Simulations, their events and artifacts"),
+        (name = "studies", description = "Comfort studies: many directions, one comfort map; fitted climates"),
         (name = "worker", description = "The protocol remote GPU/CPU workers speak"),
         (name = "operations", description = "Health, metrics, this document"),
     )
@@ -87,7 +97,10 @@ impl Modify for BearerAuth {
 fn token_for(path: &str) -> Option<&'static str> {
     if path.starts_with("/v1/worker/") {
         Some("worker_token")
-    } else if path.starts_with("/v1/models") || path.starts_with("/v1/jobs") {
+    } else if ["/v1/models", "/v1/jobs", "/v1/studies", "/v1/climates"]
+        .iter()
+        .any(|p| path.starts_with(p))
+    {
         Some("client_token")
     } else {
         None

@@ -134,6 +134,57 @@ async fn hold_lease(tx: &mut Tx, id: Uuid, token: &str) -> Result<(), ApiError> 
     }
 }
 
+/// A job to queue: its scenario and estimate, and the study direction it
+/// computes (study id, index into the study's directions).
+pub struct NewJob<'a> {
+    pub scenario: &'a Scenario,
+    pub estimate: &'a Estimate,
+    pub max_attempts: u32,
+    pub study: Option<(Uuid, u32)>,
+}
+
+/// Inserts a queued job and its state event inside the caller's
+/// transaction; `None` when its model does not exist or was deleted (the
+/// caller rolls back). Submits and study fan-outs both go through here.
+pub async fn insert_queued(
+    tx: &mut Tx,
+    job: &NewJob<'_>,
+    now: i64,
+) -> Result<Option<JobRow>, ApiError> {
+    let id = Uuid::now_v7();
+    let scenario_json = serde_json::to_string(job.scenario)
+        .map_err(|e| ApiError::internal("encoding a scenario", e))?;
+    let estimate_json = serde_json::to_string(job.estimate)
+        .map_err(|e| ApiError::internal("encoding an estimate", e))?;
+    // The model check and the insert are one statement, so a concurrent
+    // delete cannot slip between them (on Postgres the model row is held
+    // shared until commit; `model_store::mark_deleted` locks it).
+    let sql = format!(
+        "INSERT INTO jobs (id, model_id, state, scenario, backend, created_at, updated_at, \
+         attempts, max_attempts, cancel_requested, estimate, study_id, study_direction) \
+         SELECT $1, $2, 'queued', $3, $4, $5, $5, 0, $6, FALSE, $7, $8, $9 \
+         WHERE EXISTS (SELECT 1 FROM models WHERE id = $2 AND deleted_at IS NULL{}) \
+         RETURNING {JOB_COLUMNS}",
+        tx.for_share()
+    );
+    let row: Option<JobRow> = on_tx!(&mut *tx, c => sqlx::query_as(AssertSqlSafe(sql))
+        .bind(id.to_string())
+        .bind(job.scenario.model_id.to_string())
+        .bind(&scenario_json)
+        .bind(job.scenario.backend.as_str())
+        .bind(now)
+        .bind(i64::from(job.max_attempts))
+        .bind(&estimate_json)
+        .bind(job.study.map(|(s, _)| s.to_string()))
+        .bind(job.study.map(|(_, d)| i64::from(d)))
+        .fetch_optional(c)
+        .await)?;
+    if let Some(row) = &row {
+        state_event(tx, row, now).await?;
+    }
+    Ok(row)
+}
+
 impl Queue<'_> {
     /// Queues a job for `scenario`; `None` when its model does not exist or
     /// was deleted.
@@ -142,37 +193,19 @@ impl Queue<'_> {
         scenario: &Scenario,
         estimate: &Estimate,
     ) -> Result<Option<JobRow>, ApiError> {
-        let id = Uuid::now_v7();
         let now = now_ms();
-        let scenario_json = serde_json::to_string(scenario)
-            .map_err(|e| ApiError::internal("encoding a scenario", e))?;
-        let estimate_json = serde_json::to_string(estimate)
-            .map_err(|e| ApiError::internal("encoding an estimate", e))?;
         let mut tx = self.db.begin().await?;
-        // The model check and the insert are one statement, so a concurrent
-        // delete cannot slip between them (on Postgres the model row is held
-        // shared until commit; `model_store::mark_deleted` locks it).
-        let sql = format!(
-            "INSERT INTO jobs (id, model_id, state, scenario, backend, created_at, updated_at, \
-             attempts, max_attempts, cancel_requested, estimate) \
-             SELECT $1, $2, 'queued', $3, $4, $5, $5, 0, $6, FALSE, $7 \
-             WHERE EXISTS (SELECT 1 FROM models WHERE id = $2 AND deleted_at IS NULL{}) \
-             RETURNING {JOB_COLUMNS}",
-            tx.for_share()
-        );
-        let row: Option<JobRow> = on_tx!(&mut tx, c => sqlx::query_as(AssertSqlSafe(sql))
-            .bind(id.to_string())
-            .bind(scenario.model_id.to_string())
-            .bind(&scenario_json)
-            .bind(scenario.backend.as_str())
-            .bind(now)
-            .bind(i64::from(self.max_attempts))
-            .bind(&estimate_json)
-            .fetch_optional(c)
-            .await)?;
-        let Some(row) = commit_transition(tx, row, now).await? else {
+        let new = NewJob {
+            scenario,
+            estimate,
+            max_attempts: self.max_attempts,
+            study: None,
+        };
+        let Some(row) = insert_queued(&mut tx, &new, now).await? else {
+            tx.rollback().await?;
             return Ok(None);
         };
+        tx.commit().await?;
         self.hub.events_changed();
         self.hub.queue_changed();
         Ok(Some(row))

@@ -82,6 +82,16 @@ pub async fn estimate(
 /// The estimate of `scenario` on `model` with the live workers' offers.
 async fn estimate_for(st: &AppState, scenario: &Scenario, model: ModelRef) -> ApiResult<Estimate> {
     let mesh = model_mesh(st, model).await?;
+    estimate_on(st, scenario, std::sync::Arc::new(mesh)).await
+}
+
+/// The estimate of `scenario` on the model's `mesh` (read once for many
+/// scenarios: a study's directions).
+pub(crate) async fn estimate_on(
+    st: &AppState,
+    scenario: &Scenario,
+    mesh: std::sync::Arc<Mesh>,
+) -> ApiResult<Estimate> {
     let sc = scenario.clone();
     let planned = tokio::task::spawn_blocking(move || cost::plan(&sc, &mesh))
         .await
@@ -93,7 +103,7 @@ async fn estimate_for(st: &AppState, scenario: &Scenario, model: ModelRef) -> Ap
 }
 
 /// The model's triangles (metres), or its bounding box as a solid block.
-async fn model_mesh(st: &AppState, model: ModelRef) -> ApiResult<Mesh> {
+pub(crate) async fn model_mesh(st: &AppState, model: ModelRef) -> ApiResult<Mesh> {
     let id = match model {
         ModelRef::BBox(b) => return Ok(aerosph_geometry::samples::cuboid(b.min, b.max)),
         ModelRef::Id(id) => id,
@@ -123,6 +133,9 @@ pub struct ListQuery {
     /// Only jobs of this model.
     #[param(value_type = Option<Uuid>)]
     pub model_id: Option<String>,
+    /// Only the jobs of this comfort study.
+    #[param(value_type = Option<Uuid>)]
+    pub study_id: Option<String>,
     /// Page size, 1 … 200 (default 50).
     pub limit: Option<u32>,
     /// `next_cursor` of the previous page.
@@ -150,6 +163,13 @@ pub async fn list(
                 Some(s) => Some(
                     s.parse::<Uuid>()
                         .map_err(|e| param("model_id", format!("model_id is not a UUID: {e}")))?,
+                ),
+                None => None,
+            },
+            study_id: match q.study_id.as_deref().filter(|s| !s.is_empty()) {
+                Some(s) => Some(
+                    s.parse::<Uuid>()
+                        .map_err(|e| param("study_id", format!("study_id is not a UUID: {e}")))?,
                 ),
                 None => None,
             },

@@ -5,6 +5,7 @@ pub mod examples;
 pub mod jobs;
 pub mod models;
 pub mod ops;
+pub mod studies;
 pub mod worker;
 
 use axum::http::HeaderMap;

@@ -30,7 +30,9 @@ use serde::Serialize;
 use crate::maps::{MapSetup, Overlays};
 use crate::mcap::{McapWriteError, RunWriter};
 
+mod pedestrian_field;
 mod state;
+pub use pedestrian_field::PedestrianMeta;
 pub use state::{ProductsState, StoredGrid};
 
 pub use aerosph_api::scenario::PEDESTRIAN_HEIGHT_M;
@@ -84,6 +86,8 @@ pub struct ProductsConfig {
     /// The model and the job-wide colour scale: the images become maps.
     /// `None` = plain field plots, each on its own range.
     pub map: Option<MapSetup>,
+    /// With it, `finish` writes `fields/pedestrian.json` (`pedestrian_field`).
+    pub pedestrian: Option<PedestrianMeta>,
 }
 
 impl ProductsConfig {
@@ -115,6 +119,7 @@ impl ProductsConfig {
             vtp_stride: vtp_stride.max(1),
             bounds: None,
             map: None,
+            pedestrian: None,
         }
     }
 }
@@ -466,12 +471,28 @@ impl Products {
                 )?);
             }
         }
+        files.extend(self.pedestrian_field(&means)?);
         let summary = self.summary(&means, window);
         Ok(FinalOutput {
             mean_grids: means,
             files,
             summary,
         })
+    }
+
+    /// `fields/pedestrian.json`, when configured and the plane was cut.
+    fn pedestrian_field(&self, means: &[Grid]) -> Result<Option<ProductFile>, ProductsError> {
+        let Some(meta) = self.cfg.pedestrian else {
+            return Ok(None);
+        };
+        let samples = self.averager.snapshots(PEDESTRIAN_SLICE);
+        match pedestrian_field::from_means(means, meta, samples) {
+            Some(f) => {
+                let (name, bytes) = pedestrian_field::encode(&f);
+                Ok(Some(self.write_file(name, &bytes)?))
+            }
+            None => Ok(None),
+        }
     }
 
     fn summary(&self, means: &[Grid], window: AverageWindow) -> serde_json::Value {

@@ -116,6 +116,12 @@ fn products_config(prepared: &Prepared, job_dir: PathBuf, frame: FrameTransform)
     let d = &prepared.layout.domain;
     cfg.bounds = Some(frame.bounds_to_model(d.min, d.max));
     cfg.map = map_setup(prepared);
+    cfg.pedestrian = Some(crate::products::PedestrianMeta {
+        wind_direction_deg: spec.direction_deg,
+        reference_speed_m_s: spec.wind_speed_m_s,
+        reference_height_m: spec.reference_height_m,
+        height_m: PEDESTRIAN_HEIGHT_M,
+    });
     cfg
 }
 

@@ -141,6 +141,7 @@ impl Mock {
             summary: None,
             estimate: None,
             outputs_expired_at: None,
+            study_id: None,
         };
         self.state.models.lock().unwrap().insert(model_id, stl);
         self.state.rec.lock().unwrap().queue.push(ClaimResponse {
