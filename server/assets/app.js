@@ -1135,6 +1135,152 @@
     }
   }
 
+  // ---------- comfort studies ----------
+  // The studies list and one study's page, refreshed by polling while the
+  // study is not finished (its jobs' progress changes every heartbeat).
+  const study = { id: null, timer: null, blobUrls: [], shownMaps: new Set() };
+  const STUDY_MAPS = ['comfort.png', 'safety.png', 'wind_rose.png'];
+
+  function studyArtifactUrl(id, name) {
+    return '/v1/studies/' + encodeURIComponent(id) + '/artifacts/' + name.split('/').map(encodeURIComponent).join('/');
+  }
+
+  function closeStudyPage() {
+    if (study.timer) clearTimeout(study.timer);
+    for (const u of study.blobUrls) URL.revokeObjectURL(u);
+    Object.assign(study, { id: null, timer: null, blobUrls: [], shownMaps: new Set() });
+  }
+
+  function progressBox(frac, state) {
+    const box = el('div', { class: 'progress', role: 'progressbar', 'aria-valuemin': 0, 'aria-valuemax': 100 },
+      el('div', { class: 'bar' }), el('span', { class: 'label' }));
+    setProgress(box, { state }, { fraction: frac });
+    return box;
+  }
+
+  async function loadStudies() {
+    try {
+      const res = await api('GET', '/v1/studies?limit=100');
+      const body = $('studies-body');
+      body.replaceChildren();
+      for (const s of res.studies) {
+        body.append(el('tr', { 'data-id': s.id },
+          el('td', {}, el('a', { href: '#/studies/' + s.id, text: s.name || s.id.slice(0, 8) })),
+          el('td', {}, stateBadge(s.state)),
+          el('td', { text: String(s.directions_deg.length) }),
+          el('td', { text: s.criteria }),
+          el('td', {}, progressBox(s.progress.fraction, s.state)),
+          el('td', { text: fmtTime(s.created_at) })));
+      }
+      $('studies-empty').hidden = res.studies.length > 0;
+    } catch (e) {
+      if (!authHint(e)) showBanner('Could not list the studies: ' + e.message);
+    }
+  }
+
+  async function loadStudyPage(id) {
+    if (study.id !== id) { closeStudyPage(); study.id = id; $('study-maps').replaceChildren(); }
+    let s;
+    try {
+      s = await api('GET', '/v1/studies/' + encodeURIComponent(id));
+    } catch (e) {
+      if (!authHint(e)) showBanner('Could not load the study: ' + e.message);
+      return;
+    }
+    if (study.id !== id) return;
+    renderStudy(s);
+    if (s.state === 'succeeded') await renderStudyOutputs(s);
+    else if (TERMINAL.has(s.state)) await renderStudyArtifacts(s);
+    if (!TERMINAL.has(s.state)) study.timer = setTimeout(() => loadStudyPage(id), 2000);
+  }
+
+  function renderStudy(s) {
+    $('study-title').textContent = s.name || ('Study ' + s.id.slice(0, 8));
+    $('study-state').replaceWith(Object.assign(stateBadge(s.state), { id: 'study-state' }));
+    setProgress($('study-progress'), { state: s.state }, s.progress);
+    $('study-cancel').hidden = TERMINAL.has(s.state);
+    $('study-facts').replaceChildren(
+      fact('Model', modelName(s.model_id)),
+      fact('Criteria', s.criteria),
+      fact('Directions', s.directions_deg.map((d) => fmtNumber(d, 1) + '°').join(', ')),
+      fact('Climate', s.climate.sectors.length + ' sectors at ' + fmtNumber(s.climate.reference_height_m, 1) + ' m'),
+      fact('Pedestrian height', fmtNumber(s.pedestrian_height_m, 2) + ' m'),
+      fact('Jobs', s.progress.jobs_succeeded + ' of ' + s.progress.jobs_total + ' succeeded'),
+      fact('Created', fmtTime(s.created_at)),
+      fact('Finished', fmtTime(s.finished_at)));
+    const err = $('study-error');
+    err.hidden = !s.error;
+    err.textContent = s.error || '';
+    $('study-jobs').replaceChildren(...s.jobs.map((j) => el('tr', { 'data-job': j.job_id },
+      el('td', { text: fmtNumber(j.direction_deg, 1) + '°' }),
+      el('td', {}, el('a', { href: '#/jobs/' + j.job_id, text: j.job_id.slice(0, 8) })),
+      el('td', {}, stateBadge(j.state)),
+      el('td', {}, progressBox(j.fraction, j.state)),
+      el('td', { text: String(j.attempts) }))));
+  }
+
+  async function studyImage(id, name) {
+    const url = studyArtifactUrl(id, name);
+    if (!token()) return url;
+    const res = await fetch(url, { headers: headers() });
+    if (!res.ok) throw new ApiError(res.status, null);
+    const blobUrl = URL.createObjectURL(await res.blob());
+    study.blobUrls.push(blobUrl);
+    return blobUrl;
+  }
+
+  async function renderStudyArtifacts(s) {
+    let arts = [];
+    try { arts = await api('GET', '/v1/studies/' + encodeURIComponent(s.id) + '/artifacts'); } catch (_) { return []; }
+    $('study-artifacts').replaceChildren(...arts.map((a) => el('tr', {},
+      el('td', {}, el('a', { href: studyArtifactUrl(s.id, a.name), download: a.name, onclick: downloadWithToken, text: a.name })),
+      el('td', { text: fmtBytes(a.bytes) }))));
+    return arts;
+  }
+
+  async function renderStudyOutputs(s) {
+    const arts = await renderStudyArtifacts(s);
+    const names = new Set(arts.map((a) => a.name));
+    const box = $('study-maps');
+    for (const name of STUDY_MAPS.filter((n) => names.has(n) && !study.shownMaps.has(n))) {
+      study.shownMaps.add(name);
+      try {
+        const src = await studyImage(s.id, name);
+        box.append(el('figure', { 'data-name': name }, el('img', { src, alt: name.replace('.png', '').replace('_', ' ') + ' map' }),
+          el('figcaption', { text: name })));
+      } catch (e) { study.shownMaps.delete(name); }
+    }
+    $('study-maps-empty').hidden = study.shownMaps.size > 0;
+    renderReport(s.report);
+  }
+
+  // The report's rows (probes and areas) as a table of their scalar fields.
+  function renderReport(report) {
+    const out = $('study-report');
+    const rows = [];
+    for (const key of ['probes', 'areas']) {
+      for (const r of (report && Array.isArray(report[key]) ? report[key] : [])) rows.push(Object.assign({ kind: key.slice(0, -1) }, r));
+    }
+    $('study-report-empty').hidden = rows.length > 0;
+    if (!rows.length) { out.replaceChildren(); return; }
+    const cols = [];
+    for (const r of rows) for (const [k, v] of Object.entries(r)) if (v === null || typeof v !== 'object') if (!cols.includes(k)) cols.push(k);
+    const cell = (v) => (typeof v === 'number' ? fmtNumber(v, 4) : (v === null || v === undefined ? '—' : String(v)));
+    out.replaceChildren(el('table', { class: 'jobs', id: 'study-report-table' },
+      el('thead', {}, el('tr', {}, ...cols.map((c) => el('th', { scope: 'col', text: c })))),
+      el('tbody', {}, ...rows.map((r) => el('tr', {}, ...cols.map((c) => el('td', { text: cell(r[c]) })))))));
+  }
+
+  async function cancelStudy() {
+    if (!study.id) return;
+    try {
+      await api('POST', '/v1/studies/' + encodeURIComponent(study.id) + '/cancel');
+      loadStudyPage(study.id);
+    } catch (e) {
+      if (!authHint(e)) showBanner('Cancel failed: ' + e.message);
+    }
+  }
+
   // ---------- routing ----------
   function route() {
     const hash = location.hash || '#/';
@@ -1143,7 +1289,20 @@
     if (list.timer) { clearTimeout(list.timer); list.timer = null; }
     for (const v of document.querySelectorAll('.view')) v.hidden = true;
     for (const a of document.querySelectorAll('.top nav a')) a.removeAttribute('aria-current');
-    if ((m = hash.match(/^#\/jobs\/([0-9a-fA-F-]{8,})$/))) {
+    closeStudyPage();
+    if ((m = hash.match(/^#\/studies\/([0-9a-fA-F-]{8,})$/))) {
+      closeJobPage();
+      $('view-study').hidden = false;
+      $('nav-studies').setAttribute('aria-current', 'page');
+      document.title = 'Study ' + m[1].slice(0, 8) + ' — aerosph';
+      loadModels().then(() => loadStudyPage(m[1]));
+    } else if (hash === '#/studies') {
+      closeJobPage();
+      $('view-studies').hidden = false;
+      $('nav-studies').setAttribute('aria-current', 'page');
+      document.title = 'Studies — aerosph';
+      loadStudies();
+    } else if ((m = hash.match(/^#\/jobs\/([0-9a-fA-F-]{8,})$/))) {
       $('view-job').hidden = false;
       document.title = 'Job ' + m[1].slice(0, 8) + ' — aerosph';
       loadJobPage(m[1]);
@@ -1193,6 +1352,7 @@
     $('jobs-refresh').addEventListener('click', () => loadJobs(false));
     $('jobs-more').addEventListener('click', () => loadJobs(true));
     $('job-cancel').addEventListener('click', cancelJob);
+    $('study-cancel').addEventListener('click', cancelStudy);
     $('new-form').addEventListener('submit', submitForm);
     for (const id of ['model-source', 'f-profile', 'f-resmode']) $(id).addEventListener('change', syncFormVisibility);
     $('new-form').addEventListener('input', scheduleEstimate);

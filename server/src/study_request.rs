@@ -127,6 +127,13 @@ pub fn decode(body: Value) -> Result<Draft, ValidationErrors> {
             })
             .ok(),
     };
+    // Criteria the library cannot apply yet (Davenport) are refused here,
+    // not after every job has run.
+    if let Some(c) = criteria
+        && let Err(err) = aerosph_comfort::criteria::scheme(c)
+    {
+        e.push(err.at, err.message);
+    }
     let pedestrian_height_m = pedestrian_height(body.get("pedestrian_height_m"), &mut e);
     let areas = areas(body.get("areas"), &mut e);
     let scenario = template(body.get("scenario"), &mut e);
