@@ -68,7 +68,7 @@ const LAWSON_SAFETY: [Category; 3] = [
     cat("unsafe for all", "P(>20 m/s) > 0.022%", PURPLE),
 ];
 
-const LAWSON_LDDC: Scheme = Scheme {
+static LAWSON_LDDC: Scheme = Scheme {
     criteria: Criteria::LawsonLddc,
     name: "Lawson LDDC",
     measure: Measure::V5,
@@ -83,7 +83,7 @@ const LAWSON_LDDC: Scheme = Scheme {
     safety: &LAWSON_SAFETY,
 };
 
-const CITY_OF_LONDON: Scheme = Scheme {
+static CITY_OF_LONDON: Scheme = Scheme {
     criteria: Criteria::LawsonCityOfLondon,
     name: "Lawson City of London",
     measure: Measure::V5,
@@ -98,7 +98,7 @@ const CITY_OF_LONDON: Scheme = Scheme {
     safety: &LAWSON_SAFETY,
 };
 
-const NEN_8100: Scheme = Scheme {
+static NEN_8100: Scheme = Scheme {
     criteria: Criteria::Nen8100,
     name: "NEN 8100",
     measure: Measure::PExceed5,

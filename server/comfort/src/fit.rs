@@ -4,8 +4,9 @@
 //! Method. Sectors of equal width are centred on 0°, 360/n, …; a record
 //! belongs to the sector whose centre is nearest its direction. Calm hours
 //! (speed < [`CALM_SPEED_M_S`], where a vane's direction means nothing) are
-//! spread over the sectors in proportion to their non-calm counts, so a
-//! sector's frequency is its share of the non-calm hours. Each sector's
+//! spread over the sectors in proportion to each sector's fitted
+//! probability of a calm hour (see [`fit_with_calms`]); a sector's
+//! frequency is its share of all hours, its calms included. Each sector's
 //! Weibull A, k are maximum-likelihood estimates (Cohen 1965, "Maximum
 //! likelihood estimation in the Weibull distribution based on complete
 //! and on censored samples", Technometrics 7(4); for wind, Seguro &
@@ -66,36 +67,33 @@ pub fn fit(records: &[HourlyRecord], sectors: usize, reference_height_m: f64) ->
             format!("{} non-calm records (speed ≥ {CALM_SPEED_M_S} m/s); at least {MIN_SECTOR_RECORDS} are needed", all.len()),
         ));
     }
-    // Each sector's share of the calms, in proportion to its records.
-    let calm_share = calms as f64 / all.len() as f64;
     let overall = weibull_mle_censored(&all, calms as f64, CALM_SPEED_M_S);
     let mut warnings = Vec::new();
     if calms > 0 {
         warnings.push(format!(
-            "{calms} calm hours (< {CALM_SPEED_M_S} m/s) of {} spread over the sectors in proportion",
+            "{calms} calm hours (< {CALM_SPEED_M_S} m/s) of {} spread over the sectors by their fitted probability of a calm",
             records.len()
         ));
     }
-    let sectors = speeds
+    for (s, x) in speeds.iter().enumerate().filter(|(_, x)| x.len() < MIN_SECTOR_RECORDS) {
+        warnings.push(format!(
+            "sector {}° has {} non-calm records (< {MIN_SECTOR_RECORDS}): it takes the all-direction Weibull fit",
+            s as f64 * width,
+            x.len()
+        ));
+    }
+    let (weibull, shares) = fit_with_calms(&speeds, calms as f64, overall);
+    let total = records.len() as f64;
+    let sectors = weibull
         .iter()
+        .zip(&shares)
+        .zip(&speeds)
         .enumerate()
-        .map(|(s, x)| {
-            let direction_deg = s as f64 * width;
-            let (a, k) = if x.len() >= MIN_SECTOR_RECORDS {
-                weibull_mle_censored(x, calm_share * x.len() as f64, CALM_SPEED_M_S)
-            } else {
-                warnings.push(format!(
-                    "sector {direction_deg}° has {} non-calm records (< {MIN_SECTOR_RECORDS}): it takes the all-direction Weibull fit",
-                    x.len()
-                ));
-                overall
-            };
-            SectorClimate {
-                direction_deg,
-                frequency: x.len() as f64 / all.len() as f64,
-                weibull_a_m_s: a,
-                weibull_k: k,
-            }
+        .map(|(s, ((&(a, k), &m), x))| SectorClimate {
+            direction_deg: s as f64 * width,
+            frequency: (x.len() as f64 + m) / total,
+            weibull_a_m_s: a,
+            weibull_k: k,
         })
         .collect();
     Ok(Fit {
@@ -103,6 +101,47 @@ pub fn fit(records: &[HourlyRecord], sectors: usize, reference_height_m: f64) ->
         warnings,
     })
 }
+
+/// Each sector's Weibull (A, k) and its share of the `calms`, by
+/// expectation–maximisation (Dempster, Laird & Rubin 1977, JRSS B 39): a
+/// calm's sector is unknown, so each sector takes the calms in proportion
+/// to `f_s · F_s(c)` (its frequency times its fitted probability of a
+/// calm), refits with them censored, until the shares settle. Sectors too
+/// sparse for a fit keep `overall`.
+fn fit_with_calms(speeds: &[Vec<f64>], calms: f64, overall: (f64, f64)) -> (Vec<(f64, f64)>, Vec<f64>) {
+    let n: f64 = speeds.iter().map(|x| x.len() as f64).sum();
+    let mut shares: Vec<f64> = speeds.iter().map(|x| calms * x.len() as f64 / n).collect();
+    let mut weibull = vec![overall; speeds.len()];
+    for round in 0..EM_MAX_ITERATIONS {
+        for ((w, x), &m) in weibull.iter_mut().zip(speeds).zip(&shares) {
+            if x.len() >= MIN_SECTOR_RECORDS {
+                *w = censored_fit(x, m, CALM_SPEED_M_S, (round > 0).then_some(w.1));
+            }
+        }
+        if calms == 0.0 {
+            break;
+        }
+        let q: Vec<f64> = weibull
+            .iter()
+            .zip(speeds)
+            .zip(&shares)
+            .map(|((&(a, k), x), &m)| (x.len() as f64 + m) * -(-(CALM_SPEED_M_S / a).powf(k)).exp_m1())
+            .collect();
+        let sum: f64 = q.iter().sum();
+        let next: Vec<f64> = q.iter().map(|qs| calms * qs / sum).collect();
+        let change: f64 = next.iter().zip(&shares).map(|(a, b)| (a - b).abs()).sum();
+        shares = next;
+        if change < EM_TOLERANCE_HOURS {
+            break;
+        }
+    }
+    (weibull, shares)
+}
+
+/// The EM of [`fit_with_calms`] stops when the calm shares move by less
+/// than this many hours in all, or after so many rounds.
+const EM_TOLERANCE_HOURS: f64 = 1e-3;
+const EM_MAX_ITERATIONS: usize = 200;
 
 /// The sector (centred on 0°) whose centre is nearest `direction_deg`.
 pub fn sector_of(direction_deg: f64, width: f64, sectors: usize) -> usize {
@@ -144,48 +183,64 @@ pub fn weibull_mle(x: &[f64]) -> (f64, f64) {
 /// plus `m` observations known only to lie below `c` (left-censored);
 /// `m = 0` is [`weibull_mle`].
 pub fn weibull_mle_censored(x: &[f64], m: f64, c: f64) -> (f64, f64) {
+    censored_fit(x, m, c, None)
+}
+
+/// [`weibull_mle_censored`], searching k within ±[`HINT_SPAN`] (in ln k)
+/// of `hint` first (the EM's previous round), the whole range if the
+/// maximum lies on that bracket's edge.
+fn censored_fit(x: &[f64], m: f64, c: f64, hint: Option<f64>) -> (f64, f64) {
     if m <= 0.0 {
         return weibull_mle(x);
     }
     let top = x.iter().copied().fold(0.0, f64::max);
-    let y: Vec<f64> = x.iter().map(|v| v / top).collect();
-    let sum_ln: f64 = y.iter().map(|v| v.ln()).sum();
+    let ln: Vec<f64> = x.iter().map(|v| (v / top).ln()).collect();
     let c = c / top;
-    let profile = |k: f64| {
-        let (l, _) = censored_profile(&y, sum_ln, m, c, k);
-        l
-    };
-    // Golden-section search for the maximum over ln k.
-    let phi = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut a, mut b) = (K_MIN.ln(), K_MAX.ln());
-    let (mut p, mut q) = (b - phi * (b - a), a + phi * (b - a));
-    let (mut fp, mut fq) = (profile(p.exp()), profile(q.exp()));
-    while b - a > 1e-12 {
-        if fp < fq {
-            a = p;
-            (p, fp) = (q, fq);
-            q = a + phi * (b - a);
-            fq = profile(q.exp());
-        } else {
-            b = q;
-            (q, fq) = (p, fp);
-            p = b - phi * (b - a);
-            fp = profile(p.exp());
-        }
+    let full = (K_MIN.ln(), K_MAX.ln());
+    let near = hint.map(|k| (k.ln() - HINT_SPAN, k.ln() + HINT_SPAN));
+    let mut ln_k = golden_max(|t| censored_profile(&ln, m, c, t.exp()).0, near.unwrap_or(full));
+    if let Some((a, b)) = near
+        && (ln_k - a < 1e-6 || b - ln_k < 1e-6)
+    {
+        ln_k = golden_max(|t| censored_profile(&ln, m, c, t.exp()).0, full);
     }
-    let k = (0.5 * (a + b)).exp();
-    let (_, w) = censored_profile(&y, sum_ln, m, c, k);
+    let k = ln_k.exp();
+    let (_, w) = censored_profile(&ln, m, c, k);
     // w = A^(−k).
     (top * w.powf(-1.0 / k), k)
 }
 
+/// The half-width in ln k of the EM's warm-started search.
+const HINT_SPAN: f64 = 0.1;
+
+/// The maximiser of a unimodal `f` on [a, b] by golden-section search.
+fn golden_max(f: impl Fn(f64) -> f64, (mut a, mut b): (f64, f64)) -> f64 {
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut p, mut q) = (b - phi * (b - a), a + phi * (b - a));
+    let (mut fp, mut fq) = (f(p), f(q));
+    while b - a > 1e-10 {
+        if fp < fq {
+            a = p;
+            (p, fp) = (q, fq);
+            q = a + phi * (b - a);
+            fq = f(q);
+        } else {
+            b = q;
+            (q, fq) = (p, fp);
+            p = b - phi * (b - a);
+            fp = f(p);
+        }
+    }
+    0.5 * (a + b)
+}
+
 /// The censored log-likelihood maximised over A at shape k (up to a
-/// constant), and the maximising `w = A^(−k)`: the root of
-/// `S·w − n − m·C·w/(exp(C·w) − 1) = 0` (S = Σ yᵏ, C = cᵏ), which
+/// constant), and the maximising `w = A^(−k)`, from `ln` = ln(x/top): the
+/// root of `S·w − n − m·C·w/(exp(C·w) − 1) = 0` (S = Σ yᵏ, C = cᵏ), which
 /// increases with w from −(n + m) and is ≥ 0 at w = (n + m)/S.
-fn censored_profile(y: &[f64], sum_ln: f64, m: f64, c: f64, k: f64) -> (f64, f64) {
-    let n = y.len() as f64;
-    let s: f64 = y.iter().map(|v| v.powf(k)).sum();
+fn censored_profile(ln: &[f64], m: f64, c: f64, k: f64) -> (f64, f64) {
+    let n = ln.len() as f64;
+    let (s, sum_ln) = ln.iter().fold((0.0, 0.0), |(s, l), v| (s + (k * v).exp(), l + v));
     let ck = c.powf(k);
     let ratio = |t: f64| if t > 0.0 { t / t.exp_m1() } else { 1.0 };
     let (mut lo, mut hi) = (0.0, (n + m) / s);

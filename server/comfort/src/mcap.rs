@@ -11,7 +11,8 @@ use crate::criteria::Measure;
 use crate::error::ComfortError;
 use crate::grid::Sample;
 use foxglove::Encode;
-use foxglove::messages::{Grid, NumericType, PackedElementField, Pose, Quaternion, Vector2, Vector3};
+use foxglove::messages::packed_element_field::NumericType;
+use foxglove::messages::{Grid, PackedElementField, Pose, Quaternion, Vector2, Vector3};
 use std::collections::BTreeMap;
 use std::io::{Cursor, Write};
 

@@ -97,3 +97,25 @@ pub fn wind_rose_png(climate: &Climate, title: &str) -> Result<Vec<u8>, aerosph_
     draw_band_legend(&mut c, 560, 120, 2);
     c.encode_png()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aerosph_api::SectorClimate;
+
+    #[test]
+    fn wedges_point_where_the_wind_comes_from_with_weibull_bands() {
+        let s = |d: f64, f: f64| SectorClimate { direction_deg: d, frequency: f, weibull_a_m_s: 5.0, weibull_k: 2.0 };
+        let climate = Climate { reference_height_m: 10.0, sectors: vec![s(0.0, 0.1), s(90.0, 0.1), s(180.0, 0.1), s(270.0, 0.7)] };
+        let mut c = Canvas::new(500, 500, WHITE);
+        draw_rose(&mut c, 250.0, 250.0, 200.0, &climate);
+        // West, 10 % of the way out: 0.07 of the time, inside the 0-2 m/s band (0.104).
+        assert_eq!(c.get(250 - 20, 250), band_colour(0));
+        // West at 95 %: 0.665, between the 8 m/s (0.646) and 10 m/s (0.687) tops.
+        assert_eq!(c.get(250 - 190, 250), band_colour(4));
+        // North at 60 %: 0.42, beyond the north wedge (0.1).
+        assert_eq!(c.get(250, 250 - 120), WHITE);
+        // North at 5 %: 0.035, in the 2-4 m/s band (tops 0.1·0.148, 0.1·0.473).
+        assert_eq!(c.get(250, 250 - 10), band_colour(1));
+    }
+}

@@ -5,7 +5,7 @@
 mod common;
 
 use aerosph_api::Criteria;
-use aerosph_comfort::aggregate::{self, Aggregate, CellResult, V5_TOLERANCE_M_S};
+use aerosph_comfort::aggregate::{self, Aggregate, V5_TOLERANCE_M_S};
 use aerosph_comfort::criteria::scheme;
 use aerosph_comfort::grid::{DEFAULT_GUST_FACTOR, Sample, common_grid};
 use aerosph_comfort::{Climate, PedestrianField};
@@ -25,10 +25,10 @@ fn weibull_p(f: f64, scale: f64, k: f64, v: f64) -> f64 {
 fn one_sector_with_a_uniform_ratio_is_the_weibull_exceedance_exactly() {
     let c = climate(vec![sector(270.0, 1.0, 6.0, 2.0)]);
     let agg = aggregate(Criteria::Nen8100, &c, &[uniform(270.0, 8.0)]);
-    let r = 8.0 / 10.0;
+    let r: f64 = 8.0 / 10.0;
     assert_eq!(agg.grid.len(), 100);
     for cell in &agg.cells {
-        for (p, v) in [(cell.p_exceed_5, 5.0), (cell.p_exceed_15, 15.0), (cell.p_exceed_20, 20.0)] {
+        for (p, v) in [(cell.p_exceed_5, 5.0f64), (cell.p_exceed_15, 15.0), (cell.p_exceed_20, 20.0)] {
             let exact = (-(v / (r * 6.0)).powf(2.0)).exp();
             assert!(rel(p, exact) <= 1e-12, "P(>{v}) = {p}, exact {exact}");
         }
@@ -88,7 +88,8 @@ fn a_cell_solid_in_one_direction_counts_that_sector_as_calm() {
     assert!(rel(one.p_exceed_5, weibull_p(0.6, 0.6 * 6.0, 2.0, 5.0)) <= 1e-12);
     assert_eq!(one.worst_direction, Some(1));
     let both = agg.cells[7 * 10 + 7];
-    assert_eq!(both, CellResult::NOT_JUDGED);
+    assert_eq!((both.class, both.safety, both.worst_direction), (-1, -1, None));
+    assert!(!both.judged() && both.v5_m_s.is_nan());
     let open = agg.cells[0];
     assert!(rel(open.p_exceed_5, weibull_p(1.0, 0.6 * 6.0, 2.0, 5.0)) <= 1e-12);
 }

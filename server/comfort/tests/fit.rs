@@ -48,12 +48,16 @@ fn the_fit_recovers_weibull_parameters_and_frequencies_within_3_percent() {
     assert!(calms > 1000, "the record holds calms: {calms}");
     let f = fit(&recs, 8, 10.0).unwrap();
     assert_eq!(f.climate.reference_height_m, 10.0);
+    let (mut worst_a, mut worst_k) = (0.0f64, 0.0f64);
     for (s, &(d, freq, a, k)) in f.climate.sectors.iter().zip(&SITE) {
         assert_eq!(s.direction_deg, d);
+        worst_a = worst_a.max(rel(s.weibull_a_m_s, a));
+        worst_k = worst_k.max(rel(s.weibull_k, k));
         assert!(rel(s.weibull_a_m_s, a) < 0.03, "{d}°: A {} vs {a}", s.weibull_a_m_s);
         assert!(rel(s.weibull_k, k) < 0.03, "{d}°: k {} vs {k}", s.weibull_k);
         assert!((s.frequency - freq).abs() < 0.005, "{d}°: f {} vs {freq}", s.frequency);
     }
+    eprintln!("worst relative error over 8 sectors: A {worst_a:.4}, k {worst_k:.4}");
     let sum: f64 = f.climate.sectors.iter().map(|s| s.frequency).sum();
     assert!((sum - 1.0).abs() < 1e-12);
     assert!(f.warnings.iter().any(|w| w.contains("calm")), "{:?}", f.warnings);
