@@ -90,7 +90,11 @@ pub fn speed_exceeded(terms: &[Term], p: f64) -> f64 {
     }
     while hi - lo > 0.5 * V5_TOLERANCE_M_S {
         let mid = 0.5 * (lo + hi);
-        if p_exceed(terms, mid) > p { lo = mid } else { hi = mid }
+        if p_exceed(terms, mid) > p {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     0.5 * (lo + hi)
 }
@@ -137,7 +141,9 @@ pub fn aggregate(
         .map(|i| {
             let samples: Vec<Sample> = directions.iter().map(|d| d.cells[i]).collect();
             cell_terms(climate, &sector_direction, &samples, gusts)
-                .map_or(CellResult::NOT_JUDGED, |terms| judge(scheme, &terms, directions.len()))
+                .map_or(CellResult::NOT_JUDGED, |terms| {
+                    judge(scheme, &terms, directions.len())
+                })
         })
         .collect();
     Aggregate {
@@ -151,8 +157,15 @@ pub fn aggregate(
 }
 
 /// The terms of one cell, `None` where it is not judged.
-pub fn cell_terms(climate: &Climate, sector_direction: &[usize], samples: &[Sample], gusts: bool) -> Option<Vec<Term>> {
-    if samples.iter().any(|s| matches!(s, Sample::Outside)) || samples.iter().all(|s| matches!(s, Sample::Solid)) {
+pub fn cell_terms(
+    climate: &Climate,
+    sector_direction: &[usize],
+    samples: &[Sample],
+    gusts: bool,
+) -> Option<Vec<Term>> {
+    if samples.iter().any(|s| matches!(s, Sample::Outside))
+        || samples.iter().all(|s| matches!(s, Sample::Solid))
+    {
         return None;
     }
     let terms = climate
@@ -202,9 +215,10 @@ pub fn worst_direction(terms: &[Term], v: f64, directions: usize) -> Option<usiz
     for t in terms {
         by_direction[t.direction] += term_p(t, v);
     }
-    let (best, p) = by_direction
-        .iter()
-        .enumerate()
-        .fold((0, 0.0), |acc, (d, &p)| if p > acc.1 { (d, p) } else { acc });
+    let (best, p) =
+        by_direction.iter().enumerate().fold(
+            (0, 0.0),
+            |acc, (d, &p)| if p > acc.1 { (d, p) } else { acc },
+        );
     (p > 0.0).then_some(best)
 }

@@ -25,11 +25,18 @@ pub fn validate_climate(c: &Climate) -> Result<(), Vec<InputError>> {
     if c.sectors.is_empty() || c.sectors.len() > MAX_SECTORS {
         errors.push(InputError::new(
             "climate.sectors",
-            format!("must hold 1 to {MAX_SECTORS} sectors, got {}", c.sectors.len()),
+            format!(
+                "must hold 1 to {MAX_SECTORS} sectors, got {}",
+                c.sectors.len()
+            ),
         ));
     }
     let directions: Vec<f64> = c.sectors.iter().map(|s| s.direction_deg).collect();
-    errors.extend(direction_errors(&directions, "climate.sectors", ".direction_deg"));
+    errors.extend(direction_errors(
+        &directions,
+        "climate.sectors",
+        ".direction_deg",
+    ));
     for (i, s) in c.sectors.iter().enumerate() {
         let at = |f: &str| format!("climate.sectors[{i}].{f}");
         if !(s.frequency.is_finite() && (0.0..=1.0).contains(&s.frequency)) {
@@ -58,7 +65,11 @@ pub fn validate_climate(c: &Climate) -> Result<(), Vec<InputError>> {
             format!("frequencies sum to {sum}, must be 1 ± {FREQUENCY_SUM_TOLERANCE}"),
         ));
     }
-    if errors.is_empty() { Ok(()) } else { Err(errors) }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(errors)
+    }
 }
 
 /// Checks a study's list of directions (`directions_deg` of the request):
@@ -68,10 +79,17 @@ pub fn validate_directions(directions_deg: &[f64]) -> Result<(), Vec<InputError>
     if directions_deg.is_empty() || directions_deg.len() > MAX_SECTORS {
         errors.push(InputError::new(
             "directions_deg",
-            format!("must hold 1 to {MAX_SECTORS} directions, got {}", directions_deg.len()),
+            format!(
+                "must hold 1 to {MAX_SECTORS} directions, got {}",
+                directions_deg.len()
+            ),
         ));
     }
-    if errors.is_empty() { Ok(()) } else { Err(errors) }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(errors)
+    }
 }
 
 /// Range and duplicate errors of a list of directions, at `list[i]suffix`.
@@ -85,10 +103,7 @@ pub(crate) fn direction_errors(directions: &[f64], list: &str, suffix: &str) -> 
             .iter()
             .position(|&e| angular_distance(d, e) < SAME_DIRECTION_DEG)
         {
-            errors.push(InputError::new(
-                at,
-                format!("{d}° duplicates {list}[{j}]"),
-            ));
+            errors.push(InputError::new(at, format!("{d}° duplicates {list}[{j}]")));
         }
     }
     errors

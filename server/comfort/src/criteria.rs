@@ -59,7 +59,11 @@ const PURPLE: [u8; 3] = [122, 1, 119];
 const SAFE: [u8; 3] = [222, 235, 247];
 
 const fn cat(label: &'static str, range: &'static str, colour: [u8; 3]) -> Category {
-    Category { label, range, colour }
+    Category {
+        label,
+        range,
+        colour,
+    }
 }
 
 const LAWSON_SAFETY: [Category; 3] = [
@@ -147,7 +151,10 @@ impl Scheme {
             Measure::V5 if p_exceed_20 > LAWSON_SAFETY_P => 2,
             Measure::V5 if p_exceed_15 > LAWSON_SAFETY_P => 1,
             Measure::V5 => 0,
-            Measure::PExceed5 => [0.0005, 0.003].iter().take_while(|&&u| p_exceed_15 >= u).count(),
+            Measure::PExceed5 => [0.0005, 0.003]
+                .iter()
+                .take_while(|&&u| p_exceed_15 >= u)
+                .count(),
         }
     }
 }
@@ -159,7 +166,10 @@ mod tests {
     #[test]
     fn classes_follow_the_published_thresholds() {
         let l = scheme(Criteria::LawsonLddc).unwrap();
-        let v5: Vec<usize> = [3.99, 4.0, 7.9, 9.99, 10.0, 30.0].iter().map(|&v| l.comfort_class(v, 0.0)).collect();
+        let v5: Vec<usize> = [3.99, 4.0, 7.9, 9.99, 10.0, 30.0]
+            .iter()
+            .map(|&v| l.comfort_class(v, 0.0))
+            .collect();
         assert_eq!(v5, [0, 1, 2, 3, 4, 4]);
         assert_eq!(l.safety_class(0.00022, 0.0), 0);
         assert_eq!(l.safety_class(0.00023, 0.0), 1);
@@ -168,7 +178,10 @@ mod tests {
         assert_eq!(c.comfort_class(2.4, 0.0), 0);
         assert_eq!(c.comfort_class(8.0, 0.0), 4);
         let n = scheme(Criteria::Nen8100).unwrap();
-        let p: Vec<usize> = [0.02, 0.025, 0.07, 0.15, 0.2].iter().map(|&p| n.comfort_class(99.0, p)).collect();
+        let p: Vec<usize> = [0.02, 0.025, 0.07, 0.15, 0.2]
+            .iter()
+            .map(|&p| n.comfort_class(99.0, p))
+            .collect();
         assert_eq!(p, [0, 1, 2, 3, 4]);
         assert_eq!(n.safety_class(0.0004, 1.0), 0);
         assert_eq!(n.safety_class(0.001, 0.0), 1);

@@ -43,9 +43,16 @@ pub struct Fit {
 
 /// Fits `sectors` equal sectors (1 to 360) at `reference_height_m` (the
 /// records' height; EPW is 10 m). See the module doc for the method.
-pub fn fit(records: &[HourlyRecord], sectors: usize, reference_height_m: f64) -> Result<Fit, InputError> {
+pub fn fit(
+    records: &[HourlyRecord],
+    sectors: usize,
+    reference_height_m: f64,
+) -> Result<Fit, InputError> {
     if sectors == 0 || sectors > MAX_SECTORS {
-        return Err(InputError::new("sectors", format!("must be 1 to {MAX_SECTORS}, got {sectors}")));
+        return Err(InputError::new(
+            "sectors",
+            format!("must be 1 to {MAX_SECTORS}, got {sectors}"),
+        ));
     }
     if !(reference_height_m.is_finite() && reference_height_m > 0.0) {
         return Err(InputError::new("reference_height_m", "must be positive"));
@@ -64,7 +71,10 @@ pub fn fit(records: &[HourlyRecord], sectors: usize, reference_height_m: f64) ->
     if all.len() < MIN_SECTOR_RECORDS {
         return Err(InputError::new(
             "records",
-            format!("{} non-calm records (speed ≥ {CALM_SPEED_M_S} m/s); at least {MIN_SECTOR_RECORDS} are needed", all.len()),
+            format!(
+                "{} non-calm records (speed ≥ {CALM_SPEED_M_S} m/s); at least {MIN_SECTOR_RECORDS} are needed",
+                all.len()
+            ),
         ));
     }
     let overall = weibull_mle_censored(&all, calms as f64, CALM_SPEED_M_S);
@@ -75,7 +85,11 @@ pub fn fit(records: &[HourlyRecord], sectors: usize, reference_height_m: f64) ->
             records.len()
         ));
     }
-    for (s, x) in speeds.iter().enumerate().filter(|(_, x)| x.len() < MIN_SECTOR_RECORDS) {
+    for (s, x) in speeds
+        .iter()
+        .enumerate()
+        .filter(|(_, x)| x.len() < MIN_SECTOR_RECORDS)
+    {
         warnings.push(format!(
             "sector {}° has {} non-calm records (< {MIN_SECTOR_RECORDS}): it takes the all-direction Weibull fit",
             s as f64 * width,
@@ -97,7 +111,10 @@ pub fn fit(records: &[HourlyRecord], sectors: usize, reference_height_m: f64) ->
         })
         .collect();
     Ok(Fit {
-        climate: Climate { reference_height_m, sectors },
+        climate: Climate {
+            reference_height_m,
+            sectors,
+        },
         warnings,
     })
 }
@@ -108,7 +125,11 @@ pub fn fit(records: &[HourlyRecord], sectors: usize, reference_height_m: f64) ->
 /// to `f_s · F_s(c)` (its frequency times its fitted probability of a
 /// calm), refits with them censored, until the shares settle. Sectors too
 /// sparse for a fit keep `overall`.
-fn fit_with_calms(speeds: &[Vec<f64>], calms: f64, overall: (f64, f64)) -> (Vec<(f64, f64)>, Vec<f64>) {
+fn fit_with_calms(
+    speeds: &[Vec<f64>],
+    calms: f64,
+    overall: (f64, f64),
+) -> (Vec<(f64, f64)>, Vec<f64>) {
     let n: f64 = speeds.iter().map(|x| x.len() as f64).sum();
     let mut shares: Vec<f64> = speeds.iter().map(|x| calms * x.len() as f64 / n).collect();
     let mut weibull = vec![overall; speeds.len()];
@@ -125,7 +146,9 @@ fn fit_with_calms(speeds: &[Vec<f64>], calms: f64, overall: (f64, f64)) -> (Vec<
             .iter()
             .zip(speeds)
             .zip(&shares)
-            .map(|((&(a, k), x), &m)| (x.len() as f64 + m) * -(-(CALM_SPEED_M_S / a).powf(k)).exp_m1())
+            .map(|((&(a, k), x), &m)| {
+                (x.len() as f64 + m) * -(-(CALM_SPEED_M_S / a).powf(k)).exp_m1()
+            })
             .collect();
         let sum: f64 = q.iter().sum();
         let next: Vec<f64> = q.iter().map(|qs| calms * qs / sum).collect();
@@ -166,9 +189,17 @@ pub fn weibull_mle(x: &[f64]) -> (f64, f64) {
     let (mut lo, mut hi) = (K_MIN, K_MAX);
     for _ in 0..200 {
         let (g, dg) = mle_equation(&y, &ln, mean_ln, k);
-        if g > 0.0 { hi = k } else { lo = k }
+        if g > 0.0 {
+            hi = k
+        } else {
+            lo = k
+        }
         let newton = k - g / dg;
-        let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        let next = if newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
         if (next - k).abs() < 1e-13 * k {
             k = next;
             break;
@@ -198,7 +229,10 @@ fn censored_fit(x: &[f64], m: f64, c: f64, hint: Option<f64>) -> (f64, f64) {
     let c = c / top;
     let full = (K_MIN.ln(), K_MAX.ln());
     let near = hint.map(|k| (k.ln() - HINT_SPAN, k.ln() + HINT_SPAN));
-    let mut ln_k = golden_max(|t| censored_profile(&ln, m, c, t.exp()).0, near.unwrap_or(full));
+    let mut ln_k = golden_max(
+        |t| censored_profile(&ln, m, c, t.exp()).0,
+        near.unwrap_or(full),
+    );
     if let Some((a, b)) = near
         && (ln_k - a < 1e-6 || b - ln_k < 1e-6)
     {
@@ -240,13 +274,19 @@ fn golden_max(f: impl Fn(f64) -> f64, (mut a, mut b): (f64, f64)) -> f64 {
 /// increases with w from −(n + m) and is ≥ 0 at w = (n + m)/S.
 fn censored_profile(ln: &[f64], m: f64, c: f64, k: f64) -> (f64, f64) {
     let n = ln.len() as f64;
-    let (s, sum_ln) = ln.iter().fold((0.0, 0.0), |(s, l), v| (s + (k * v).exp(), l + v));
+    let (s, sum_ln) = ln
+        .iter()
+        .fold((0.0, 0.0), |(s, l), v| (s + (k * v).exp(), l + v));
     let ck = c.powf(k);
     let ratio = |t: f64| if t > 0.0 { t / t.exp_m1() } else { 1.0 };
     let (mut lo, mut hi) = (0.0, (n + m) / s);
     for _ in 0..200 {
         let w = 0.5 * (lo + hi);
-        if s * w - n - m * ratio(ck * w) > 0.0 { hi = w } else { lo = w }
+        if s * w - n - m * ratio(ck * w) > 0.0 {
+            hi = w
+        } else {
+            lo = w
+        }
         if hi - lo <= 1e-15 * hi {
             break;
         }

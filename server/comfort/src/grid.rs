@@ -11,8 +11,11 @@
 use crate::error::{ComfortError, InputError};
 use aerosph_api::PedestrianField;
 
-/// The most cells of the common grid (a 2000 × 2000 map).
-pub const MAX_CELLS: usize = 4_000_000;
+/// The most cells of the common grid (a 1000 × 1000 map).
+pub const MAX_CELLS: usize = 1_000_000;
+/// The most cells × directions of a study: what its memory and
+/// `study.mcap`'s ratio channels (8 bytes a sample) grow with.
+pub const MAX_DIRECTION_CELLS: usize = 16_000_000;
 /// Where a direction's field carries no turbulence statistics (`gem_m_s`)
 /// and the criteria judge gusts, its gust factor is this constant: Lawson's
 /// gust-equivalent mean `(U + 3σ)/1.85` over `U` (Lawson 2001, *Building
@@ -59,7 +62,8 @@ impl CommonGrid {
     pub fn cell_at(&self, xy: [f64; 2]) -> Option<usize> {
         let a = ((xy[0] - self.origin_m[0]) / self.cell_m).floor();
         let b = ((xy[1] - self.origin_m[1]) / self.cell_m).floor();
-        let inside = a >= 0.0 && b >= 0.0 && (a as usize) < self.columns && (b as usize) < self.rows;
+        let inside =
+            a >= 0.0 && b >= 0.0 && (a as usize) < self.columns && (b as usize) < self.rows;
         inside.then(|| b as usize * self.columns + a as usize)
     }
 
@@ -80,7 +84,10 @@ pub enum Sample {
     Outside,
     /// Solid (or no fluid) in this direction.
     Solid,
-    Fluid { ratio: f64, gust_factor: f64 },
+    Fluid {
+        ratio: f64,
+        gust_factor: f64,
+    },
 }
 
 /// One direction resampled onto the common grid.
@@ -93,11 +100,16 @@ pub struct DirectionSamples {
 }
 
 /// The common grid of `fields` (each `.check()`ed) and every direction on it.
-pub fn common_grid(fields: &[PedestrianField]) -> Result<(CommonGrid, Vec<DirectionSamples>), ComfortError> {
+pub fn common_grid(
+    fields: &[PedestrianField],
+) -> Result<(CommonGrid, Vec<DirectionSamples>), ComfortError> {
     let Some(first) = fields.first() else {
         return Err(InputError::new("directions", "a study needs at least one direction").into());
     };
-    let cell_m = fields.iter().map(|f| f.cell_m).fold(f64::INFINITY, f64::min);
+    let cell_m = fields
+        .iter()
+        .map(|f| f.cell_m)
+        .fold(f64::INFINITY, f64::min);
     let (mut lo, mut hi) = ([f64::NEG_INFINITY; 2], [f64::INFINITY; 2]);
     for f in fields {
         let (a, b) = plan_bounds(f);
@@ -110,12 +122,20 @@ pub fn common_grid(fields: &[PedestrianField]) -> Result<(CommonGrid, Vec<Direct
     let count = |k: usize| ((hi[k] - lo[k]) / cell_m + 1e-9).floor().max(0.0);
     let (columns, rows) = (count(0), count(1));
     if columns < 1.0 || rows < 1.0 {
-        return Err(InputError::new("directions", "the directions' pedestrian fields share no ground").into());
-    }
-    if columns * rows > MAX_CELLS as f64 {
         return Err(InputError::new(
             "directions",
-            format!("the common grid would hold {columns} × {rows} cells, more than {MAX_CELLS}"),
+            "the directions' pedestrian fields share no ground",
+        )
+        .into());
+    }
+    let cells = columns * rows;
+    if cells > MAX_CELLS as f64 || cells * fields.len() as f64 > MAX_DIRECTION_CELLS as f64 {
+        return Err(InputError::new(
+            "directions",
+            format!(
+                "the common grid would hold {columns} × {rows} cells for {} directions; at most {MAX_CELLS} cells and {MAX_DIRECTION_CELLS} cells × directions",
+                fields.len()
+            ),
         )
         .into());
     }
@@ -151,7 +171,9 @@ fn resample(grid: &CommonGrid, f: &PedestrianField) -> DirectionSamples {
             let Some(mean) = sample(f, &f.mean_speed_m_s, p) else {
                 return Sample::Outside;
             };
-            let Some(mean) = mean else { return Sample::Solid };
+            let Some(mean) = mean else {
+                return Sample::Solid;
+            };
             let gem = f.gem_m_s.as_ref().and_then(|g| sample(f, g, p).flatten());
             let gust_factor = match gem {
                 Some(gem) if mean > 0.0 => (gem / mean).max(1.0),
@@ -180,7 +202,11 @@ fn sample(f: &PedestrianField, values: &[Option<f32>], p: [f64; 2]) -> Option<Op
     let b = (d[0] * f.v_axis[0] + d[1] * f.v_axis[1]) / f.cell_m - 0.5;
     let (cols, rows) = (f.columns as i64, f.rows as i64);
     let eps = 1e-9;
-    if a < -0.5 - eps || b < -0.5 - eps || a > cols as f64 - 0.5 + eps || b > rows as f64 - 0.5 + eps {
+    if a < -0.5 - eps
+        || b < -0.5 - eps
+        || a > cols as f64 - 0.5 + eps
+        || b > rows as f64 - 0.5 + eps
+    {
         return None;
     }
     let at = |c: i64, r: i64| -> Option<f64> {
@@ -189,7 +215,10 @@ fn sample(f: &PedestrianField, values: &[Option<f32>], p: [f64; 2]) -> Option<Op
             .flatten()
             .map(f64::from)
     };
-    let own = at((a.round() as i64).clamp(0, cols - 1), (b.round() as i64).clamp(0, rows - 1));
+    let own = at(
+        (a.round() as i64).clamp(0, cols - 1),
+        (b.round() as i64).clamp(0, rows - 1),
+    );
     let Some(own) = own else { return Some(None) };
     let (i0, j0) = (a.floor() as i64, b.floor() as i64);
     let (t, s) = (a - i0 as f64, b - j0 as f64);

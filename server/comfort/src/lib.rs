@@ -83,9 +83,17 @@ pub fn run(inputs: &StudyInputs) -> Result<StudyOutputs, ComfortError> {
     let (grid, samples) = grid::common_grid(&inputs.directions)?;
     let agg = aggregate::aggregate(scheme, &inputs.climate, grid, samples);
     let warnings = warnings(&agg, inputs);
-    let report = report::build(&inputs.title, &agg, &inputs.probes, &inputs.areas, &warnings);
-    let report_json = serde_json::to_value(&report).map_err(|e| ComfortError::Report(e.to_string()))?;
-    let json_bytes = serde_json::to_vec_pretty(&report_json).map_err(|e| ComfortError::Report(e.to_string()))?;
+    let report = report::build(
+        &inputs.title,
+        &agg,
+        &inputs.probes,
+        &inputs.areas,
+        &warnings,
+    );
+    let report_json =
+        serde_json::to_value(&report).map_err(|e| ComfortError::Report(e.to_string()))?;
+    let json_bytes =
+        serde_json::to_vec_pretty(&report_json).map_err(|e| ComfortError::Report(e.to_string()))?;
     let mut mcap = Vec::new();
     mcap::write_study_mcap(&mut mcap, &agg)?;
     let map = |kind, artifact| {
@@ -93,8 +101,12 @@ pub fn run(inputs: &StudyInputs) -> Result<StudyOutputs, ComfortError> {
             .map(|m| m.png)
             .map_err(|source| ComfortError::Render { artifact, source })
     };
-    let rose = rose::wind_rose_png(&inputs.climate, &inputs.title)
-        .map_err(|source| ComfortError::Render { artifact: WIND_ROSE_PNG, source })?;
+    let rose = rose::wind_rose_png(&inputs.climate, &inputs.title).map_err(|source| {
+        ComfortError::Render {
+            artifact: WIND_ROSE_PNG,
+            source,
+        }
+    })?;
     let artifacts = vec![
         (STUDY_MCAP.to_string(), mcap),
         (COMFORT_PNG.to_string(), map(MapKind::Comfort, COMFORT_PNG)?),
@@ -103,40 +115,69 @@ pub fn run(inputs: &StudyInputs) -> Result<StudyOutputs, ComfortError> {
         (REPORT_JSON.to_string(), json_bytes),
         (REPORT_CSV.to_string(), report::to_csv(&report).into_bytes()),
     ];
-    Ok(StudyOutputs { artifacts, report: report_json, warnings })
+    Ok(StudyOutputs {
+        artifacts,
+        report: report_json,
+        warnings,
+    })
 }
 
 /// Every input check of [`run`], all errors at once; the criteria's scheme.
 fn check_inputs(inputs: &StudyInputs) -> Result<&'static criteria::Scheme, ComfortError> {
     let mut errors = Vec::new();
-    let scheme = criteria::scheme(inputs.criteria).map_err(|e| errors.push(e)).ok();
+    let scheme = criteria::scheme(inputs.criteria)
+        .map_err(|e| errors.push(e))
+        .ok();
     if let Err(e) = validate_climate(&inputs.climate) {
         errors.extend(e);
     }
     if inputs.directions.is_empty() || inputs.directions.len() > climate::MAX_SECTORS {
         errors.push(InputError::new(
             "directions",
-            format!("must hold 1 to {} directions, got {}", climate::MAX_SECTORS, inputs.directions.len()),
+            format!(
+                "must hold 1 to {} directions, got {}",
+                climate::MAX_SECTORS,
+                inputs.directions.len()
+            ),
         ));
     }
-    let dirs: Vec<f64> = inputs.directions.iter().map(|f| f.wind_direction_deg).collect();
+    let dirs: Vec<f64> = inputs
+        .directions
+        .iter()
+        .map(|f| f.wind_direction_deg)
+        .collect();
     errors.extend(direction_errors(&dirs, "directions", ".wind_direction_deg"));
     for (i, f) in inputs.directions.iter().enumerate() {
         if let Err(e) = f.check() {
             errors.push(InputError::new(format!("directions[{i}]"), e.to_string()));
         }
-        if (f.reference_height_m - inputs.climate.reference_height_m).abs() > REFERENCE_HEIGHT_TOLERANCE_M {
+        if (f.reference_height_m - inputs.climate.reference_height_m).abs()
+            > REFERENCE_HEIGHT_TOLERANCE_M
+        {
             errors.push(InputError::new(
                 format!("directions[{i}].reference_height_m"),
-                format!("{} m differs from the climate's {} m", f.reference_height_m, inputs.climate.reference_height_m),
+                format!(
+                    "{} m differs from the climate's {} m",
+                    f.reference_height_m, inputs.climate.reference_height_m
+                ),
             ));
         }
     }
     if let Err(e) = report::validate_items(&inputs.probes, &inputs.areas) {
         errors.extend(e);
     }
-    if inputs.outline.len() > MAX_OUTLINE_SEGMENTS || !inputs.outline.iter().flatten().flatten().all(|v| v.is_finite()) {
-        errors.push(InputError::new("outline", format!("at most {MAX_OUTLINE_SEGMENTS} finite segments")));
+    if inputs.outline.len() > MAX_OUTLINE_SEGMENTS
+        || !inputs
+            .outline
+            .iter()
+            .flatten()
+            .flatten()
+            .all(|v| v.is_finite())
+    {
+        errors.push(InputError::new(
+            "outline",
+            format!("at most {MAX_OUTLINE_SEGMENTS} finite segments"),
+        ));
     }
     match scheme {
         Some(s) if errors.is_empty() => Ok(s),
@@ -148,7 +189,12 @@ fn check_inputs(inputs: &StudyInputs) -> Result<&'static criteria::Scheme, Comfo
 /// use a direction other than their own, directions no sector uses.
 fn warnings(agg: &Aggregate, inputs: &StudyInputs) -> Vec<String> {
     let mut out = Vec::new();
-    let constant: Vec<String> = agg.directions.iter().filter(|d| !d.measured_gusts).map(|d| format!("{}°", d.direction_deg)).collect();
+    let constant: Vec<String> = agg
+        .directions
+        .iter()
+        .filter(|d| !d.measured_gusts)
+        .map(|d| format!("{}°", d.direction_deg))
+        .collect();
     if agg.scheme.criteria.uses_gusts() && !constant.is_empty() {
         out.push(format!(
             "gust factor: the constant {:.3} (Lawson's GEM with an assumed turbulence intensity of {:.0}%) for directions without turbulence statistics: {}",
@@ -160,12 +206,18 @@ fn warnings(agg: &Aggregate, inputs: &StudyInputs) -> Vec<String> {
     for (s, &d) in inputs.climate.sectors.iter().zip(&agg.sector_direction) {
         let dir = agg.directions[d].direction_deg;
         if angular_distance(s.direction_deg, dir) >= SAME_DIRECTION_DEG {
-            out.push(format!("sector {}° uses the nearest direction {dir}°", s.direction_deg));
+            out.push(format!(
+                "sector {}° uses the nearest direction {dir}°",
+                s.direction_deg
+            ));
         }
     }
     for (i, d) in agg.directions.iter().enumerate() {
         if !agg.sector_direction.contains(&i) {
-            out.push(format!("direction {}° is nearest to no climate sector and is not used", d.direction_deg));
+            out.push(format!(
+                "direction {}° is nearest to no climate sector and is not used",
+                d.direction_deg
+            ));
         }
     }
     out

@@ -32,13 +32,22 @@ pub fn write_study_mcap(w: &mut impl Write, agg: &Aggregate) -> Result<(), Comfo
         .library(concat!("aerosph-comfort/", env!("CARGO_PKG_VERSION")))
         .create(Cursor::new(Vec::new()))
         .map_err(err)?;
-    let schema = Grid::get_schema().ok_or_else(|| ComfortError::Mcap("foxglove.Grid has no schema".into()))?;
-    let schema_id = out.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(err)?;
+    let schema = Grid::get_schema()
+        .ok_or_else(|| ComfortError::Mcap("foxglove.Grid has no schema".into()))?;
+    let schema_id = out
+        .add_schema(&schema.name, &schema.encoding, &schema.data)
+        .map_err(err)?;
     for (topic, grid) in grids(agg) {
         let mut data = Vec::new();
-        grid.encode(&mut data).map_err(|e| ComfortError::Mcap(e.to_string()))?;
+        grid.encode(&mut data)
+            .map_err(|e| ComfortError::Mcap(e.to_string()))?;
         let channel = out
-            .add_channel(schema_id, &topic, &Grid::get_message_encoding(), &BTreeMap::new())
+            .add_channel(
+                schema_id,
+                &topic,
+                &Grid::get_message_encoding(),
+                &BTreeMap::new(),
+            )
             .map_err(err)?;
         let header = mcap::records::MessageHeader {
             channel_id: channel,
@@ -50,7 +59,8 @@ pub fn write_study_mcap(w: &mut impl Write, agg: &Aggregate) -> Result<(), Comfo
     }
     out.finish().map_err(err)?;
     let bytes = out.into_inner().into_inner();
-    w.write_all(&bytes).map_err(|e| ComfortError::Mcap(e.to_string()))
+    w.write_all(&bytes)
+        .map_err(|e| ComfortError::Mcap(e.to_string()))
 }
 
 /// Every channel's topic and grid.
@@ -65,10 +75,19 @@ fn grids(agg: &Aggregate) -> Vec<(String, Grid)> {
                 _ => (f32::NAN, f32::NAN),
             })
             .unzip();
-        out.push((ratio_topic(d.direction_deg), grid(agg, &[("ratio", ratio), ("gust_factor", gust)])));
+        out.push((
+            ratio_topic(d.direction_deg),
+            grid(agg, &[("ratio", ratio), ("gust_factor", gust)]),
+        ));
     }
     let field = |name: &'static str, f: &dyn Fn(&crate::aggregate::CellResult) -> f64| {
-        (format!("/study/{name}"), grid(agg, &[(name, agg.cells.iter().map(|c| f(c) as f32).collect())]))
+        (
+            format!("/study/{name}"),
+            grid(
+                agg,
+                &[(name, agg.cells.iter().map(|c| f(c) as f32).collect())],
+            ),
+        )
     };
     out.push(match agg.scheme.measure {
         Measure::V5 => field("v5", &|c| c.v5_m_s),
@@ -95,11 +114,23 @@ fn grid(agg: &Aggregate, fields: &[(&str, Vec<f32>)]) -> Grid {
         timestamp: None,
         frame_id: FRAME_ID.to_string(),
         pose: Some(Pose {
-            position: Some(Vector3 { x: g.origin_m[0], y: g.origin_m[1], z: g.z_m }),
-            orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
+            position: Some(Vector3 {
+                x: g.origin_m[0],
+                y: g.origin_m[1],
+                z: g.z_m,
+            }),
+            orientation: Some(Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            }),
         }),
         column_count: g.columns as u32,
-        cell_size: Some(Vector2 { x: g.cell_m, y: g.cell_m }),
+        cell_size: Some(Vector2 {
+            x: g.cell_m,
+            y: g.cell_m,
+        }),
         row_stride: stride * g.columns as u32,
         cell_stride: stride,
         fields: fields

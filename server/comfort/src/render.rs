@@ -55,24 +55,48 @@ pub fn render_map(
     let width = (panel_x + PANEL_W) as usize;
     let height = ((plot.y + plot.h + MARGIN) as usize).max(860);
     let mut c = Canvas::new(width, height, WHITE);
-    c.text(MARGIN as i64, 14, &format!("{title} - {} {what}", agg.scheme.name), 2, BLACK);
+    c.text(
+        MARGIN as i64,
+        14,
+        &format!("{title} - {} {what}", agg.scheme.name),
+        2,
+        BLACK,
+    );
     paint_cells(&mut c, agg, kind, cats, &plot, outline);
     draw_outline(&mut c, outline, &plot, 2.0, BLACK);
-    c.frame_rect(plot.x as i64 - 1, plot.y as i64 - 1, plot.w as i64 + 2, plot.h as i64 + 2, BLACK);
+    c.frame_rect(
+        plot.x as i64 - 1,
+        plot.y as i64 - 1,
+        plot.w as i64 + 2,
+        plot.h as i64 + 2,
+        BLACK,
+    );
     north_arrow(&mut c, &plot);
     scale_bar(&mut c, &plot, 2);
     let legend_h = legend(&mut c, panel_x, plot.y as i64, cats);
     let legend = [panel_x, plot.y as i64, PANEL_W - 20, legend_h];
     let rose_y = plot.y + legend_h as f64 + 40.0;
     c.text(panel_x, rose_y as i64, "wind rose (frequency)", 2, BLACK);
-    draw_rose(&mut c, panel_x as f64 + 160.0, rose_y + 150.0, 110.0, &agg.climate);
+    draw_rose(
+        &mut c,
+        panel_x as f64 + 160.0,
+        rose_y + 150.0,
+        110.0,
+        &agg.climate,
+    );
     let mut y = rose_y as i64 + 310;
     for line in notes.iter().flat_map(|n| wrap(n, 50)) {
         c.text(panel_x, y, &line, 1, BLACK);
         y += font::GLYPH_H as i64 + 3;
     }
     let png = c.encode_png()?;
-    Ok(RenderedMap { png, width, height, plot, legend })
+    Ok(RenderedMap {
+        png,
+        width,
+        height,
+        plot,
+        legend,
+    })
 }
 
 /// The plot rectangle fitted to the grid's aspect, longer side [`PLOT_PX`].
@@ -84,11 +108,27 @@ fn projection(agg: &Aggregate) -> Projection {
     } else {
         ((PLOT_PX * aspect).max(120.0).round(), PLOT_PX)
     };
-    Projection { u0: lo[0], v0: lo[1], u1: hi[0], v1: hi[1], x: MARGIN, y: TITLE_H, w, h }
+    Projection {
+        u0: lo[0],
+        v0: lo[1],
+        u1: hi[0],
+        v1: hi[1],
+        x: MARGIN,
+        y: TITLE_H,
+        w,
+        h,
+    }
 }
 
 /// Every plot pixel: building inside the outline, else its cell's colour.
-fn paint_cells(c: &mut Canvas, agg: &Aggregate, kind: MapKind, cats: &[Category], plot: &Projection, outline: &[Segment]) {
+fn paint_cells(
+    c: &mut Canvas,
+    agg: &Aggregate,
+    kind: MapKind,
+    cats: &[Category],
+    plot: &Projection,
+    outline: &[Segment],
+) {
     let (w, h) = (plot.w as usize, plot.h as usize);
     let mask = inside_mask(outline, plot, w, h);
     for py in 0..h {
@@ -96,9 +136,21 @@ fn paint_cells(c: &mut Canvas, agg: &Aggregate, kind: MapKind, cats: &[Category]
             let colour = if mask[py * w + px] {
                 BUILDING
             } else {
-                let cell = agg.grid.cell_at(plot.to_plane(px, py)).map(|i| agg.cells[i]);
-                let k = cell.map_or(-1, |r| if kind == MapKind::Comfort { r.class } else { r.safety });
-                usize::try_from(k).ok().and_then(|k| cats.get(k)).map_or(NOT_JUDGED, |c| c.colour)
+                let cell = agg
+                    .grid
+                    .cell_at(plot.to_plane(px, py))
+                    .map(|i| agg.cells[i]);
+                let k = cell.map_or(-1, |r| {
+                    if kind == MapKind::Comfort {
+                        r.class
+                    } else {
+                        r.safety
+                    }
+                });
+                usize::try_from(k)
+                    .ok()
+                    .and_then(|k| cats.get(k))
+                    .map_or(NOT_JUDGED, |c| c.colour)
             };
             c.set(plot.x as i64 + px as i64, plot.y as i64 + py as i64, colour);
         }

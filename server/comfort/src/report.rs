@@ -74,32 +74,63 @@ pub struct ClassEntry {
 pub fn validate_items(probes: &[ReportProbe], areas: &[ReportArea]) -> Result<(), Vec<InputError>> {
     let mut errors = Vec::new();
     if probes.len() + areas.len() > MAX_REPORT_ITEMS {
-        errors.push(InputError::new("probes", format!("at most {MAX_REPORT_ITEMS} probes and areas")));
+        errors.push(InputError::new(
+            "probes",
+            format!("at most {MAX_REPORT_ITEMS} probes and areas"),
+        ));
     }
     for (i, p) in probes.iter().enumerate() {
         if !p.xy_m.iter().all(|v| v.is_finite()) {
-            errors.push(InputError::new(format!("probes[{i}].xy_m"), "must be finite"));
+            errors.push(InputError::new(
+                format!("probes[{i}].xy_m"),
+                "must be finite",
+            ));
         }
     }
     for (i, a) in areas.iter().enumerate() {
-        let ok = (0..2).all(|k| a.min_m[k].is_finite() && a.max_m[k].is_finite() && a.min_m[k] < a.max_m[k]);
+        let ok = (0..2)
+            .all(|k| a.min_m[k].is_finite() && a.max_m[k].is_finite() && a.min_m[k] < a.max_m[k]);
         if !ok {
-            errors.push(InputError::new(format!("areas[{i}]"), "min_m must be finite and below max_m"));
+            errors.push(InputError::new(
+                format!("areas[{i}]"),
+                "min_m must be finite and below max_m",
+            ));
         }
     }
-    if errors.is_empty() { Ok(()) } else { Err(errors) }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(errors)
+    }
 }
 
 /// The report of an aggregation.
-pub fn build(title: &str, agg: &Aggregate, probes: &[ReportProbe], areas: &[ReportArea], warnings: &[String]) -> Report {
+pub fn build(
+    title: &str,
+    agg: &Aggregate,
+    probes: &[ReportProbe],
+    areas: &[ReportArea],
+    warnings: &[String],
+) -> Report {
     let s = agg.scheme;
-    let entries = |c: &[crate::criteria::Category]| c.iter().map(|c| ClassEntry { label: c.label, range: c.range }).collect();
+    let entries = |c: &[crate::criteria::Category]| {
+        c.iter()
+            .map(|c| ClassEntry {
+                label: c.label,
+                range: c.range,
+            })
+            .collect()
+    };
     let mut per_class = vec![0; s.comfort.len()];
     for c in agg.cells.iter().filter(|c| c.judged()) {
         per_class[c.class as usize] += 1;
     }
     let probe_rows = probes.iter().map(|p| {
-        let cell = agg.grid.cell_at(p.xy_m).map(|i| agg.cells[i]).filter(CellResult::judged);
+        let cell = agg
+            .grid
+            .cell_at(p.xy_m)
+            .map(|i| agg.cells[i])
+            .filter(CellResult::judged);
         row(agg, &p.name, "probe", cell, usize::from(cell.is_some()))
     });
     let area_rows = areas.iter().map(|a| {
@@ -111,7 +142,11 @@ pub fn build(title: &str, agg: &Aggregate, probes: &[ReportProbe], areas: &[Repo
             .map(|i| agg.cells[i])
             .filter(CellResult::judged)
             .collect();
-        let worst = inside.iter().copied().max_by(|x, y| severity(x).partial_cmp(&severity(y)).unwrap_or(std::cmp::Ordering::Equal));
+        let worst = inside.iter().copied().max_by(|x, y| {
+            severity(x)
+                .partial_cmp(&severity(y))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
         row(agg, &a.name, "area", worst, inside.len())
     });
     Report {
@@ -133,10 +168,20 @@ fn severity(c: &CellResult) -> (i32, i32, f64, f64) {
     (c.class, c.safety, c.v5_m_s, c.p_exceed_5)
 }
 
-fn row(agg: &Aggregate, name: &str, kind: &'static str, cell: Option<CellResult>, cells: usize) -> ReportRow {
+fn row(
+    agg: &Aggregate,
+    name: &str,
+    kind: &'static str,
+    cell: Option<CellResult>,
+    cells: usize,
+) -> ReportRow {
     let c = cell.unwrap_or(CellResult::NOT_JUDGED);
     let label = |cats: &[crate::criteria::Category], k: i32| {
-        usize::try_from(k).ok().and_then(|k| cats.get(k)).map_or("not judged", |c| c.label).to_string()
+        usize::try_from(k)
+            .ok()
+            .and_then(|k| cats.get(k))
+            .map_or("not judged", |c| c.label)
+            .to_string()
     };
     let finite = |v: f64| v.is_finite().then_some(v);
     ReportRow {

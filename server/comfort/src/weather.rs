@@ -31,8 +31,16 @@ pub const CSV_HEADER: &str = "direction_deg,speed_m_s";
 pub fn parse_epw(text: &str) -> Result<Vec<HourlyRecord>, InputError> {
     let mut lines = text.lines().enumerate();
     match lines.next() {
-        Some((_, first)) if first.trim_start_matches('\u{feff}').starts_with("LOCATION,") => {}
-        _ => return Err(InputError::new("line 1", "not an EPW file: must start with LOCATION,")),
+        Some((_, first))
+            if first
+                .trim_start_matches('\u{feff}')
+                .starts_with("LOCATION,") => {}
+        _ => {
+            return Err(InputError::new(
+                "line 1",
+                "not an EPW file: must start with LOCATION,",
+            ));
+        }
     }
     let mut out = Vec::new();
     for (i, line) in lines.skip(EPW_HEADER_LINES - 1) {
@@ -44,10 +52,17 @@ pub fn parse_epw(text: &str) -> Result<Vec<HourlyRecord>, InputError> {
         if fields.len() < EPW_SPEED_FIELD {
             return Err(InputError::new(
                 format!("line {n}"),
-                format!("EPW data row has {} fields, needs at least {EPW_SPEED_FIELD}", fields.len()),
+                format!(
+                    "EPW data row has {} fields, needs at least {EPW_SPEED_FIELD}",
+                    fields.len()
+                ),
             ));
         }
-        let direction = number(fields[EPW_DIRECTION_FIELD - 1], n, "wind direction (field 21)")?;
+        let direction = number(
+            fields[EPW_DIRECTION_FIELD - 1],
+            n,
+            "wind direction (field 21)",
+        )?;
         let speed = number(fields[EPW_SPEED_FIELD - 1], n, "wind speed (field 22)")?;
         if direction >= EPW_MISSING || speed >= EPW_MISSING {
             continue;
@@ -63,7 +78,12 @@ pub fn parse_hourly_csv(text: &str) -> Result<Vec<HourlyRecord>, InputError> {
     let mut lines = text.lines().enumerate();
     match lines.next() {
         Some((_, h)) if h.trim_start_matches('\u{feff}').trim() == CSV_HEADER => {}
-        _ => return Err(InputError::new("line 1", format!("the header must be {CSV_HEADER}"))),
+        _ => {
+            return Err(InputError::new(
+                "line 1",
+                format!("the header must be {CSV_HEADER}"),
+            ));
+        }
     }
     let mut out = Vec::new();
     for (i, line) in lines {
@@ -75,7 +95,10 @@ pub fn parse_hourly_csv(text: &str) -> Result<Vec<HourlyRecord>, InputError> {
         if fields.len() != 2 {
             return Err(InputError::new(
                 format!("line {n}"),
-                format!("expected 2 fields (direction_deg,speed_m_s), got {}", fields.len()),
+                format!(
+                    "expected 2 fields (direction_deg,speed_m_s), got {}",
+                    fields.len()
+                ),
             ));
         }
         let direction = number(fields[0], n, "direction_deg")?;
@@ -96,16 +119,27 @@ fn number(field: &str, line: usize, what: &str) -> Result<f64, InputError> {
 }
 
 /// Checks one record's ranges (360° is north, read as 0°) and the count bound.
-fn push(out: &mut Vec<HourlyRecord>, direction: f64, speed: f64, line: usize) -> Result<(), InputError> {
+fn push(
+    out: &mut Vec<HourlyRecord>,
+    direction: f64,
+    speed: f64,
+    line: usize,
+) -> Result<(), InputError> {
     let at = || format!("line {line}");
     if !(0.0..=360.0).contains(&direction) {
-        return Err(InputError::new(at(), format!("direction {direction} is not in [0, 360]")));
+        return Err(InputError::new(
+            at(),
+            format!("direction {direction} is not in [0, 360]"),
+        ));
     }
     if speed < 0.0 {
         return Err(InputError::new(at(), format!("speed {speed} is negative")));
     }
     if out.len() >= MAX_RECORDS {
-        return Err(InputError::new(at(), format!("more than {MAX_RECORDS} records")));
+        return Err(InputError::new(
+            at(),
+            format!("more than {MAX_RECORDS} records"),
+        ));
     }
     out.push(HourlyRecord {
         direction_deg: direction % 360.0,
@@ -116,7 +150,10 @@ fn push(out: &mut Vec<HourlyRecord>, direction: f64, speed: f64, line: usize) ->
 
 fn finish(out: Vec<HourlyRecord>, what: &str) -> Result<Vec<HourlyRecord>, InputError> {
     if out.is_empty() {
-        return Err(InputError::new("file", format!("the {what} file holds no wind records")));
+        return Err(InputError::new(
+            "file",
+            format!("the {what} file holds no wind records"),
+        ));
     }
     Ok(out)
 }
@@ -135,9 +172,15 @@ mod tests {
 
     fn epw(rows: &[String]) -> String {
         let mut s = String::from("LOCATION,Somewhere,,NLD,SRC,062400,52.3,4.77,1.0,-3.0\n");
-        for h in ["DESIGN CONDITIONS,0", "TYPICAL/EXTREME PERIODS,0", "GROUND TEMPERATURES,0",
-                  "HOLIDAYS/DAYLIGHT SAVINGS,No,0,0,0", "COMMENTS 1,x", "COMMENTS 2,y",
-                  "DATA PERIODS,1,1,Data,Sunday, 1/ 1,12/31"] {
+        for h in [
+            "DESIGN CONDITIONS,0",
+            "TYPICAL/EXTREME PERIODS,0",
+            "GROUND TEMPERATURES,0",
+            "HOLIDAYS/DAYLIGHT SAVINGS,No,0,0,0",
+            "COMMENTS 1,x",
+            "COMMENTS 2,y",
+            "DATA PERIODS,1,1,Data,Sunday, 1/ 1,12/31",
+        ] {
             s.push_str(h);
             s.push('\n');
         }
@@ -150,13 +193,26 @@ mod tests {
 
     #[test]
     fn epw_reads_fields_21_and_22_and_skips_missing() {
-        let text = epw(&[epw_row("270", "5.5"), epw_row("999", "3.0"), epw_row("360", "9999"),
-                         epw_row("360", "2.0")]);
-        let r = parse_epw(&text).unwrap();
-        assert_eq!(r, vec![
-            HourlyRecord { direction_deg: 270.0, speed_m_s: 5.5 },
-            HourlyRecord { direction_deg: 0.0, speed_m_s: 2.0 },
+        let text = epw(&[
+            epw_row("270", "5.5"),
+            epw_row("999", "3.0"),
+            epw_row("360", "9999"),
+            epw_row("360", "2.0"),
         ]);
+        let r = parse_epw(&text).unwrap();
+        assert_eq!(
+            r,
+            vec![
+                HourlyRecord {
+                    direction_deg: 270.0,
+                    speed_m_s: 5.5
+                },
+                HourlyRecord {
+                    direction_deg: 0.0,
+                    speed_m_s: 2.0
+                },
+            ]
+        );
     }
 
     #[test]
@@ -177,8 +233,17 @@ mod tests {
     fn csv_reads_records_and_names_bad_lines() {
         let r = parse_hourly_csv("direction_deg,speed_m_s\n90,4.5\n\n180.5,0\n").unwrap();
         assert_eq!(r.len(), 2);
-        assert_eq!(r[1], HourlyRecord { direction_deg: 180.5, speed_m_s: 0.0 });
-        assert_eq!(parse_hourly_csv("dir,speed\n1,2\n").unwrap_err().at, "line 1");
+        assert_eq!(
+            r[1],
+            HourlyRecord {
+                direction_deg: 180.5,
+                speed_m_s: 0.0
+            }
+        );
+        assert_eq!(
+            parse_hourly_csv("dir,speed\n1,2\n").unwrap_err().at,
+            "line 1"
+        );
         let e = parse_hourly_csv("direction_deg,speed_m_s\n90,4.5\n90,-1\n").unwrap_err();
         assert_eq!(e.at, "line 3");
         let e = parse_hourly_csv("direction_deg,speed_m_s\n90,4.5,7\n").unwrap_err();

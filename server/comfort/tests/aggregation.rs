@@ -28,12 +28,20 @@ fn one_sector_with_a_uniform_ratio_is_the_weibull_exceedance_exactly() {
     let r: f64 = 8.0 / 10.0;
     assert_eq!(agg.grid.len(), 100);
     for cell in &agg.cells {
-        for (p, v) in [(cell.p_exceed_5, 5.0f64), (cell.p_exceed_15, 15.0), (cell.p_exceed_20, 20.0)] {
+        for (p, v) in [
+            (cell.p_exceed_5, 5.0f64),
+            (cell.p_exceed_15, 15.0),
+            (cell.p_exceed_20, 20.0),
+        ] {
             let exact = (-(v / (r * 6.0)).powf(2.0)).exp();
             assert!(rel(p, exact) <= 1e-12, "P(>{v}) = {p}, exact {exact}");
         }
         let v5 = r * 6.0 * (-(0.05f64).ln()).sqrt();
-        assert!((cell.v5_m_s - v5).abs() <= V5_TOLERANCE_M_S, "{} vs {v5}", cell.v5_m_s);
+        assert!(
+            (cell.v5_m_s - v5).abs() <= V5_TOLERANCE_M_S,
+            "{} vs {v5}",
+            cell.v5_m_s
+        );
         // P(>5) = exp(−(5/4.8)²) = 0.338: NEN class E; P(>15) = 5.8e-5: no danger.
         assert_eq!((cell.class, cell.safety), (4, 0));
         assert_eq!(cell.worst_direction, Some(0));
@@ -51,7 +59,11 @@ fn lawson_multiplies_by_the_measured_gust_factor_or_the_stated_constant() {
     for (agg, g) in [(measured, g_measured), (constant, DEFAULT_GUST_FACTOR)] {
         let cell = agg.cells[55];
         let exact = weibull_p(1.0, 0.8 * g * 6.0, 2.0, 15.0);
-        assert!(rel(cell.p_exceed_15, exact) <= 1e-12, "g {g}: {} vs {exact}", cell.p_exceed_15);
+        assert!(
+            rel(cell.p_exceed_15, exact) <= 1e-12,
+            "g {g}: {} vs {exact}",
+            cell.p_exceed_15
+        );
         let v5 = 0.8 * g * 6.0 * (-(0.05f64).ln()).sqrt();
         assert!((cell.v5_m_s - v5).abs() <= V5_TOLERANCE_M_S);
     }
@@ -59,13 +71,25 @@ fn lawson_multiplies_by_the_measured_gust_factor_or_the_stated_constant() {
     let mut calm = uniform(270.0, 8.0);
     calm.gem_m_s = Some(vec![Some(6.0); 100]);
     let agg = aggregate(Criteria::LawsonLddc, &c, &[calm]);
-    assert!(rel(agg.cells[0].p_exceed_15, weibull_p(1.0, 0.8 * 6.0, 2.0, 15.0)) <= 1e-12);
+    assert!(
+        rel(
+            agg.cells[0].p_exceed_15,
+            weibull_p(1.0, 0.8 * 6.0, 2.0, 15.0)
+        ) <= 1e-12
+    );
 }
 
 #[test]
 fn two_sectors_add_with_their_frequencies() {
-    let c = climate(vec![sector(0.0, 0.3, 5.0, 1.5), sector(180.0, 0.7, 7.0, 2.2)]);
-    let agg = aggregate(Criteria::Nen8100, &c, &[uniform(0.0, 5.0), uniform(180.0, 10.0)]);
+    let c = climate(vec![
+        sector(0.0, 0.3, 5.0, 1.5),
+        sector(180.0, 0.7, 7.0, 2.2),
+    ]);
+    let agg = aggregate(
+        Criteria::Nen8100,
+        &c,
+        &[uniform(0.0, 5.0), uniform(180.0, 10.0)],
+    );
     let p = |v: f64| weibull_p(0.3, 0.5 * 5.0, 1.5, v) + weibull_p(0.7, 1.0 * 7.0, 2.2, v);
     let cell = agg.cells[42];
     assert!(rel(cell.p_exceed_5, p(5.0)) <= 1e-12);
@@ -79,16 +103,26 @@ fn two_sectors_add_with_their_frequencies() {
 
 #[test]
 fn a_cell_solid_in_one_direction_counts_that_sector_as_calm() {
-    let c = climate(vec![sector(0.0, 0.4, 6.0, 2.0), sector(180.0, 0.6, 6.0, 2.0)]);
+    let c = climate(vec![
+        sector(0.0, 0.4, 6.0, 2.0),
+        sector(180.0, 0.6, 6.0, 2.0),
+    ]);
     let solid = |col: u32, row: u32| (col, row) == (3, 4) || (col, row) == (7, 7);
-    let north = field(0.0, [-10.0, -10.0], 2.0, (10, 10), |c, r| (!solid(c, r)).then_some(6.0));
-    let south = field(180.0, [-10.0, -10.0], 2.0, (10, 10), |c, r| ((c, r) != (7, 7)).then_some(6.0));
+    let north = field(0.0, [-10.0, -10.0], 2.0, (10, 10), |c, r| {
+        (!solid(c, r)).then_some(6.0)
+    });
+    let south = field(180.0, [-10.0, -10.0], 2.0, (10, 10), |c, r| {
+        ((c, r) != (7, 7)).then_some(6.0)
+    });
     let agg = aggregate(Criteria::Nen8100, &c, &[north, south]);
     let one = agg.cells[4 * 10 + 3];
     assert!(rel(one.p_exceed_5, weibull_p(0.6, 0.6 * 6.0, 2.0, 5.0)) <= 1e-12);
     assert_eq!(one.worst_direction, Some(1));
     let both = agg.cells[7 * 10 + 7];
-    assert_eq!((both.class, both.safety, both.worst_direction), (-1, -1, None));
+    assert_eq!(
+        (both.class, both.safety, both.worst_direction),
+        (-1, -1, None)
+    );
     assert!(!both.judged() && both.v5_m_s.is_nan());
     let open = agg.cells[0];
     assert!(rel(open.p_exceed_5, weibull_p(1.0, 0.6 * 6.0, 2.0, 5.0)) <= 1e-12);
@@ -102,8 +136,15 @@ fn sectors_take_the_nearest_direction() {
         sector(180.0, 0.25, 5.0, 2.0),
         sector(270.0, 0.25, 5.0, 2.0),
     ]);
-    assert_eq!(aggregate::sector_directions(&c, &[350.0, 100.0, 200.0]), vec![0, 1, 2, 2]);
-    let agg = aggregate(Criteria::Nen8100, &c, &[uniform(350.0, 4.0), uniform(100.0, 8.0)]);
+    assert_eq!(
+        aggregate::sector_directions(&c, &[350.0, 100.0, 200.0]),
+        vec![0, 1, 2, 2]
+    );
+    let agg = aggregate(
+        Criteria::Nen8100,
+        &c,
+        &[uniform(350.0, 4.0), uniform(100.0, 8.0)],
+    );
     // Sectors 0° and 270° use 350°; 90° and 180° use 100°.
     let p = 0.5 * weibull_p(1.0, 0.4 * 5.0, 2.0, 5.0) + 0.5 * weibull_p(1.0, 0.8 * 5.0, 2.0, 5.0);
     assert!(rel(agg.cells[0].p_exceed_5, p) <= 1e-12);
@@ -117,7 +158,9 @@ fn rotate(p: [f64; 2]) -> [f64; 2] {
 
 #[test]
 fn a_field_rotated_with_its_direction_gives_the_same_ratios_rotated_back() {
-    let speed = |c: u32, r: u32| ((c, r) != (2, 6) && (c, r) != (5, 5)).then(|| 2.0 + 0.3 * c as f32 + 0.05 * (r * r) as f32);
+    let speed = |c: u32, r: u32| {
+        ((c, r) != (2, 6) && (c, r) != (5, 5)).then(|| 2.0 + 0.3 * c as f32 + 0.05 * (r * r) as f32)
+    };
     let north = field(0.0, [-10.0, -10.0], 2.0, (10, 10), speed);
     let mut east = north.clone();
     east.wind_direction_deg = 90.0;
@@ -128,7 +171,10 @@ fn a_field_rotated_with_its_direction_gives_the_same_ratios_rotated_back() {
     // A finer third direction makes the common grid 1 m: the 2 m fields are resampled.
     let fine = field(180.0, [-12.0, -12.0], 1.0, (24, 24), |_, _| Some(5.0));
     let (grid, samples) = common_grid(&[north, east, fine]).unwrap();
-    assert_eq!((grid.cell_m, grid.columns, grid.rows, grid.origin_m), (1.0, 20, 20, [-10.0, -10.0]));
+    assert_eq!(
+        (grid.cell_m, grid.columns, grid.rows, grid.origin_m),
+        (1.0, 20, 20, [-10.0, -10.0])
+    );
     let (mut fluid, mut solid) = (0, 0);
     for i in 0..grid.len() {
         let j = grid.cell_at(rotate(grid.centre(i))).unwrap();
@@ -144,7 +190,9 @@ fn a_field_rotated_with_its_direction_gives_the_same_ratios_rotated_back() {
     // Each solid 2 m cell covers four 1 m cells.
     assert_eq!((fluid, solid), (392, 8));
     // The resampling interpolates: a 1 m cell between 2 m centres differs from both.
-    let Sample::Fluid { ratio, .. } = samples[0].cells[grid.cell_at([0.5, -9.5]).unwrap()] else { panic!() };
+    let Sample::Fluid { ratio, .. } = samples[0].cells[grid.cell_at([0.5, -9.5]).unwrap()] else {
+        panic!()
+    };
     let (left, right) = ((2.0 + 0.3 * 4.0) / 10.0, (2.0 + 0.3 * 5.0) / 10.0);
     assert!(ratio > left + 1e-6 && ratio < right - 1e-6, "{ratio}");
 }

@@ -27,15 +27,33 @@ fn study() -> StudyInputs {
     let square = [[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]];
     StudyInputs {
         title: "Test site".into(),
-        climate: climate([0.0, 90.0, 180.0, 270.0].iter().map(|&d| sector(d, 0.25, 5.0, 2.0)).collect()),
+        climate: climate(
+            [0.0, 90.0, 180.0, 270.0]
+                .iter()
+                .map(|&d| sector(d, 0.25, 5.0, 2.0))
+                .collect(),
+        ),
         criteria: Criteria::LawsonLddc,
         directions,
         probes: vec![
-            ReportProbe { name: "bench, west".into(), xy_m: [-7.0, 3.0] },
-            ReportProbe { name: "roof".into(), xy_m: [0.0, 0.0] },
-            ReportProbe { name: "far".into(), xy_m: [50.0, 0.0] },
+            ReportProbe {
+                name: "bench, west".into(),
+                xy_m: [-7.0, 3.0],
+            },
+            ReportProbe {
+                name: "roof".into(),
+                xy_m: [0.0, 0.0],
+            },
+            ReportProbe {
+                name: "far".into(),
+                xy_m: [50.0, 0.0],
+            },
         ],
-        areas: vec![ReportArea { name: "plaza".into(), min_m: [-10.0, -10.0], max_m: [10.0, -6.0] }],
+        areas: vec![ReportArea {
+            name: "plaza".into(),
+            min_m: [-10.0, -10.0],
+            max_m: [10.0, -6.0],
+        }],
         outline: (0..4).map(|k| [square[k], square[(k + 1) % 4]]).collect(),
     }
 }
@@ -54,7 +72,17 @@ fn decode(png_bytes: &[u8]) -> (usize, usize, Vec<u8>) {
 fn run_writes_every_artifact() {
     let out = run(&study()).unwrap();
     let names: Vec<&str> = out.artifacts.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(names, ["study.mcap", "comfort.png", "safety.png", "wind_rose.png", "report.json", "report.csv"]);
+    assert_eq!(
+        names,
+        [
+            "study.mcap",
+            "comfort.png",
+            "safety.png",
+            "wind_rose.png",
+            "report.json",
+            "report.csv"
+        ]
+    );
     let json: serde_json::Value = serde_json::from_slice(&out.artifacts[4].1).unwrap();
     assert_eq!(json, out.report);
     // Measured gusts everywhere: no constant-gust warning.
@@ -69,7 +97,12 @@ fn run_writes_every_artifact() {
 fn the_maps_show_class_colours_the_building_and_a_legend() {
     let i = study();
     let out = run(&i).unwrap();
-    let png_bytes = &out.artifacts.iter().find(|(n, _)| n == "comfort.png").unwrap().1;
+    let png_bytes = &out
+        .artifacts
+        .iter()
+        .find(|(n, _)| n == "comfort.png")
+        .unwrap()
+        .1;
     let lawson = scheme(Criteria::LawsonLddc).unwrap();
     // Rebuild the aggregate to learn the plot's placement; the PNG must be the same.
     let (grid, samples) = aerosph_comfort::grid::common_grid(&i.directions).unwrap();
@@ -84,7 +117,11 @@ fn the_maps_show_class_colours_the_building_and_a_legend() {
         [rgb[k], rgb[k + 1], rgb[k + 2]]
     };
     assert_eq!(at([-6.0, -3.0]), lawson.comfort[0].colour, "west: sitting");
-    assert_eq!(at([7.0, -3.0]), lawson.comfort[4].colour, "east: uncomfortable");
+    assert_eq!(
+        at([7.0, -3.0]),
+        lawson.comfort[4].colour,
+        "east: uncomfortable"
+    );
     assert_eq!(at([0.5, 0.5]), BUILDING);
     let [x, y, lw, lh] = map.legend;
     let inked = (y..y + lh)
@@ -100,7 +137,11 @@ fn the_maps_show_class_colours_the_building_and_a_legend() {
         [srgb[k], srgb[k + 1], srgb[k + 2]]
     };
     assert_eq!(px([-6.0, -3.0]), lawson.safety[0].colour);
-    assert_eq!(px([7.0, -3.0]), lawson.safety[2].colour, "P(>20) = e^-7.1 > 0.022 %");
+    assert_eq!(
+        px([7.0, -3.0]),
+        lawson.safety[2].colour,
+        "P(>20) = e^-7.1 > 0.022 %"
+    );
 }
 
 #[test]
@@ -133,8 +174,15 @@ fn study_mcap_reads_back_with_its_channels_and_values() {
     assert_eq!(
         topics,
         [
-            "/study/ratio/0", "/study/ratio/90", "/study/ratio/180", "/study/ratio/270",
-            "/study/v5", "/study/class", "/study/safety", "/study/p_exceed_15", "/study/p_exceed_20",
+            "/study/ratio/0",
+            "/study/ratio/90",
+            "/study/ratio/180",
+            "/study/ratio/270",
+            "/study/v5",
+            "/study/class",
+            "/study/safety",
+            "/study/p_exceed_15",
+            "/study/p_exceed_20",
         ]
     );
     // Cell 0 sitting, cell 9 (east) uncomfortable, cell 44 inside the building.
@@ -158,11 +206,22 @@ fn the_report_has_probes_and_areas_with_the_worst_direction() {
     assert_eq!(row("roof")["class"], -1);
     assert_eq!(row("far")["cells"], 0);
     let plaza = row("plaza");
-    assert_eq!((plaza["class_label"].as_str(), plaza["cells"].as_u64()), (Some("uncomfortable"), Some(20)));
+    assert_eq!(
+        (plaza["class_label"].as_str(), plaza["cells"].as_u64()),
+        (Some("uncomfortable"), Some(20))
+    );
     assert_eq!(plaza["safety_label"], "unsafe for all");
     let csv = String::from_utf8(out.artifacts[5].1.clone()).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 5);
-    assert!(lines[1].starts_with("\"bench, west\",probe,1,"), "{}", lines[1]);
-    assert!(lines[2].starts_with("roof,probe,0,,,,,-1,not judged,"), "{}", lines[2]);
+    assert!(
+        lines[1].starts_with("\"bench, west\",probe,1,"),
+        "{}",
+        lines[1]
+    );
+    assert!(
+        lines[2].starts_with("roof,probe,0,,,,,-1,not judged,"),
+        "{}",
+        lines[2]
+    );
 }

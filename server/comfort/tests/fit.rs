@@ -53,21 +53,35 @@ fn the_fit_recovers_weibull_parameters_and_frequencies_within_3_percent() {
         assert_eq!(s.direction_deg, d);
         worst_a = worst_a.max(rel(s.weibull_a_m_s, a));
         worst_k = worst_k.max(rel(s.weibull_k, k));
-        assert!(rel(s.weibull_a_m_s, a) < 0.03, "{d}°: A {} vs {a}", s.weibull_a_m_s);
+        assert!(
+            rel(s.weibull_a_m_s, a) < 0.03,
+            "{d}°: A {} vs {a}",
+            s.weibull_a_m_s
+        );
         assert!(rel(s.weibull_k, k) < 0.03, "{d}°: k {} vs {k}", s.weibull_k);
-        assert!((s.frequency - freq).abs() < 0.005, "{d}°: f {} vs {freq}", s.frequency);
+        assert!(
+            (s.frequency - freq).abs() < 0.005,
+            "{d}°: f {} vs {freq}",
+            s.frequency
+        );
     }
     eprintln!("worst relative error over 8 sectors: A {worst_a:.4}, k {worst_k:.4}");
     let sum: f64 = f.climate.sectors.iter().map(|s| s.frequency).sum();
     assert!((sum - 1.0).abs() < 1e-12);
-    assert!(f.warnings.iter().any(|w| w.contains("calm")), "{:?}", f.warnings);
+    assert!(
+        f.warnings.iter().any(|w| w.contains("calm")),
+        "{:?}",
+        f.warnings
+    );
     aerosph_comfort::validate_climate(&f.climate).unwrap();
 }
 
 #[test]
 fn dropping_the_calms_would_bias_k_and_the_censored_fit_does_not() {
     let mut rng = Rng(7);
-    let x: Vec<f64> = (0..200_000).map(|_| 4.0 * (-(1.0 - rng.uniform()).ln()).powf(1.0 / 1.6)).collect();
+    let x: Vec<f64> = (0..200_000)
+        .map(|_| 4.0 * (-(1.0 - rng.uniform()).ln()).powf(1.0 / 1.6))
+        .collect();
     let (kept, calms): (Vec<f64>, Vec<f64>) = x.iter().partition(|&&v| v >= CALM_SPEED_M_S);
     let (_, k_dropped) = weibull_mle(&kept);
     let (a, k) = weibull_mle_censored(&kept, calms.len() as f64, CALM_SPEED_M_S);
@@ -87,20 +101,34 @@ fn a_sparse_sector_takes_the_all_direction_fit_with_a_warning() {
     let mut text = String::from("direction_deg,speed_m_s\n");
     let mut rng = Rng(3);
     for _ in 0..500 {
-        text.push_str(&format!("{},{}\n", 90.0 + 10.0 * (rng.uniform() - 0.5), 6.0 * (-(rng.uniform()).ln()).sqrt()));
+        text.push_str(&format!(
+            "{},{}\n",
+            90.0 + 10.0 * (rng.uniform() - 0.5),
+            6.0 * (-(rng.uniform()).ln()).sqrt()
+        ));
     }
     text.push_str("270,5\n270,6\n");
     let recs = parse_hourly_csv(&text).unwrap();
     let f = fit(&recs, 4, 10.0).unwrap();
     let (east, west) = (&f.climate.sectors[1], &f.climate.sectors[3]);
     assert_eq!((west.weibull_a_m_s, west.weibull_k), {
-        let all: Vec<f64> = recs.iter().map(|r| r.speed_m_s).filter(|&v| v >= CALM_SPEED_M_S).collect();
+        let all: Vec<f64> = recs
+            .iter()
+            .map(|r| r.speed_m_s)
+            .filter(|&v| v >= CALM_SPEED_M_S)
+            .collect();
         let calms = (recs.len() - all.len()) as f64;
         weibull_mle_censored(&all, calms, CALM_SPEED_M_S)
     });
     assert!(east.frequency > 0.99 && west.frequency > 0.0);
     assert_eq!(f.climate.sectors[0].frequency, 0.0);
-    assert!(f.warnings.iter().any(|w| w.contains("270°") && w.contains("all-direction")), "{:?}", f.warnings);
+    assert!(
+        f.warnings
+            .iter()
+            .any(|w| w.contains("270°") && w.contains("all-direction")),
+        "{:?}",
+        f.warnings
+    );
     assert_eq!(fit(&recs[..5], 4, 10.0).unwrap_err().at, "records");
     assert_eq!(fit(&recs, 0, 10.0).unwrap_err().at, "sectors");
 }

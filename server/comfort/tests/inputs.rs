@@ -5,7 +5,9 @@
 mod common;
 
 use aerosph_api::Criteria;
-use aerosph_comfort::{ComfortError, StudyInputs, parse_epw, run, validate_climate, validate_directions};
+use aerosph_comfort::{
+    ComfortError, StudyInputs, parse_epw, run, validate_climate, validate_directions,
+};
 use common::*;
 
 fn ats(errors: &[aerosph_comfort::InputError]) -> Vec<&str> {
@@ -14,7 +16,10 @@ fn ats(errors: &[aerosph_comfort::InputError]) -> Vec<&str> {
 
 #[test]
 fn climate_errors_name_their_field_paths() {
-    let mut c = climate(vec![sector(0.0, 0.5, 5.0, 2.0), sector(90.0, 0.3, 5.0, 2.0)]);
+    let mut c = climate(vec![
+        sector(0.0, 0.5, 5.0, 2.0),
+        sector(90.0, 0.3, 5.0, 2.0),
+    ]);
     let e = validate_climate(&c).unwrap_err();
     assert_eq!(ats(&e), ["climate.sectors"]);
     assert!(e[0].message.contains("sum to 0.8"), "{}", e[0]);
@@ -33,16 +38,27 @@ fn climate_errors_name_their_field_paths() {
             "climate.sectors[3].weibull_k",
         ]
     );
-    assert!(e[1].message.contains("duplicates climate.sectors[1]"), "{}", e[1]);
+    assert!(
+        e[1].message.contains("duplicates climate.sectors[1]"),
+        "{}",
+        e[1]
+    );
     // Within the tolerance is fine.
-    validate_climate(&climate(vec![sector(0.0, 0.505, 5.0, 2.0), sector(180.0, 0.5, 5.0, 2.0)])).unwrap();
+    validate_climate(&climate(vec![
+        sector(0.0, 0.505, 5.0, 2.0),
+        sector(180.0, 0.5, 5.0, 2.0),
+    ]))
+    .unwrap();
 }
 
 #[test]
 fn duplicate_directions_are_named() {
     let e = validate_directions(&[0.0, 90.0, 180.0, 90.0]).unwrap_err();
     assert_eq!(ats(&e), ["directions_deg[3]"]);
-    assert_eq!(ats(&validate_directions(&[]).unwrap_err()), ["directions_deg"]);
+    assert_eq!(
+        ats(&validate_directions(&[]).unwrap_err()),
+        ["directions_deg"]
+    );
     validate_directions(&[0.0, 22.5, 359.9]).unwrap();
 }
 
@@ -62,7 +78,10 @@ fn an_unknown_criteria_name_is_refused() {
 fn inputs() -> StudyInputs {
     StudyInputs {
         title: "t".into(),
-        climate: climate(vec![sector(0.0, 0.5, 5.0, 2.0), sector(180.0, 0.5, 5.0, 2.0)]),
+        climate: climate(vec![
+            sector(0.0, 0.5, 5.0, 2.0),
+            sector(180.0, 0.5, 5.0, 2.0),
+        ]),
         criteria: Criteria::LawsonLddc,
         directions: vec![uniform(0.0, 5.0), uniform(180.0, 5.0)],
         probes: vec![],
@@ -78,8 +97,14 @@ fn run_refuses_bad_studies_naming_every_field() {
     i.directions[1].wind_direction_deg = 0.0;
     i.directions[0].reference_height_m = 30.0;
     i.climate.sectors[0].weibull_k = -2.0;
-    i.areas.push(aerosph_comfort::ReportArea { name: "a".into(), min_m: [1.0, 1.0], max_m: [0.0, 2.0] });
-    let Err(ComfortError::Input(e)) = run(&i) else { panic!("accepted") };
+    i.areas.push(aerosph_comfort::ReportArea {
+        name: "a".into(),
+        min_m: [1.0, 1.0],
+        max_m: [0.0, 2.0],
+    });
+    let Err(ComfortError::Input(e)) = run(&i) else {
+        panic!("accepted")
+    };
     assert_eq!(
         ats(&e),
         [
@@ -92,11 +117,25 @@ fn run_refuses_bad_studies_naming_every_field() {
     );
     let mut i = inputs();
     i.directions[1].mean_speed_m_s.pop();
-    let Err(ComfortError::Input(e)) = run(&i) else { panic!("accepted") };
+    let Err(ComfortError::Input(e)) = run(&i) else {
+        panic!("accepted")
+    };
     assert_eq!(ats(&e), ["directions[1]"]);
     let mut i = inputs();
     i.directions[1].origin_m = [100.0, 100.0, 1.75];
-    let Err(ComfortError::Input(e)) = run(&i) else { panic!("accepted") };
+    let Err(ComfortError::Input(e)) = run(&i) else {
+        panic!("accepted")
+    };
     assert_eq!(ats(&e), ["directions"]);
     assert!(run(&inputs()).is_ok());
+}
+
+#[test]
+fn the_common_grid_is_bounded() {
+    let big = field(0.0, [0.0, 0.0], 1.0, (1001, 1000), |_, _| Some(1.0));
+    let Err(ComfortError::Input(e)) = aerosph_comfort::grid::common_grid(&[big]) else {
+        panic!("accepted")
+    };
+    assert_eq!(ats(&e), ["directions"]);
+    assert!(e[0].message.contains("1001 × 1000"), "{}", e[0]);
 }

@@ -12,7 +12,10 @@ pub fn field(
     (cols, rows): (u32, u32),
     speed: impl Fn(u32, u32) -> Option<f32>,
 ) -> PedestrianField {
-    let mean_speed_m_s = (0..rows).flat_map(|r| (0..cols).map(move |c| (c, r))).map(|(c, r)| speed(c, r)).collect();
+    let mean_speed_m_s = (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| (c, r)))
+        .map(|(c, r)| speed(c, r))
+        .collect();
     PedestrianField {
         version: PEDESTRIAN_FIELD_VERSION,
         wind_direction_deg: direction_deg,
@@ -33,7 +36,9 @@ pub fn field(
 
 /// A uniform field of speed `mean` (ratio mean/10) over a 20 m × 20 m square.
 pub fn uniform(direction_deg: f64, mean: f32) -> PedestrianField {
-    field(direction_deg, [-10.0, -10.0], 2.0, (10, 10), |_, _| Some(mean))
+    field(direction_deg, [-10.0, -10.0], 2.0, (10, 10), |_, _| {
+        Some(mean)
+    })
 }
 
 pub fn sector(direction_deg: f64, frequency: f64, a: f64, k: f64) -> SectorClimate {
