@@ -1,7 +1,9 @@
 //! The aggregation: per cell of the common grid, the climate combined with
 //! every direction's speed ratio into exceedance probabilities (API.md),
 //! `P(U > V) = Σ_s f_s · exp(−(V / (r_d(s) · g_d(s) · A_s))^{k_s})`,
-//! then V5, the comfort class and the safety class.
+//! then V5, the comfort class and the safety class. Where the criteria
+//! judge gusts (Lawson), `g_d` scales every exceedance, the safety limits'
+//! P(>15) and P(>20) included; elsewhere `g_d = 1`.
 //!
 //! Directions and sectors: each climate sector s takes the direction d(s)
 //! of the study nearest its centre (an exact match when the study ran one

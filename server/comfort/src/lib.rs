@@ -151,6 +151,12 @@ fn check_inputs(inputs: &StudyInputs) -> Result<&'static criteria::Scheme, Comfo
         if let Err(e) = f.check() {
             errors.push(InputError::new(format!("directions[{i}]"), e.to_string()));
         }
+        if !plan_axes(f) {
+            errors.push(InputError::new(
+                format!("directions[{i}].u_axis"),
+                "u_axis and v_axis must be orthogonal horizontal unit vectors (a plan)",
+            ));
+        }
         if (f.reference_height_m - inputs.climate.reference_height_m).abs()
             > REFERENCE_HEIGHT_TOLERANCE_M
         {
@@ -183,6 +189,14 @@ fn check_inputs(inputs: &StudyInputs) -> Result<&'static criteria::Scheme, Comfo
         Some(s) if errors.is_empty() => Ok(s),
         _ => Err(ComfortError::Input(errors)),
     }
+}
+
+/// Whether a field's axes span a horizontal plane: unit, orthogonal, no z.
+fn plan_axes(f: &PedestrianField) -> bool {
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let tol = 1e-6;
+    let unit = |a: [f64; 3]| (dot(a, a) - 1.0).abs() < tol && a[2].abs() < tol;
+    unit(f.u_axis) && unit(f.v_axis) && dot(f.u_axis, f.v_axis).abs() < tol
 }
 
 /// What the aggregation assumed: the constant gust factor, sectors that

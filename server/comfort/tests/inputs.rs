@@ -122,6 +122,12 @@ fn run_refuses_bad_studies_naming_every_field() {
     };
     assert_eq!(ats(&e), ["directions[1]"]);
     let mut i = inputs();
+    i.directions[0].v_axis = [0.0, 0.0, 1.0];
+    let Err(ComfortError::Input(e)) = run(&i) else {
+        panic!("accepted")
+    };
+    assert_eq!(ats(&e), ["directions[0].u_axis"]);
+    let mut i = inputs();
     i.directions[1].origin_m = [100.0, 100.0, 1.75];
     let Err(ComfortError::Input(e)) = run(&i) else {
         panic!("accepted")
