@@ -109,7 +109,7 @@ static NEN_8100: Scheme = Scheme {
     comfort: &[
         cat("A good", "P(>5 m/s) < 2.5%", BLUE),
         cat("B", "2.5 - 5%", GREEN),
-        cat("C moderate", "5 - 10%", LIME),
+        cat("C", "5 - 10%", LIME),
         cat("D", "10 - 20%", ORANGE),
         cat("E poor", ">= 20%", RED),
     ],

@@ -34,6 +34,9 @@ pub const CALM_SPEED_M_S: f64 = 0.5;
 /// A sector needs this many non-calm records for its own Weibull fit.
 pub const MIN_SECTOR_RECORDS: usize = 10;
 
+/// The method in one sentence, for the service to state with a fitted climate.
+pub const FIT_METHOD: &str = "equal sectors centred on 0°; calm hours (< 0.5 m/s) shared among the sectors by their fitted probability of a calm (EM) and kept as left-censored observations; Weibull A and k per sector by maximum likelihood (Cohen 1965); sectors with fewer than 10 non-calm hours take the all-direction fit";
+
 /// A fitted climate and what the fit had to assume.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fit {

@@ -30,7 +30,7 @@ pub use aerosph_api::{Climate, Criteria, PedestrianField, SectorClimate};
 pub use aggregate::Aggregate;
 pub use climate::{validate_climate, validate_directions};
 pub use error::{ComfortError, InputError};
-pub use fit::{Fit, fit};
+pub use fit::{FIT_METHOD, Fit, fit};
 pub use report::{Report, ReportArea, ReportProbe};
 pub use weather::{HourlyRecord, parse_epw, parse_hourly_csv};
 
