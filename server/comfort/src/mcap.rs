@@ -12,7 +12,7 @@ use crate::error::ComfortError;
 use crate::grid::Sample;
 use foxglove::Encode;
 use foxglove::messages::packed_element_field::NumericType;
-use foxglove::messages::{Grid, PackedElementField, Pose, Quaternion, Vector2, Vector3};
+use foxglove::messages::{Grid, PackedElementField, Pose, Quaternion, Timestamp, Vector2, Vector3};
 use std::collections::BTreeMap;
 use std::io::{Cursor, Write};
 
@@ -111,7 +111,8 @@ fn grid(agg: &Aggregate, fields: &[(&str, Vec<f32>)]) -> Grid {
     }
     let stride = 4 * fields.len() as u32;
     Grid {
-        timestamp: None,
+        // One study, no time: every grid at t = 0, like its log time.
+        timestamp: Some(Timestamp::new(0, 0)),
         frame_id: FRAME_ID.to_string(),
         pose: Some(Pose {
             position: Some(Vector3 {
