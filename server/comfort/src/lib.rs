@@ -9,12 +9,14 @@
 //! - [`grid`]: the common pedestrian grid and each direction's ratio and
 //!   gust factor on it;
 //! - [`criteria`]: Lawson LDDC, City of London, NEN 8100 categories;
+//! - [`check`]: every input check of [`run`];
 //! - [`aggregate`]: exceedance probabilities, V5, classes per cell;
 //! - [`report`]: per probe and per area, `report.json` and `report.csv`;
 //! - [`render`] and [`rose`]: `comfort.png`, `safety.png`, `wind_rose.png`;
 //! - [`mcap`]: `study.mcap` of `foxglove.Grid`s.
 
 pub mod aggregate;
+pub mod check;
 pub mod climate;
 pub mod criteria;
 pub mod error;
@@ -34,7 +36,7 @@ pub use fit::{FIT_METHOD, Fit, fit};
 pub use report::{Report, ReportArea, ReportProbe};
 pub use weather::{HourlyRecord, parse_epw, parse_hourly_csv};
 
-use climate::{SAME_DIRECTION_DEG, angular_distance, direction_errors};
+use climate::{SAME_DIRECTION_DEG, angular_distance};
 use render::MapKind;
 
 /// Artifact names of a study.
@@ -44,10 +46,6 @@ pub const SAFETY_PNG: &str = "safety.png";
 pub const WIND_ROSE_PNG: &str = "wind_rose.png";
 pub const REPORT_JSON: &str = "report.json";
 pub const REPORT_CSV: &str = "report.csv";
-/// The most outline segments a study may pass.
-pub const MAX_OUTLINE_SEGMENTS: usize = 200_000;
-/// A field's reference height must equal the climate's within this, m.
-pub const REFERENCE_HEIGHT_TOLERANCE_M: f64 = 1e-6;
 
 /// Everything one study's aggregation needs.
 #[derive(Debug, Clone)]
@@ -79,7 +77,7 @@ pub struct StudyOutputs {
 /// Aggregates a study and writes its artifacts. Bad inputs come back as
 /// [`ComfortError::Input`], every error naming its field.
 pub fn run(inputs: &StudyInputs) -> Result<StudyOutputs, ComfortError> {
-    let scheme = check_inputs(inputs)?;
+    let scheme = check::check_inputs(inputs)?;
     let (grid, samples) = grid::common_grid(&inputs.directions)?;
     let agg = aggregate::aggregate(scheme, &inputs.climate, grid, samples);
     let warnings = warnings(&agg, inputs);
@@ -120,83 +118,6 @@ pub fn run(inputs: &StudyInputs) -> Result<StudyOutputs, ComfortError> {
         report: report_json,
         warnings,
     })
-}
-
-/// Every input check of [`run`], all errors at once; the criteria's scheme.
-fn check_inputs(inputs: &StudyInputs) -> Result<&'static criteria::Scheme, ComfortError> {
-    let mut errors = Vec::new();
-    let scheme = criteria::scheme(inputs.criteria)
-        .map_err(|e| errors.push(e))
-        .ok();
-    if let Err(e) = validate_climate(&inputs.climate) {
-        errors.extend(e);
-    }
-    if inputs.directions.is_empty() || inputs.directions.len() > climate::MAX_SECTORS {
-        errors.push(InputError::new(
-            "directions",
-            format!(
-                "must hold 1 to {} directions, got {}",
-                climate::MAX_SECTORS,
-                inputs.directions.len()
-            ),
-        ));
-    }
-    let dirs: Vec<f64> = inputs
-        .directions
-        .iter()
-        .map(|f| f.wind_direction_deg)
-        .collect();
-    errors.extend(direction_errors(&dirs, "directions", ".wind_direction_deg"));
-    for (i, f) in inputs.directions.iter().enumerate() {
-        if let Err(e) = f.check() {
-            errors.push(InputError::new(format!("directions[{i}]"), e.to_string()));
-        }
-        if !plan_axes(f) {
-            errors.push(InputError::new(
-                format!("directions[{i}].u_axis"),
-                "u_axis and v_axis must be orthogonal horizontal unit vectors (a plan)",
-            ));
-        }
-        if (f.reference_height_m - inputs.climate.reference_height_m).abs()
-            > REFERENCE_HEIGHT_TOLERANCE_M
-        {
-            errors.push(InputError::new(
-                format!("directions[{i}].reference_height_m"),
-                format!(
-                    "{} m differs from the climate's {} m",
-                    f.reference_height_m, inputs.climate.reference_height_m
-                ),
-            ));
-        }
-    }
-    if let Err(e) = report::validate_items(&inputs.probes, &inputs.areas) {
-        errors.extend(e);
-    }
-    if inputs.outline.len() > MAX_OUTLINE_SEGMENTS
-        || !inputs
-            .outline
-            .iter()
-            .flatten()
-            .flatten()
-            .all(|v| v.is_finite())
-    {
-        errors.push(InputError::new(
-            "outline",
-            format!("at most {MAX_OUTLINE_SEGMENTS} finite segments"),
-        ));
-    }
-    match scheme {
-        Some(s) if errors.is_empty() => Ok(s),
-        _ => Err(ComfortError::Input(errors)),
-    }
-}
-
-/// Whether a field's axes span a horizontal plane: unit, orthogonal, no z.
-fn plan_axes(f: &PedestrianField) -> bool {
-    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    let tol = 1e-6;
-    let unit = |a: [f64; 3]| (dot(a, a) - 1.0).abs() < tol && a[2].abs() < tol;
-    unit(f.u_axis) && unit(f.v_axis) && dot(f.u_axis, f.v_axis).abs() < tol
 }
 
 /// What the aggregation assumed: the constant gust factor, sectors that

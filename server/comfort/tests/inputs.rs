@@ -122,6 +122,16 @@ fn run_refuses_bad_studies_naming_every_field() {
     };
     assert_eq!(ats(&e), ["directions[1]"]);
     let mut i = inputs();
+    i.directions[0].mean_speed_m_s[3] = Some(f32::NAN);
+    i.directions[1].gem_m_s = Some(vec![Some(-1.0); 100]);
+    let Err(ComfortError::Input(e)) = run(&i) else {
+        panic!("accepted")
+    };
+    assert_eq!(
+        ats(&e),
+        ["directions[0].mean_speed_m_s", "directions[1].gem_m_s"]
+    );
+    let mut i = inputs();
     i.directions[0].v_axis = [0.0, 0.0, 1.0];
     let Err(ComfortError::Input(e)) = run(&i) else {
         panic!("accepted")
