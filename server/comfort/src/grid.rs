@@ -67,6 +67,27 @@ impl CommonGrid {
         inside.then(|| b as usize * self.columns + a as usize)
     }
 
+    /// The cells whose centres lie in the plan box [min, max] (only those
+    /// rows and columns are visited).
+    pub fn cells_in_box(&self, min: [f64; 2], max: [f64; 2]) -> impl Iterator<Item = usize> + '_ {
+        // Centre of index j along axis k: origin + (j + ½)·cell.
+        let range = |k: usize, n: usize| {
+            let lo = ((min[k] - self.origin_m[k]) / self.cell_m - 0.5)
+                .ceil()
+                .max(0.0);
+            let hi = ((max[k] - self.origin_m[k]) / self.cell_m - 0.5)
+                .floor()
+                .min(n as f64 - 1.0);
+            if hi >= lo {
+                lo as usize..hi as usize + 1
+            } else {
+                0..0
+            }
+        };
+        let (cols, rows) = (range(0, self.columns), range(1, self.rows));
+        rows.flat_map(move |r| cols.clone().map(move |c| r * self.columns + c))
+    }
+
     /// The plan extent: min and max corners.
     pub fn bounds(&self) -> ([f64; 2], [f64; 2]) {
         let max = [
@@ -231,4 +252,41 @@ fn sample(f: &PedestrianField, values: &[Option<f32>], p: [f64; 2]) -> Option<Op
         }
     }
     Some(Some(if weight > 0.0 { sum / weight } else { own }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_in_a_box_are_those_whose_centres_it_holds() {
+        let g = CommonGrid {
+            origin_m: [-10.0, -4.0],
+            z_m: 1.75,
+            cell_m: 2.0,
+            columns: 10,
+            rows: 4,
+        };
+        let brute = |min: [f64; 2], max: [f64; 2]| -> Vec<usize> {
+            (0..g.len())
+                .filter(|&i| (0..2).all(|k| g.centre(i)[k] >= min[k] && g.centre(i)[k] <= max[k]))
+                .collect()
+        };
+        for (min, max) in [
+            ([-10.0, -4.0], [10.0, 4.0]),
+            ([-9.0, -3.0], [-9.0, -3.0]),
+            ([-8.5, -2.0], [3.0, 1.0]),
+            ([-50.0, -50.0], [-20.0, 50.0]),
+            ([5.0, 3.5], [50.0, 50.0]),
+        ] {
+            assert_eq!(
+                g.cells_in_box(min, max).collect::<Vec<_>>(),
+                brute(min, max),
+                "{min:?} {max:?}"
+            );
+        }
+        assert_eq!(g.cell_at([-10.0, -4.0]), Some(0));
+        assert_eq!(g.cell_at([9.99, 3.99]), Some(39));
+        assert_eq!(g.cell_at([10.0, 0.0]), None);
+    }
 }

@@ -23,8 +23,10 @@ pub struct ReportArea {
     pub max_m: [f64; 2],
 }
 
-/// The most probes plus areas a report holds.
-pub const MAX_REPORT_ITEMS: usize = 1000;
+/// The most probes a report holds (each is one cell).
+pub const MAX_PROBES: usize = 1000;
+/// The most areas (each visits the cells of its box).
+pub const MAX_AREAS: usize = 100;
 
 /// One row of the report. Values are `None` where no judged cell is there.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -73,10 +75,16 @@ pub struct ClassEntry {
 /// Checks the probes and areas (count, finite, areas min < max).
 pub fn validate_items(probes: &[ReportProbe], areas: &[ReportArea]) -> Result<(), Vec<InputError>> {
     let mut errors = Vec::new();
-    if probes.len() + areas.len() > MAX_REPORT_ITEMS {
+    if probes.len() > MAX_PROBES {
         errors.push(InputError::new(
             "probes",
-            format!("at most {MAX_REPORT_ITEMS} probes and areas"),
+            format!("at most {MAX_PROBES} probes"),
+        ));
+    }
+    if areas.len() > MAX_AREAS {
+        errors.push(InputError::new(
+            "areas",
+            format!("at most {MAX_AREAS} areas"),
         ));
     }
     for (i, p) in probes.iter().enumerate() {
@@ -134,11 +142,9 @@ pub fn build(
         row(agg, &p.name, "probe", cell, usize::from(cell.is_some()))
     });
     let area_rows = areas.iter().map(|a| {
-        let inside: Vec<CellResult> = (0..agg.grid.len())
-            .filter(|&i| {
-                let c = agg.grid.centre(i);
-                (0..2).all(|k| c[k] >= a.min_m[k] && c[k] <= a.max_m[k])
-            })
+        let inside: Vec<CellResult> = agg
+            .grid
+            .cells_in_box(a.min_m, a.max_m)
             .map(|i| agg.cells[i])
             .filter(CellResult::judged)
             .collect();
