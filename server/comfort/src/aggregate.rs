@@ -79,8 +79,9 @@ fn term_p(t: &Term, v: f64) -> f64 {
     }
 }
 
-/// The speed exceeded with probability `p` (bisection on the decreasing
-/// P(U > v), bracketed by doubling; 0 where even calm air exceeds less).
+/// The speed exceeded with probability `p`: Newton's method on the
+/// decreasing P(U > v) − p, kept inside a bracket found by doubling
+/// (a step leaving it bisects); 0 where even calm air exceeds less.
 pub fn speed_exceeded(terms: &[Term], p: f64) -> f64 {
     if p_exceed(terms, 0.0) <= p {
         return 0.0;
@@ -90,15 +91,39 @@ pub fn speed_exceeded(terms: &[Term], p: f64) -> f64 {
         lo = hi;
         hi *= 2.0;
     }
-    while hi - lo > 0.5 * V5_TOLERANCE_M_S {
-        let mid = 0.5 * (lo + hi);
-        if p_exceed(terms, mid) > p {
-            lo = mid
+    let mut v = 0.5 * (lo + hi);
+    for _ in 0..200 {
+        let (value, slope) = p_and_slope(terms, v);
+        if value > p {
+            lo = v
         } else {
-            hi = mid
+            hi = v
+        }
+        let newton = v - (value - p) / slope;
+        let next = if slope < 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        let done = (next - v).abs() < 1e-3 * V5_TOLERANCE_M_S || hi - lo < V5_TOLERANCE_M_S;
+        v = next;
+        if done {
+            break;
         }
     }
-    0.5 * (lo + hi)
+    v
+}
+
+/// P(U > v) and its derivative in v (v > 0).
+fn p_and_slope(terms: &[Term], v: f64) -> (f64, f64) {
+    terms
+        .iter()
+        .filter(|t| t.scale_m_s > 0.0)
+        .fold((0.0, 0.0), |(p, d), t| {
+            let x = (v / t.scale_m_s).powf(t.k);
+            let term = t.frequency * (-x).exp();
+            (p + term, d - term * t.k * x / v)
+        })
 }
 
 /// The aggregation of a study.
