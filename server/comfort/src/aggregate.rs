@@ -1,7 +1,9 @@
 //! The aggregation: per cell of the common grid, the climate combined with
 //! every direction's speed ratio into exceedance probabilities (API.md),
 //! `P(U > V) = Σ_s f_s · exp(−(V / (r_d(s) · g_d(s) · A_s))^{k_s})`,
-//! then V5, the comfort class and the safety class.
+//! then V5, the comfort class and the safety class. Where the criteria
+//! judge gusts (Lawson), `g_d` scales every exceedance, the safety limits'
+//! P(>15) and P(>20) included; elsewhere `g_d = 1`.
 //!
 //! Directions and sectors: each climate sector s takes the direction d(s)
 //! of the study nearest its centre (an exact match when the study ran one
@@ -77,8 +79,9 @@ fn term_p(t: &Term, v: f64) -> f64 {
     }
 }
 
-/// The speed exceeded with probability `p` (bisection on the decreasing
-/// P(U > v), bracketed by doubling; 0 where even calm air exceeds less).
+/// The speed exceeded with probability `p`: Newton's method on the
+/// decreasing P(U > v) − p, kept inside a bracket found by doubling
+/// (a step leaving it bisects); 0 where even calm air exceeds less.
 pub fn speed_exceeded(terms: &[Term], p: f64) -> f64 {
     if p_exceed(terms, 0.0) <= p {
         return 0.0;
@@ -88,11 +91,39 @@ pub fn speed_exceeded(terms: &[Term], p: f64) -> f64 {
         lo = hi;
         hi *= 2.0;
     }
-    while hi - lo > 0.5 * V5_TOLERANCE_M_S {
-        let mid = 0.5 * (lo + hi);
-        if p_exceed(terms, mid) > p { lo = mid } else { hi = mid }
+    let mut v = 0.5 * (lo + hi);
+    for _ in 0..200 {
+        let (value, slope) = p_and_slope(terms, v);
+        if value > p {
+            lo = v
+        } else {
+            hi = v
+        }
+        let newton = v - (value - p) / slope;
+        let next = if slope < 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        let done = (next - v).abs() < 1e-3 * V5_TOLERANCE_M_S || hi - lo < V5_TOLERANCE_M_S;
+        v = next;
+        if done {
+            break;
+        }
     }
-    0.5 * (lo + hi)
+    v
+}
+
+/// P(U > v) and its derivative in v (v > 0).
+fn p_and_slope(terms: &[Term], v: f64) -> (f64, f64) {
+    terms
+        .iter()
+        .filter(|t| t.scale_m_s > 0.0)
+        .fold((0.0, 0.0), |(p, d), t| {
+            let x = (v / t.scale_m_s).powf(t.k);
+            let term = t.frequency * (-x).exp();
+            (p + term, d - term * t.k * x / v)
+        })
 }
 
 /// The aggregation of a study.
@@ -137,7 +168,9 @@ pub fn aggregate(
         .map(|i| {
             let samples: Vec<Sample> = directions.iter().map(|d| d.cells[i]).collect();
             cell_terms(climate, &sector_direction, &samples, gusts)
-                .map_or(CellResult::NOT_JUDGED, |terms| judge(scheme, &terms, directions.len()))
+                .map_or(CellResult::NOT_JUDGED, |terms| {
+                    judge(scheme, &terms, directions.len())
+                })
         })
         .collect();
     Aggregate {
@@ -151,8 +184,15 @@ pub fn aggregate(
 }
 
 /// The terms of one cell, `None` where it is not judged.
-pub fn cell_terms(climate: &Climate, sector_direction: &[usize], samples: &[Sample], gusts: bool) -> Option<Vec<Term>> {
-    if samples.iter().any(|s| matches!(s, Sample::Outside)) || samples.iter().all(|s| matches!(s, Sample::Solid)) {
+pub fn cell_terms(
+    climate: &Climate,
+    sector_direction: &[usize],
+    samples: &[Sample],
+    gusts: bool,
+) -> Option<Vec<Term>> {
+    if samples.iter().any(|s| matches!(s, Sample::Outside))
+        || samples.iter().all(|s| matches!(s, Sample::Solid))
+    {
         return None;
     }
     let terms = climate
@@ -202,9 +242,10 @@ pub fn worst_direction(terms: &[Term], v: f64, directions: usize) -> Option<usiz
     for t in terms {
         by_direction[t.direction] += term_p(t, v);
     }
-    let (best, p) = by_direction
-        .iter()
-        .enumerate()
-        .fold((0, 0.0), |acc, (d, &p)| if p > acc.1 { (d, p) } else { acc });
+    let (best, p) =
+        by_direction.iter().enumerate().fold(
+            (0, 0.0),
+            |acc, (d, &p)| if p > acc.1 { (d, p) } else { acc },
+        );
     (p > 0.0).then_some(best)
 }
