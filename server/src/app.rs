@@ -55,10 +55,7 @@ pub fn router(st: AppState) -> Router {
         .route("/v1/jobs/{id}/events", get(jobs::events))
         .route("/v1/jobs/{id}/artifacts/{*name}", get(artifacts::download))
         .route("/v1/studies/{id}/events", get(studies::events))
-        .route(
-            "/v1/studies/{id}/artifacts/{*name}",
-            get(studies::download),
-        )
+        .route("/v1/studies/{id}/artifacts/{*name}", get(studies::download))
         .route(
             "/v1/climates",
             post(studies::fit_climate).layer(DefaultBodyLimit::disable()),

@@ -11,7 +11,9 @@
 use std::convert::Infallible;
 use std::time::Duration;
 
-use aerosph_api::{ArtifactInfo, ModelRef, PEDESTRIAN_FIELD_ARTIFACT, PedestrianField, content_type_for};
+use aerosph_api::{
+    ArtifactInfo, ModelRef, PEDESTRIAN_FIELD_ARTIFACT, PedestrianField, content_type_for,
+};
 use aerosph_comfort::{ReportArea, ReportProbe, StudyInputs, StudyOutputs};
 use aerosph_geometry::section::{SectionPlane, section};
 use futures::StreamExt;
@@ -83,7 +85,9 @@ async fn renew_forever(st: AppState, id: Uuid, token: String) {
         match study_store::renew_aggregation(&st.db, id, &token, now_ms() + LEASE_MS).await {
             Ok(true) => {}
             Ok(false) => return,
-            Err(e) => tracing::warn!(study = %id, error = ?e.body.error.message, "renewing an aggregation"),
+            Err(e) => {
+                tracing::warn!(study = %id, error = ?e.body.error.message, "renewing an aggregation")
+            }
         }
     }
 }
@@ -100,7 +104,9 @@ async fn aggregate(
     for job in &jobs {
         directions.push(read_field(st, job).await?);
     }
-    let first = jobs.first().ok_or_else(|| failed("the study has no jobs"))?;
+    let first = jobs
+        .first()
+        .ok_or_else(|| failed("the study has no jobs"))?;
     let probes = first
         .to_api()
         .map_err(api_failed)?
@@ -114,8 +120,12 @@ async fn aggregate(
         })
         .collect();
     let model: Uuid = row.model_id.parse().map_err(failed)?;
-    let mesh = model_mesh(st, ModelRef::Id(model)).await.map_err(api_failed)?;
-    let plane_z = directions.first().map_or(0.0, |f: &PedestrianField| f.origin_m[2]);
+    let mesh = model_mesh(st, ModelRef::Id(model))
+        .await
+        .map_err(api_failed)?;
+    let plane_z = directions
+        .first()
+        .map_or(0.0, |f: &PedestrianField| f.origin_m[2]);
     let inputs = StudyInputs {
         title: row.name.clone().unwrap_or_else(|| format!("study {id}")),
         climate: request.climate.clone(),

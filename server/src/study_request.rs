@@ -92,10 +92,16 @@ pub fn decode(body: Value) -> Result<Draft, ValidationErrors> {
         return Err(e);
     };
     for k in body.keys().filter(|k| !FIELDS.contains(&k.as_str())) {
-        e.push(k.as_str(), format!("unknown field; expected one of {}", FIELDS.join(", ")));
+        e.push(
+            k.as_str(),
+            format!("unknown field; expected one of {}", FIELDS.join(", ")),
+        );
     }
     let model_id = match body.get("model_id").and_then(Value::as_str) {
-        Some(s) => s.parse::<Uuid>().map_err(|_| e.push("model_id", "must be a UUID")).ok(),
+        Some(s) => s
+            .parse::<Uuid>()
+            .map_err(|_| e.push("model_id", "must be a UUID"))
+            .ok(),
         None => {
             e.push("model_id", "is required (the id of an uploaded model)");
             None
@@ -105,7 +111,10 @@ pub fn decode(body: Value) -> Result<Draft, ValidationErrors> {
         None | Some(Value::Null) => None,
         Some(Value::String(s)) if s.len() <= MAX_NAME_LEN => Some(s.clone()),
         Some(_) => {
-            e.push("name", format!("must be a string of at most {MAX_NAME_LEN} bytes"));
+            e.push(
+                "name",
+                format!("must be a string of at most {MAX_NAME_LEN} bytes"),
+            );
             None
         }
     };
@@ -165,7 +174,10 @@ fn directions(body: &Map<String, Value>, e: &mut ValidationErrors) -> Option<Vec
         (Some(v), None) => match v.as_u64() {
             Some(n @ 1..=36) => Some((0..n).map(|i| i as f64 * 360.0 / n as f64).collect()),
             _ => {
-                e.push("sectors", format!("must be an integer 1 … {MAX_DIRECTIONS}, got {v}"));
+                e.push(
+                    "sectors",
+                    format!("must be an integer 1 … {MAX_DIRECTIONS}, got {v}"),
+                );
                 None
             }
         },
@@ -175,8 +187,14 @@ fn directions(body: &Map<String, Value>, e: &mut ValidationErrors) -> Option<Vec
 }
 
 fn direction_list(v: &Value, e: &mut ValidationErrors) -> Option<Vec<f64>> {
-    let Some(items) = v.as_array().filter(|a| (1..=MAX_DIRECTIONS).contains(&a.len())) else {
-        e.push("directions_deg", format!("must be a list of 1 … {MAX_DIRECTIONS} directions"));
+    let Some(items) = v
+        .as_array()
+        .filter(|a| (1..=MAX_DIRECTIONS).contains(&a.len()))
+    else {
+        e.push(
+            "directions_deg",
+            format!("must be a list of 1 … {MAX_DIRECTIONS} directions"),
+        );
         return None;
     };
     let mut out: Vec<f64> = Vec::new();
@@ -190,7 +208,10 @@ fn direction_list(v: &Value, e: &mut ValidationErrors) -> Option<Vec<f64>> {
                 }
                 out.push(d);
             }
-            _ => e.push(field, format!("must be a number of degrees in [0, 360), got {d}")),
+            _ => e.push(
+                field,
+                format!("must be a number of degrees in [0, 360), got {d}"),
+            ),
         }
     }
     (e.0.len() == before).then_some(out)
@@ -198,7 +219,10 @@ fn direction_list(v: &Value, e: &mut ValidationErrors) -> Option<Vec<f64>> {
 
 fn climate(v: Option<&Value>, e: &mut ValidationErrors) -> Option<ClimateSource> {
     let Some(v) = v else {
-        e.push("climate", "is required: per-sector statistics or {\"hourly_csv\": \"<climate id>\"}");
+        e.push(
+            "climate",
+            "is required: per-sector statistics or {\"hourly_csv\": \"<climate id>\"}",
+        );
         return None;
     };
     if let Some(named) = v.get("hourly_csv") {
@@ -209,7 +233,10 @@ fn climate(v: Option<&Value>, e: &mut ValidationErrors) -> Option<ClimateSource>
         return match named.as_str().and_then(|s| s.parse::<Uuid>().ok()) {
             Some(id) => Some(ClimateSource::Fitted(id)),
             None => {
-                e.push("climate.hourly_csv", "must be the id POST /v1/climates answered");
+                e.push(
+                    "climate.hourly_csv",
+                    "must be the id POST /v1/climates answered",
+                );
                 None
             }
         };
@@ -227,7 +254,10 @@ fn climate(v: Option<&Value>, e: &mut ValidationErrors) -> Option<ClimateSource>
 }
 
 /// `v` decoded as `T`, a failure named by its path under `prefix`.
-fn decode_at<T: serde::de::DeserializeOwned>(prefix: &str, v: &Value) -> Result<T, ValidationErrors> {
+fn decode_at<T: serde::de::DeserializeOwned>(
+    prefix: &str,
+    v: &Value,
+) -> Result<T, ValidationErrors> {
     aerosph_api::validate::decode(v.clone()).map_err(|errors| {
         let mut out = ValidationErrors::new();
         for fe in errors.0 {
@@ -288,11 +318,13 @@ fn areas(v: Option<&Value>, e: &mut ValidationErrors) -> Vec<StudyArea> {
         if a.name.is_empty() || a.name.len() > 100 {
             e.push(format!("areas[{i}].name"), "must be 1 … 100 bytes");
         }
-        let ok = (0..2).all(|k| {
-            a.min_m[k].is_finite() && a.max_m[k].is_finite() && a.min_m[k] < a.max_m[k]
-        });
+        let ok = (0..2)
+            .all(|k| a.min_m[k].is_finite() && a.max_m[k].is_finite() && a.min_m[k] < a.max_m[k]);
         if !ok {
-            e.push(format!("areas[{i}].max_m"), "must be finite and above min_m on both axes");
+            e.push(
+                format!("areas[{i}].max_m"),
+                "must be finite and above min_m on both axes",
+            );
         }
     }
     areas
@@ -300,11 +332,17 @@ fn areas(v: Option<&Value>, e: &mut ValidationErrors) -> Vec<StudyArea> {
 
 fn template(v: Option<&Value>, e: &mut ValidationErrors) -> Option<Map<String, Value>> {
     let Some(Value::Object(t)) = v else {
-        e.push("scenario", "is required: a job scenario without model_id and wind.direction_deg");
+        e.push(
+            "scenario",
+            "is required: a job scenario without model_id and wind.direction_deg",
+        );
         return None;
     };
     if t.contains_key("model_id") {
-        e.push("scenario.model_id", "is set by the study (its model_id); leave it out");
+        e.push(
+            "scenario.model_id",
+            "is set by the study (its model_id); leave it out",
+        );
     }
     match t.get("wind") {
         Some(Value::Object(w)) if w.contains_key("direction_deg") => e.push(
@@ -312,7 +350,10 @@ fn template(v: Option<&Value>, e: &mut ValidationErrors) -> Option<Map<String, V
             "is set per direction by the study; leave it out",
         ),
         Some(Value::Object(_)) => {}
-        _ => e.push("scenario.wind", "is required (at least speed_m_s, the reference speed)"),
+        _ => e.push(
+            "scenario.wind",
+            "is required (at least speed_m_s, the reference speed)",
+        ),
     }
     Some(t.clone())
 }
@@ -333,7 +374,10 @@ pub fn finish(
         None => climate.sectors.iter().map(|s| s.direction_deg).collect(),
     };
     if directions.len() > MAX_DIRECTIONS {
-        e.push("climate.sectors", format!("at most {MAX_DIRECTIONS} sectors"));
+        e.push(
+            "climate.sectors",
+            format!("at most {MAX_DIRECTIONS} sectors"),
+        );
     }
     let mut template = d.scenario;
     set_reference_height(&mut template, climate.reference_height_m, &mut e);
@@ -412,7 +456,11 @@ fn set_reference_height(t: &mut Map<String, Value>, h: f64, e: &mut ValidationEr
     }
 }
 
-fn job_scenario(t: &Map<String, Value>, model: Uuid, dir: f64) -> Result<Scenario, ValidationErrors> {
+fn job_scenario(
+    t: &Map<String, Value>,
+    model: Uuid,
+    dir: f64,
+) -> Result<Scenario, ValidationErrors> {
     let mut s = t.clone();
     s.insert("model_id".into(), Value::from(model.to_string()));
     if let Some(Value::Object(w)) = s.get_mut("wind") {
@@ -447,7 +495,9 @@ mod tests {
     #[test]
     fn four_sectors_give_four_job_scenarios_with_the_reference_height() {
         let d = decode(body()).unwrap();
-        let ClimateSource::Given(c) = d.climate.clone() else { panic!() };
+        let ClimateSource::Given(c) = d.climate.clone() else {
+            panic!()
+        };
         let (stored, jobs) = finish(d, c, None).unwrap();
         assert_eq!(stored.directions_deg, vec![0.0, 90.0, 180.0, 270.0]);
         let dirs: Vec<f64> = jobs.iter().map(|s| s.wind.direction_deg).collect();
@@ -473,14 +523,21 @@ mod tests {
         let mut b = body();
         b["scenario"]["wind"]["reference_height_m"] = json!(20.0);
         let d = decode(b).unwrap();
-        let ClimateSource::Given(c) = d.climate.clone() else { panic!() };
+        let ClimateSource::Given(c) = d.climate.clone() else {
+            panic!()
+        };
         let e = finish(d, c, None).unwrap_err();
         assert_eq!(e.first_field(), Some("scenario.wind.reference_height_m"));
         let mut b = body();
         b["scenario"]["duration_s"] = json!(-1.0);
         let d = decode(b).unwrap();
-        let ClimateSource::Given(c) = d.climate.clone() else { panic!() };
-        assert_eq!(finish(d, c, None).unwrap_err().first_field(), Some("scenario.duration_s"));
+        let ClimateSource::Given(c) = d.climate.clone() else {
+            panic!()
+        };
+        assert_eq!(
+            finish(d, c, None).unwrap_err().first_field(),
+            Some("scenario.duration_s")
+        );
     }
 
     #[test]
@@ -488,7 +545,12 @@ mod tests {
         let mut b = body();
         b["sectors"] = json!(8);
         let d = decode(b).unwrap();
-        let ClimateSource::Given(c) = d.climate.clone() else { panic!() };
-        assert_eq!(finish(d, c, None).unwrap_err().first_field(), Some("climate.sectors"));
+        let ClimateSource::Given(c) = d.climate.clone() else {
+            panic!()
+        };
+        assert_eq!(
+            finish(d, c, None).unwrap_err().first_field(),
+            Some("climate.sectors")
+        );
     }
 }

@@ -99,7 +99,8 @@ pub async fn push_event(
     data: &impl Serialize,
     now_ms: i64,
 ) -> Result<i64, ApiError> {
-    let data = serde_json::to_string(data).map_err(|e| ApiError::internal("encoding an event", e))?;
+    let data =
+        serde_json::to_string(data).map_err(|e| ApiError::internal("encoding an event", e))?;
     let sql = "INSERT INTO study_events (study_id, kind, data, created_at) \
                VALUES ($1, $2, $3, $4) RETURNING id";
     let (id,): (i64,) = on_tx!(tx, c => sqlx::query_as(sql)
@@ -384,7 +385,14 @@ pub async fn succeed(
          WHERE id = $2 AND state = 'aggregating' AND aggregation_token = $3 \
          RETURNING {STUDY_COLUMNS}"
     );
-    transition(db, sql, id, now, &[Some(token), Some(report), Some(warnings)]).await
+    transition(
+        db,
+        sql,
+        id,
+        now,
+        &[Some(token), Some(report), Some(warnings)],
+    )
+    .await
 }
 
 /// `aggregating → failed` with `error`, for the lease holder.
@@ -487,9 +495,8 @@ pub async fn artifact(
     study: Uuid,
     name: &str,
 ) -> Result<Option<StudyArtifactRow>, ApiError> {
-    let sql = format!(
-        "SELECT {ARTIFACT_COLUMNS} FROM study_artifacts WHERE study_id = $1 AND name = $2"
-    );
+    let sql =
+        format!("SELECT {ARTIFACT_COLUMNS} FROM study_artifacts WHERE study_id = $1 AND name = $2");
     Ok(on_db!(db, p => sqlx::query_as(AssertSqlSafe(sql))
         .bind(study.to_string())
         .bind(name)

@@ -80,9 +80,7 @@ async fn cube_id(c: &Client, url: &str) -> String {
 }
 
 fn climate4() -> Value {
-    let s = |d: f64, f: f64, a: f64| {
-        json!({"direction_deg": d, "frequency": f, "weibull_a_m_s": a, "weibull_k": 2.0})
-    };
+    let s = |d: f64, f: f64, a: f64| json!({"direction_deg": d, "frequency": f, "weibull_a_m_s": a, "weibull_k": 2.0});
     json!({"reference_height_m": 10.0, "sectors": [
         s(0.0, 0.2, 4.5), s(90.0, 0.2, 5.0), s(180.0, 0.25, 5.5), s(270.0, 0.35, 6.5)]})
 }
@@ -96,7 +94,12 @@ fn study_body(model: &str) -> Value {
 }
 
 async fn post(c: &Client, url: &str, path: &str, body: &Value) -> (StatusCode, Value) {
-    let r = c.post(format!("{url}{path}")).json(body).send().await.unwrap();
+    let r = c
+        .post(format!("{url}{path}"))
+        .json(body)
+        .send()
+        .await
+        .unwrap();
     let s = r.status();
     (s, r.json().await.unwrap_or(Value::Null))
 }
@@ -166,7 +169,9 @@ async fn run_one(c: &Client, url: &str) -> String {
     let id = job["id"].as_str().unwrap().to_string();
     let dir = job["scenario"]["wind"]["direction_deg"].as_f64().unwrap();
     let r = c
-        .put(format!("{url}/v1/worker/jobs/{id}/artifacts/fields/pedestrian.json"))
+        .put(format!(
+            "{url}/v1/worker/jobs/{id}/artifacts/fields/pedestrian.json"
+        ))
         .bearer_auth(WORKER_TOKEN)
         .header("x-lease-token", &token)
         .body(field(dir, 10.0).to_string())
@@ -207,7 +212,11 @@ async fn wait_for(c: &Client, url: &str, id: &str, state: &str) -> Value {
 /// Reads a study's SSE stream to its end: (id, event, data).
 async fn read_sse(c: &Client, url: &str, id: &str) -> Vec<(i64, String, Value)> {
     let text = tokio::time::timeout(Duration::from_secs(20), async {
-        let r = c.get(format!("{url}/v1/studies/{id}/events")).send().await.unwrap();
+        let r = c
+            .get(format!("{url}/v1/studies/{id}/events"))
+            .send()
+            .await
+            .unwrap();
         r.text().await.unwrap()
     })
     .await
@@ -230,8 +239,14 @@ async fn read_sse(c: &Client, url: &str, id: &str) -> Vec<(i64, String, Value)> 
 }
 
 async fn counts(c: &Client, url: &str) -> (usize, usize) {
-    let s = get(c, url, "/v1/studies").await["studies"].as_array().unwrap().len();
-    let j = get(c, url, "/v1/jobs").await["jobs"].as_array().unwrap().len();
+    let s = get(c, url, "/v1/studies").await["studies"]
+        .as_array()
+        .unwrap()
+        .len();
+    let j = get(c, url, "/v1/jobs").await["jobs"]
+        .as_array()
+        .unwrap()
+        .len();
     (s, j)
 }
 
@@ -268,7 +283,11 @@ async fn bad_inputs_name_their_field_and_create_nothing() {
         ("a duplicated direction", dup, "directions_deg[2]"),
         ("37 sectors", wide, "sectors"),
         ("a zero duration", dur, "scenario.duration_s"),
-        ("another reference height", height, "scenario.wind.reference_height_m"),
+        (
+            "another reference height",
+            height,
+            "scenario.wind.reference_height_m",
+        ),
         ("an unknown model", no_model, "model_id"),
         ("8 directions for 4 sectors", mismatch, "climate.sectors"),
     ];
@@ -276,7 +295,10 @@ async fn bad_inputs_name_their_field_and_create_nothing() {
         let (st, e) = post(&c, &url, "/v1/studies", &body).await;
         assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{what}: {e}");
         let named = e["error"]["details"]["field"].as_str().unwrap_or("");
-        assert!(named.starts_with(field), "{what}: named {named:?}, want {field:?}: {e}");
+        assert!(
+            named.starts_with(field),
+            "{what}: named {named:?}, want {field:?}: {e}"
+        );
     }
     // An EPW upload that is not one names its line.
     let r = c
@@ -326,7 +348,11 @@ async fn a_study_fans_out_follows_its_jobs_and_aggregates() {
         .collect();
     dirs.sort_by(f64::total_cmp);
     assert_eq!(dirs, [0.0, 90.0, 180.0, 270.0]);
-    assert_eq!(counts(&c, &url).await, (1, 4), "the study's jobs are ordinary jobs");
+    assert_eq!(
+        counts(&c, &url).await,
+        (1, 4),
+        "the study's jobs are ordinary jobs"
+    );
 
     run_one(&c, &url).await;
     let half = wait_for(&c, &url, &id, "running").await;
@@ -340,7 +366,12 @@ async fn a_study_fans_out_follows_its_jobs_and_aggregates() {
     assert!(done["report"].is_object(), "{done}");
 
     let arts = get(&c, &url, &format!("/v1/studies/{id}/artifacts")).await;
-    let names: Vec<&str> = arts.as_array().unwrap().iter().map(|a| a["name"].as_str().unwrap()).collect();
+    let names: Vec<&str> = arts
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["name"].as_str().unwrap())
+        .collect();
     assert_eq!(names, ARTIFACTS);
     let report: Value = c
         .get(format!("{url}/v1/studies/{id}/artifacts/report.json"))
@@ -367,8 +398,15 @@ async fn a_study_fans_out_follows_its_jobs_and_aggregates() {
         .map(|e| e.2["state"].as_str().unwrap())
         .collect();
     assert_eq!(states, ["queued", "running", "aggregating", "succeeded"]);
-    assert!(events.iter().any(|e| e.1 == "progress" && e.2["fraction"] == 1.0));
-    assert_eq!(events.iter().filter(|e| e.1 == "artifact").count(), ARTIFACTS.len());
+    assert!(
+        events
+            .iter()
+            .any(|e| e.1 == "progress" && e.2["fraction"] == 1.0)
+    );
+    assert_eq!(
+        events.iter().filter(|e| e.1 == "artifact").count(),
+        ARTIFACTS.len()
+    );
     assert!(events.windows(2).all(|w| w[0].0 < w[1].0), "ids increase");
     s.shutdown().await.unwrap();
 }
@@ -394,10 +432,22 @@ async fn a_failed_direction_fails_the_study_and_cancels_the_others() {
     assert_eq!(failed["state"], "failed");
     let end = wait_for(&c, &url, &id, "failed").await;
     let err = end["error"].as_str().unwrap();
-    assert!(err.contains("solver diverged at step 17") && err.contains(jid), "{err}");
-    let states: Vec<&str> = end["jobs"].as_array().unwrap().iter().map(|j| j["state"].as_str().unwrap()).collect();
+    assert!(
+        err.contains("solver diverged at step 17") && err.contains(jid),
+        "{err}"
+    );
+    let states: Vec<&str> = end["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j["state"].as_str().unwrap())
+        .collect();
     assert_eq!(states.iter().filter(|s| **s == "failed").count(), 1);
-    assert_eq!(states.iter().filter(|s| **s == "cancelled").count(), 3, "{states:?}");
+    assert_eq!(
+        states.iter().filter(|s| **s == "cancelled").count(),
+        3,
+        "{states:?}"
+    );
     let events = read_sse(&c, &url, &id).await;
     assert_eq!(events.last().unwrap().2["state"], "failed");
     s.shutdown().await.unwrap();
@@ -418,7 +468,10 @@ async fn cancel_cancels_every_job_of_the_study() {
     assert_eq!(v["state"], "cancelled");
     for j in v["jobs"].as_array().unwrap() {
         if j["job_id"] == jid.as_str() {
-            assert_eq!(j["state"], "running", "a running job stops at its heartbeat");
+            assert_eq!(
+                j["state"], "running",
+                "a running job stops at its heartbeat"
+            );
         } else {
             assert_eq!(j["state"], "cancelled");
         }
@@ -438,7 +491,13 @@ async fn cancel_cancels_every_job_of_the_study() {
     // Cancelling again is fine; nothing is left to claim.
     let (st, _) = post(&c, &url, &format!("/v1/studies/{id}/cancel"), &json!({})).await;
     assert_eq!(st, StatusCode::ACCEPTED);
-    let (st, _) = worker(&c, &url, "/v1/worker/claim?wait_s=0", json!({"worker_id": "w", "backends": ["cpu"]})).await;
+    let (st, _) = worker(
+        &c,
+        &url,
+        "/v1/worker/claim?wait_s=0",
+        json!({"worker_id": "w", "backends": ["cpu"]}),
+    )
+    .await;
     assert_eq!(st, StatusCode::NO_CONTENT);
     s.shutdown().await.unwrap();
 }
@@ -448,8 +507,14 @@ async fn on_database(dir: &std::path::Path, sql: &str) {
     let url = common::database_url_for(dir).await;
     let db = aerosph_server::db::open(url.as_deref(), dir).await.unwrap();
     match &db {
-        Db::Sqlite(p) => sqlx::raw_sql(sqlx::AssertSqlSafe(sql.to_string())).execute(p).await.map(|_| ()),
-        Db::Postgres(p) => sqlx::raw_sql(sqlx::AssertSqlSafe(sql.to_string())).execute(p).await.map(|_| ()),
+        Db::Sqlite(p) => sqlx::raw_sql(sqlx::AssertSqlSafe(sql.to_string()))
+            .execute(p)
+            .await
+            .map(|_| ()),
+        Db::Postgres(p) => sqlx::raw_sql(sqlx::AssertSqlSafe(sql.to_string()))
+            .execute(p)
+            .await
+            .map(|_| ()),
     }
     .unwrap();
     db.close().await;
@@ -485,7 +550,10 @@ async fn an_aggregation_a_crash_left_behind_is_taken_up_again() {
     let stuck = get(&c, &url, &format!("/v1/studies/{id}")).await;
     assert!(["aggregating", "succeeded"].contains(&stuck["state"].as_str().unwrap()));
     let again = wait_for(&c, &url, &id, "succeeded").await;
-    assert_eq!(again["report"], first["report"], "the same inputs give the same report");
+    assert_eq!(
+        again["report"], first["report"],
+        "the same inputs give the same report"
+    );
     let arts = get(&c, &url, &format!("/v1/studies/{id}/artifacts")).await;
     assert_eq!(arts.as_array().unwrap().len(), ARTIFACTS.len());
     s.shutdown().await.unwrap();
@@ -521,10 +589,21 @@ async fn a_climate_fitted_from_hourly_records_drives_a_study() {
     assert_eq!(fit["records"], 8760);
     let sectors = fit["climate"]["sectors"].as_array().unwrap();
     assert_eq!(sectors.len(), 4);
-    let west = sectors.iter().find(|s| s["direction_deg"] == 270.0).unwrap();
-    assert!((west["frequency"].as_f64().unwrap() - 0.4).abs() < 0.01, "{fit}");
+    let west = sectors
+        .iter()
+        .find(|s| s["direction_deg"] == 270.0)
+        .unwrap();
+    assert!(
+        (west["frequency"].as_f64().unwrap() - 0.4).abs() < 0.01,
+        "{fit}"
+    );
     // A CSV without its height is refused, naming the parameter.
-    let r = c.post(format!("{url}/v1/climates?sectors=4")).body(csv).send().await.unwrap();
+    let r = c
+        .post(format!("{url}/v1/climates?sectors=4"))
+        .body(csv)
+        .send()
+        .await
+        .unwrap();
     assert_eq!(r.status(), StatusCode::UNPROCESSABLE_ENTITY);
 
     let mut body = study_body(&model);

@@ -54,10 +54,14 @@ pub async fn submit(State(st): State<AppState>, JsonValue(body): JsonValue) -> A
     let mesh = Arc::new(model_mesh(&st, aerosph_api::ModelRef::Id(model_id)).await?);
     let mut estimates = Vec::with_capacity(scenarios.len());
     for s in &scenarios {
-        estimates.push(estimate_on(&st, s, mesh.clone()).await.map_err(scenario_error)?);
+        estimates.push(
+            estimate_on(&st, s, mesh.clone())
+                .await
+                .map_err(scenario_error)?,
+        );
     }
-    let request_json = serde_json::to_string(&stored)
-        .map_err(|e| ApiError::internal("encoding a study", e))?;
+    let request_json =
+        serde_json::to_string(&stored).map_err(|e| ApiError::internal("encoding a study", e))?;
     let id = Uuid::now_v7();
     let jobs = scenarios
         .iter()
@@ -106,10 +110,7 @@ fn scenario_error(mut e: ApiError) -> ApiError {
     e
 }
 
-async fn resolve_climate(
-    st: &AppState,
-    src: &ClimateSource,
-) -> ApiResult<(Climate, Option<Uuid>)> {
+async fn resolve_climate(st: &AppState, src: &ClimateSource) -> ApiResult<(Climate, Option<Uuid>)> {
     match src {
         ClimateSource::Given(c) => Ok((c.clone(), None)),
         ClimateSource::Fitted(id) => match study_store::climate(&st.db, *id).await? {
@@ -132,7 +133,10 @@ pub async fn to_api(st: &AppState, row: &StudyRow) -> ApiResult<Study> {
     Ok(Study {
         id,
         name: row.name.clone(),
-        model_id: row.model_id.parse().map_err(|e| study_store::corrupt("model id", e))?,
+        model_id: row
+            .model_id
+            .parse()
+            .map_err(|e| study_store::corrupt("model id", e))?,
         state: row.state()?,
         progress: study_follow::progress(&views),
         jobs: views,
@@ -247,8 +251,14 @@ pub async fn get(State(st): State<AppState>, Path(id): Path<String>) -> ApiResul
 pub async fn cancel(State(st): State<AppState>, Path(id): Path<String>) -> ApiResult<Response> {
     let row = get_row(&st, &id).await?;
     let sid = row.uuid()?;
-    let ended = study_store::end(&st.db, sid, StudyState::Cancelled, "cancelled by request", now_ms())
-        .await?;
+    let ended = study_store::end(
+        &st.db,
+        sid,
+        StudyState::Cancelled,
+        "cancelled by request",
+        now_ms(),
+    )
+    .await?;
     let row = match ended {
         Some(r) => r,
         None => {
@@ -301,8 +311,12 @@ pub async fn download(
     headers: HeaderMap,
 ) -> ApiResult<Response> {
     validate_artifact_name(&name).map_err(|e| {
-        ApiError::new(StatusCode::BAD_REQUEST, codes::INVALID_ARTIFACT_NAME, e.to_string())
-            .details(serde_json::json!({"name": name}))
+        ApiError::new(
+            StatusCode::BAD_REQUEST,
+            codes::INVALID_ARTIFACT_NAME,
+            e.to_string(),
+        )
+        .details(serde_json::json!({"name": name}))
     })?;
     let row = get_row(&st, &id).await?;
     let sid = row.uuid()?;
@@ -394,7 +408,12 @@ impl StudyStream {
             if let Some(ev) = self.pending.pop_front() {
                 self.last = ev.id;
                 self.finished |= is_terminal(&ev);
-                return Some(Event::default().id(ev.id.to_string()).event(ev.kind).data(ev.data));
+                return Some(
+                    Event::default()
+                        .id(ev.id.to_string())
+                        .event(ev.kind)
+                        .data(ev.data),
+                );
             }
             if self.finished {
                 return None;
@@ -463,7 +482,12 @@ pub async fn fit_climate(
     let sectors = match q.sectors {
         None => 16,
         Some(n @ 1..=36) => n as usize,
-        Some(n) => return Err(ApiError::field("sectors", format!("must be 1 … 36, got {n}"))),
+        Some(n) => {
+            return Err(ApiError::field(
+                "sectors",
+                format!("must be 1 … 36, got {n}"),
+            ));
+        }
     };
     crate::routes::refuse_declared_length(&headers, MAX_CLIMATE_BYTES)?;
     let text = read_text(body).await?;
@@ -471,11 +495,14 @@ pub async fn fit_climate(
         Some("epw") => true,
         Some("csv") => false,
         None => text.trim_start_matches('\u{feff}').starts_with("LOCATION"),
-        Some(f) => return Err(ApiError::field("format", format!("must be epw or csv, got {f:?}"))),
+        Some(f) => {
+            return Err(ApiError::field(
+                "format",
+                format!("must be epw or csv, got {f:?}"),
+            ));
+        }
     };
-    let line_error = |e: aerosph_comfort::InputError| {
-        ApiError::field(&e.at, e.message)
-    };
+    let line_error = |e: aerosph_comfort::InputError| ApiError::field(&e.at, e.message);
     let (records, height) = if epw {
         (aerosph_comfort::parse_epw(&text).map_err(line_error)?, 10.0)
     } else {
@@ -485,7 +512,10 @@ pub async fn fit_climate(
                 "is required for a CSV upload: the height of its speeds above ground, m (> 0)",
             ));
         };
-        (aerosph_comfort::parse_hourly_csv(&text).map_err(line_error)?, h)
+        (
+            aerosph_comfort::parse_hourly_csv(&text).map_err(line_error)?,
+            h,
+        )
     };
     let fit = aerosph_comfort::fit(&records, sectors, height).map_err(line_error)?;
     let mut e = ValidationErrors::new();
@@ -511,14 +541,21 @@ async fn read_text(body: Body) -> ApiResult<String> {
     let mut stream = body.into_data_stream();
     let mut bytes = Vec::new();
     while let Some(chunk) = stream.next().await {
-        let chunk = chunk.map_err(|e| ApiError::bad_request(format!("reading the upload failed: {e}")))?;
+        let chunk =
+            chunk.map_err(|e| ApiError::bad_request(format!("reading the upload failed: {e}")))?;
         if bytes.len() as u64 + chunk.len() as u64 > MAX_CLIMATE_BYTES {
             return Err(ApiError::too_large(MAX_CLIMATE_BYTES));
         }
         bytes.extend_from_slice(&chunk);
     }
     String::from_utf8(bytes).map_err(|e| {
-        ApiError::field("body", format!("the weather file is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()))
+        ApiError::field(
+            "body",
+            format!(
+                "the weather file is not UTF-8 text (byte {})",
+                e.utf8_error().valid_up_to()
+            ),
+        )
     })
 }
 
