@@ -21,7 +21,7 @@ CREATE TABLE studies (
     updated_at             BIGINT NOT NULL,
     aggregation_token      TEXT,
     aggregation_expires_at BIGINT,
-    aggregation_attempts   INTEGER NOT NULL DEFAULT 0,
+    aggregation_attempts   BIGINT NOT NULL DEFAULT 0,
     error                  TEXT,
     report                 TEXT,
     warnings               TEXT
@@ -30,7 +30,7 @@ CREATE INDEX studies_state_id ON studies (state, id);
 
 ALTER TABLE jobs ADD COLUMN study_id TEXT REFERENCES studies (id);
 -- Which of the study's directions the job computes (index into its list).
-ALTER TABLE jobs ADD COLUMN study_direction INTEGER;
+ALTER TABLE jobs ADD COLUMN study_direction BIGINT;
 CREATE INDEX jobs_study_id ON jobs (study_id, id);
 
 -- The aggregation's outputs, stored like job artifacts

@@ -124,8 +124,10 @@ fi
 
 # Direction handling: the cube is symmetric under a 90° turn about its
 # centre, so the 90° field at p equals the 0° field at p turned +90° about
-# the centre. The noise bar is the 0° field's own mirror asymmetry
-# (x → 2·cx − x, a symmetry of the flow from north), measured here.
+# the centre (sampled bilinearly). The noise bar is measured in the same
+# run: the 0° field's own mirror asymmetry (x → 2·cx − x, a symmetry of the
+# flow from north, sampled the same way); the check allows twice that, and
+# never less than 0.05 of U_ref, and prints all three numbers.
 for d in 0 90; do
   j=$(python3 -c "import json; s=json.load(open('$E2E_DIR/study.json')); print([x['job_id'] for x in s['jobs'] if x['direction_deg']==$d][0])")
   api GET "/v1/jobs/$j/artifacts/fields/pedestrian.json"; cp "$last_body" "$E2E_DIR/ped-$d.json"
@@ -139,10 +141,17 @@ bb = json.load(open(f"{d}/cube.json"))["bbox"]
 cx, cy = ((bb["min"][i] + bb["max"][i]) / 2 for i in (0, 1))
 half = max(bb["max"][0] - bb["min"][0], bb["max"][1] - bb["min"][1])
 def at(f, x, y):
-    c = math.floor((x - f["origin_m"][0]) / f["cell_m"]); r = math.floor((y - f["origin_m"][1]) / f["cell_m"])
-    if 0 <= c < f["columns"] and 0 <= r < f["rows"]:
-        v = f["mean_speed_m_s"][r * f["columns"] + c]
-        return None if v is None else v / f["reference_speed_m_s"]
+    # Bilinear between the four cell centres around (x, y); None near solids.
+    u = (x - f["origin_m"][0]) / f["cell_m"] - 0.5; v = (y - f["origin_m"][1]) / f["cell_m"] - 0.5
+    c, r = math.floor(u), math.floor(v)
+    if not (0 <= c < f["columns"] - 1 and 0 <= r < f["rows"] - 1):
+        return None
+    q = [f["mean_speed_m_s"][(r + j) * f["columns"] + c + i] for j in (0, 1) for i in (0, 1)]
+    if any(w is None for w in q):
+        return None
+    a, b = u - c, v - r
+    val = (q[0] * (1 - a) + q[1] * a) * (1 - b) + (q[2] * (1 - a) + q[3] * a) * b
+    return val / f["reference_speed_m_s"]
 def cells(f):
     for r in range(f["rows"]):
         for c in range(f["columns"]):
