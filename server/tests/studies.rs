@@ -3,16 +3,17 @@
 //! complete or fail). With `AEROSPH_TEST_DATABASE_URL` set each test runs on
 //! its own Postgres database (tests/run.sh runs both).
 
-mod common;
+mod support;
 
 use std::time::Duration;
 
 use aerosph_server::db::Db;
-use aerosph_server::{Config, Server};
+use aerosph_server::Server;
 use reqwest::{Client, StatusCode};
 use serde_json::{Value, json};
 
-const WORKER_TOKEN: &str = "test-worker-token-0123456789";
+use support::{WORKER_TOKEN, worker_post as worker};
+
 const ARTIFACTS: [&str; 6] = [
     "comfort.png",
     "report.csv",
@@ -23,59 +24,11 @@ const ARTIFACTS: [&str; 6] = [
 ];
 
 async fn start(dir: &std::path::Path) -> Server {
-    let mut cfg = Config::local(dir);
-    cfg.listen = "127.0.0.1:0".parse().unwrap();
-    cfg.workers = 0;
-    cfg.worker_token = Some(WORKER_TOKEN.into());
-    cfg.database_url = common::database_url_for(dir).await;
-    aerosph_server::start(cfg).await.expect("server starts")
-}
-
-/// A binary STL of the cube [0, e]³, written here independently.
-fn cube_stl(e: f32) -> Vec<u8> {
-    let p = |i: usize| {
-        [
-            if i & 1 != 0 { e } else { 0.0 },
-            if i & 2 != 0 { e } else { 0.0 },
-            if i & 4 != 0 { e } else { 0.0 },
-        ]
-    };
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let tris: Vec<[[f32; 3]; 3]> = quads
-        .iter()
-        .flat_map(|q| [[p(q[0]), p(q[1]), p(q[2])], [p(q[0]), p(q[2]), p(q[3])]])
-        .collect();
-    let mut b = vec![0u8; 80];
-    b.extend_from_slice(&(tris.len() as u32).to_le_bytes());
-    for t in &tris {
-        b.extend_from_slice(&[0u8; 12]);
-        for v in t {
-            for c in v {
-                b.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-        b.extend_from_slice(&[0u8; 2]);
-    }
-    b
+    support::start(dir, |_| {}).await
 }
 
 async fn cube_id(c: &Client, url: &str) -> String {
-    let r = c
-        .post(format!("{url}/v1/models?name=cube"))
-        .header("content-type", "application/octet-stream")
-        .body(cube_stl(10.0))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status(), StatusCode::CREATED);
-    let v: Value = r.json().await.unwrap();
+    let v = support::upload_cube(c, url, 10.0).await;
     v["id"].as_str().unwrap().to_string()
 }
 
@@ -108,18 +61,6 @@ async fn get(c: &Client, url: &str, path: &str) -> Value {
     let r = c.get(format!("{url}{path}")).send().await.unwrap();
     assert_eq!(r.status(), StatusCode::OK, "{path}");
     r.json().await.unwrap()
-}
-
-async fn worker(c: &Client, url: &str, path: &str, body: Value) -> (StatusCode, Value) {
-    let r = c
-        .post(format!("{url}{path}"))
-        .bearer_auth(WORKER_TOKEN)
-        .json(&body)
-        .send()
-        .await
-        .unwrap();
-    let s = r.status();
-    (s, r.json().await.unwrap_or(Value::Null))
 }
 
 /// Claims the next job: (job, lease token).
@@ -504,7 +445,7 @@ async fn cancel_cancels_every_job_of_the_study() {
 
 /// Runs `sql` on the server's database in `dir` (the server is stopped).
 async fn on_database(dir: &std::path::Path, sql: &str) {
-    let url = common::database_url_for(dir).await;
+    let url = support::db::database_url_for(dir).await;
     let db = aerosph_server::db::open(url.as_deref(), dir).await.unwrap();
     match &db {
         Db::Sqlite(p) => sqlx::raw_sql(sqlx::AssertSqlSafe(sql.to_string()))
