@@ -20,6 +20,7 @@
 //! | `outputs.point_cloud_stride` | 8 |
 //! | `outputs.probes` | `[]` |
 //! | `outputs.map_speed_max_m_s` | none = from the inflow (the job's maps share one scale either way) |
+//! | `outputs.averaging_start_s` | none = the second half of the run (mean and RMS slices, probe statistics) |
 //! | `backend` | `auto` |
 
 use serde::{Deserialize, Serialize};
@@ -244,6 +245,11 @@ pub struct Outputs {
     /// speed on the maps, rounded up. Every map of a job shares the scale.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub map_speed_max_m_s: Option<f64>,
+    /// Start of the averaging window of the mean and RMS slices and the
+    /// probes' statistics, s (≥ 0 and < `duration_s`). Unset: the second
+    /// half of the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub averaging_start_s: Option<f64>,
 }
 
 fn default_snapshot_interval() -> f64 {
@@ -271,6 +277,7 @@ impl Default for Outputs {
             point_cloud_stride: default_stride(),
             map_speed_max_m_s: None,
             probes: Vec::new(),
+            averaging_start_s: None,
         }
     }
 }
@@ -388,7 +395,28 @@ impl Scenario {
         c.in_open_closed("duration_s", self.duration_s, 0.0, MAX_DURATION_S, "s");
         self.outputs.check(&mut c);
         self.check_snapshot_count(&mut c);
+        self.check_averaging_start(&mut c);
         errors.into_result()
+    }
+
+    /// `outputs.averaging_start_s` in [0, duration_s).
+    fn check_averaging_start(&self, c: &mut Checker<'_>) {
+        let Some(t) = self.outputs.averaging_start_s else {
+            return;
+        };
+        let field = "outputs.averaging_start_s";
+        if !c.finite(field, t) {
+            return;
+        }
+        if t < 0.0 || t >= self.duration_s {
+            c.errors.push(
+                field,
+                format!(
+                    "must be at least 0 s and before the end of the run ({} s)",
+                    self.duration_s
+                ),
+            );
+        }
     }
 
     /// At most [`MAX_SNAPSHOTS`] snapshots a run (each one is files on disk).
@@ -769,5 +797,21 @@ mod tests {
         let e = Scenario::parse(v).unwrap_err();
         let fields: Vec<_> = e.0.iter().map(|f| f.field.as_str()).collect();
         assert_eq!(fields, vec!["wind.speed_m_s", "duration_s"]);
+    }
+
+    #[test]
+    fn averaging_start_is_optional_and_before_the_end() {
+        let with = |t: serde_json::Value| {
+            let mut v = minimal();
+            v["outputs"] = json!({ "averaging_start_s": t });
+            v
+        };
+        assert_eq!(Scenario::parse(minimal()).unwrap().outputs.averaging_start_s, None);
+        let s = Scenario::parse(with(json!(12.5))).unwrap();
+        assert_eq!(s.outputs.averaging_start_s, Some(12.5));
+        assert!(Scenario::parse(with(json!(0.0))).is_ok());
+        for bad in [json!(-1.0), json!(60.0), json!(61.0)] {
+            assert_eq!(field_of(with(bad.clone())), "outputs.averaging_start_s", "{bad}");
+        }
     }
 }

@@ -334,6 +334,15 @@ mod tests {
         fn us(&mut self, cap: f64) -> Result<UsReport, SolverError> {
             self.0.us(cap)
         }
+        fn stats_load(&mut self, s: &aerosph_sph::stats::StatsSums) -> Result<(), SolverError> {
+            self.0.stats_load(s)
+        }
+        fn stats_sample(&mut self) -> Result<(), SolverError> {
+            self.0.stats_sample()
+        }
+        fn stats_read(&mut self, s: &mut aerosph_sph::stats::StatsSums) -> Result<(), SolverError> {
+            self.0.stats_read(s)
+        }
     }
 
     fn tunnel() -> Simulation {

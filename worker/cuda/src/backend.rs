@@ -16,6 +16,7 @@ use crate::params::{
 };
 use crate::sort::{CellSort, scan_in_place};
 use crate::state::DeviceState;
+use crate::stats::DeviceStats;
 use crate::tuning::KernelTuning;
 use aerosph_sph::backend::{Backend, InflowInsert, UsReport};
 use aerosph_sph::config::SimConfig;
@@ -23,6 +24,7 @@ use aerosph_sph::diagnostics::Diagnostics;
 use aerosph_sph::error::SolverError;
 use aerosph_sph::grid::CellGrid;
 use aerosph_sph::state::{State, TypeCounts};
+use aerosph_sph::stats::StatsSums;
 use aerosph_sph::wendland::SUPPORT;
 use cudarc::driver::{CudaEvent, CudaSlice, LaunchConfig, PushKernelArg, sys};
 use std::path::Path;
@@ -72,6 +74,8 @@ struct Run {
     /// `Backend` contract); its device copy is `DiagResult.dt`.
     dt_prev: Option<f64>,
     cpu_grid: CellGrid,
+    /// The turbulence statistics' points and sums (`stats_load`).
+    stats: Option<DeviceStats>,
 }
 
 pub struct CudaBackend {
@@ -131,6 +135,7 @@ impl CudaBackend {
                 + r.res.num_bytes()
                 + r.partials.num_bytes()
                 + r.inserts.as_ref().map_or(0, |i| i.num_bytes())
+                + r.stats.as_ref().map_or(0, DeviceStats::bytes)
         })
     }
 
@@ -259,6 +264,7 @@ impl Backend for CudaBackend {
             hmax_bits,
             dt_prev: None,
             cpu_grid,
+            stats: None,
         });
         Ok(())
     }
@@ -658,5 +664,40 @@ impl Backend for CudaBackend {
             dt_limiter: w.dt_index() as usize,
             non_finite: (nf != u32::MAX).then_some(nf as usize),
         })
+    }
+
+    fn stats_load(&mut self, sums: &StatsSums) -> Result<(), SolverError> {
+        let run = self
+            .run
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("stats_load before upload".into()))?;
+        run.stats = Some(DeviceStats::load(&self.gpu.stream, sums)?);
+        Ok(())
+    }
+
+    fn stats_sample(&mut self) -> Result<(), SolverError> {
+        let gpu = &self.gpu;
+        let run = self
+            .run
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("stats_sample before upload".into()))?;
+        let ptrs = run.st.ptrs(&gpu.stream);
+        // Reads the state only: no fence on a pending snapshot copy.
+        let stats = run
+            .stats
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("stats_sample with no points loaded".into()))?;
+        stats.sample(gpu, &ptrs, &run.sort.grid, &run.phys, &run.sort.cell_start)?;
+        Ok(())
+    }
+
+    fn stats_read(&mut self, sums: &mut StatsSums) -> Result<(), SolverError> {
+        let stats = self
+            .run
+            .as_ref()
+            .and_then(|r| r.stats.as_ref())
+            .ok_or_else(|| CudaError::Invalid("stats_read with no points loaded".into()))?;
+        stats.read(&self.gpu.stream, sums)?;
+        Ok(())
     }
 }

@@ -9,6 +9,7 @@
 
 use aerosph_sph::physics;
 use aerosph_sph::state;
+use aerosph_sph::stats;
 
 pub use crate::tuning::{KernelTuning, TuningError};
 
@@ -88,6 +89,13 @@ pub fn constants() -> Vec<(&'static str, Constant)> {
         ("RADIX_THREADS", Int(crate::sort::RADIX_THREADS.into())),
         ("RADIX_CHUNKS", Int(crate::sort::RADIX_CHUNKS.into())),
         ("RADIX_ITEMS", Int(crate::sort::RADIX_ITEMS as i64)),
+        // The statistics' words per point (kernels/stats.cu).
+        ("STATS_WORDS", Int(stats::SUMS_PER_POINT as i64)),
+        ("STATS_N", Int(stats::N as i64)),
+        ("STATS_SHIFT", Int(stats::SHIFT as i64)),
+        ("STATS_SUM", Int(stats::SUM as i64)),
+        ("STATS_SUM_SQ", Int(stats::SUM_SQ as i64)),
+        ("STATS_SUM_UV", Int(stats::SUM_UV as i64)),
     ]
 }
 

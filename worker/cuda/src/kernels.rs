@@ -133,9 +133,10 @@ pub const DC: KernelSource = family!("dc");
 pub const HFC: KernelSource = family!("hfc");
 pub const US: KernelSource = family!("us");
 pub const DIAG: KernelSource = family!("diag");
+pub const STATS: KernelSource = family!("stats");
 
 /// Every family, in stage order.
-pub const ALL: &[KernelSource] = &[BC, SP, DC, HFC, US, DIAG];
+pub const ALL: &[KernelSource] = &[BC, SP, DC, HFC, US, DIAG, STATS];
 
 #[cfg(test)]
 mod tests {

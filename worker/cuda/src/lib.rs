@@ -19,6 +19,7 @@ pub mod params;
 pub mod probe;
 pub mod sort;
 pub mod state;
+pub mod stats;
 pub mod tuning;
 
 pub use backend::{CudaBackend, StageMs};

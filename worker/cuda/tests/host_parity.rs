@@ -43,6 +43,11 @@
 //! - us.cu, the switch's source × 1.01: "random-box after us: alpha
 //!   differs by 6.325e-3 of its scale 3.587e-2".
 //!
+//! The statistics stage (`kernels/stats.cu`, `aerosph_sph::stats`) runs
+//! after HFC on both sides, twice, at 300 random points; each point's
+//! sample count must agree and its mean velocity and speed within the
+//! one-step tolerance of the largest mean speed.
+//!
 //! No GPU needed, only a C++ compiler (`$CXX`, else `c++`): SKIPPED where
 //! there is none, a failure where CI=true.
 
@@ -62,6 +67,7 @@ use aerosph_sph::compare::{Point, TOL_ONE_STEP, compare};
 use aerosph_sph::config::{SimConfig, TunnelRegions};
 use aerosph_sph::grid::CellGrid;
 use aerosph_sph::state::{FIXED, ParticleInit, ParticleType, State, TypeCounts, flags};
+use aerosph_sph::stats::StatsSums;
 use aerosph_sph::wendland::SUPPORT;
 use aerosph_sph::{CpuBackend, Simulation};
 use cudarc::driver::{DeviceRepr, LaunchConfig};
@@ -84,6 +90,8 @@ struct CpuStep {
     cell_start: Vec<u32>,
     after: [State; 3],
     report: UsReport,
+    /// The statistics' points and sums after two samples after HFC.
+    stats: StatsSums,
 }
 
 const STAGES: [(&str, Point); 3] = [
@@ -122,6 +130,12 @@ fn cpu_step(sc: &mut Scenario) -> CpuStep {
     let after_dc = b.state().clone();
     ok(b.hfc(), "hfc");
     let after_hfc = b.state().clone();
+    // The statistics stage reads the state after HFC and changes nothing.
+    let mut stats = StatsSums::new(stats_points(&config));
+    ok(b.stats_load(&stats), "stats_load");
+    ok(b.stats_sample(), "stats_sample");
+    ok(b.stats_sample(), "stats_sample");
+    ok(b.stats_read(&mut stats), "stats_read");
     let report = b
         .us(DT_CAP)
         .unwrap_or_else(|e| panic!("{}: CPU us: {e}", sc.name));
@@ -131,7 +145,77 @@ fn cpu_step(sc: &mut Scenario) -> CpuStep {
         cell_start: grid.cell_start.clone(),
         after: [after_dc, after_hfc, b.state().clone()],
         report,
+        stats,
     }
+}
+
+/// 300 statistics points at random places in the domain and up to 5 %
+/// beyond it (clamped into the edge cells there, as SP clamps particles).
+fn stats_points(config: &SimConfig) -> Vec<[f32; 3]> {
+    let (lo, hi) = (config.domain.min, config.domain.max);
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    (0..300)
+        .map(|_| {
+            std::array::from_fn(|a| {
+                let t = -0.05 + 1.1 * rng.uni();
+                lo[a] + t * (hi[a] - lo[a])
+            })
+        })
+        .collect()
+}
+
+/// The host's statistics words (`.stats`) against the CPU's: the same
+/// points sampled, and each point's mean velocity and speed within the
+/// one-step tolerance of the largest speed.
+fn compare_stats(name: &str, cpu: &StatsSums, dump: &[u8]) -> Vec<String> {
+    let words: Vec<f64> = dump
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect();
+    let host = StatsSums {
+        points: cpu.points.clone(),
+        sums: words,
+    };
+    if host.sums.len() != cpu.sums.len() {
+        return vec![format!(
+            "{name} stats: {} words from the kernel, {} on the CPU",
+            host.sums.len(),
+            cpu.sums.len()
+        )];
+    }
+    let scale = (0..cpu.len())
+        .filter_map(|i| cpu.moments(i))
+        .map(|m| m.mean[3])
+        .fold(0.0f64, f64::max)
+        .max(1e-30);
+    let mut out = Vec::new();
+    let mut sampled = 0;
+    for i in 0..cpu.len() {
+        match (cpu.moments(i), host.moments(i)) {
+            (None, None) => {}
+            (Some(c), Some(h)) if c.samples == h.samples => {
+                sampled += 1;
+                for k in 0..4 {
+                    let d = (c.mean[k] - h.mean[k]).abs() / scale;
+                    if !(d <= TOL_ONE_STEP) {
+                        out.push(format!(
+                            "{name} stats: point {i} mean {k}: {} vs {} ({d:.2e} of {scale:.3e})",
+                            c.mean[k], h.mean[k]
+                        ));
+                    }
+                }
+            }
+            (c, h) => out.push(format!(
+                "{name} stats: point {i} sampled {:?} times on the CPU, {:?} by the kernel",
+                c.map(|m| m.samples),
+                h.map(|m| m.samples)
+            )),
+        }
+    }
+    if sampled == 0 {
+        out.push(format!("{name} stats: none of {} points sampled", cpu.len()));
+    }
+    out
 }
 
 /// The bytes of a by-value kernel argument.
@@ -236,6 +320,10 @@ fn host_input(step: &CpuStep, config: &SimConfig) -> (Layout, Vec<u8>) {
     out.extend(raw(&phys));
     out.extend(state_bytes);
     out.extend(step.cell_start.iter().flat_map(|w| w.to_le_bytes()));
+    out.extend((step.stats.len() as u32).to_le_bytes());
+    for q in &step.stats.points {
+        push_f32(&mut out, q);
+    }
     (l, out)
 }
 
@@ -323,6 +411,9 @@ fn check(bin: &Path, dir: &Path, mut sc: Scenario) -> Vec<String> {
     }
     let words = diag.expect("three stages");
     failures.extend(compare_reports(&sc.name, &step.report, &words));
+    let path = prefix.with_extension("stats");
+    let dump = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    failures.extend(compare_stats(&sc.name, &step.stats, &dump));
     eprintln!(
         "{}: {n} particles, {} cells; worst {}; {:.1} s ({})",
         sc.name,

@@ -108,15 +108,14 @@ pub struct SliceParams {
     pub frame: FrameTransform,
 }
 
-/// Interpolates the snapshot onto the slice's plane (velocity components in model axes).
-pub fn slice(
-    p: &Particles,
-    index: &CellIndex,
+/// The slice's grid within `bounds` (model frame): plane, origin, cells;
+/// no fields or cell classes yet. Errors where the plane misses the bounds.
+pub fn layout(
     spec: &SliceSpec,
     params: &SliceParams,
+    bounds: ([f64; 3], [f64; 3]),
     sim_time_s: f64,
 ) -> Result<Grid, FieldsError> {
-    p.validate()?;
     let cell = params.cell_size_m;
     if !(cell.is_finite() && cell > 0.0) {
         return Err(FieldsError::InvalidParameter {
@@ -127,13 +126,7 @@ pub fn slice(
     let empty = || FieldsError::EmptySlice {
         name: spec.name.clone(),
     };
-    let (lo, hi) = params
-        .bounds
-        .or_else(|| {
-            p.live_bounds()
-                .map(|(lo, hi)| params.frame.bounds_to_model(lo, hi))
-        })
-        .ok_or_else(empty)?;
+    let (lo, hi) = bounds;
     let (origin, u_axis, v_axis, extent_u, extent_v, axis_names, plane_label) = match spec.plane {
         Plane::Horizontal {
             height_above_ground_m,
@@ -187,7 +180,7 @@ pub fn slice(
     let columns = ((extent_u / cell).ceil() as usize).max(1);
     let rows = ((extent_v / cell).ceil() as usize).max(1);
     // The plane itself passes through `origin`; offset only in-plane.
-    let mut grid = Grid {
+    Ok(Grid {
         name: spec.name.clone(),
         plane_label,
         axis_names,
@@ -200,7 +193,29 @@ pub fn slice(
         fields: Vec::new(),
         cells: Vec::new(),
         sim_time_s,
-    };
+    })
+}
+
+/// Interpolates the snapshot onto the slice's plane (velocity components in model axes).
+pub fn slice(
+    p: &Particles,
+    index: &CellIndex,
+    spec: &SliceSpec,
+    params: &SliceParams,
+    sim_time_s: f64,
+) -> Result<Grid, FieldsError> {
+    p.validate()?;
+    let bounds = params
+        .bounds
+        .or_else(|| {
+            p.live_bounds()
+                .map(|(lo, hi)| params.frame.bounds_to_model(lo, hi))
+        })
+        .ok_or_else(|| FieldsError::EmptySlice {
+            name: spec.name.clone(),
+        })?;
+    let mut grid = layout(spec, params, bounds, sim_time_s)?;
+    let (columns, rows) = (grid.columns, grid.rows);
     let samples: Vec<Sample> = (0..rows * columns)
         .into_par_iter()
         .map(|i| {

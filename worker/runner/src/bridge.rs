@@ -353,6 +353,19 @@ impl Bridge {
             .map_err(|e| JobError::permanent(format!("moving result.mcap into place: {e}")))?;
         Ok(fields)
     }
+
+    /// Hands the solver's final turbulence sums to the products (before
+    /// `finish`); sums of other points are said in the job's log and the
+    /// snapshot averages stand in.
+    pub fn set_stats(&mut self, sums: aerosph_sph::stats::StatsSums) {
+        if !self.products.set_stats(sums) {
+            let _ = self.log_tx.send(
+                "turbulence statistics do not match the slices' points; \
+                 the means come from the snapshots"
+                    .to_string(),
+            );
+        }
+    }
 }
 
 /// The `/model` scene at `sim_time_s`, when there is a model.
@@ -446,6 +459,7 @@ impl Observer for Bridge {
             point: c.point,
             bridge: self.state(),
             products: self.products.state(),
+            stats: c.stats,
         };
         if self.stop.reason() == Some(StopReason::Shutdown) {
             self.stopped_with_checkpoint = true;

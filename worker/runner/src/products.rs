@@ -32,6 +32,8 @@ use crate::mcap::{McapWriteError, RunWriter};
 
 mod state;
 pub use state::{ProductsState, StoredGrid};
+mod turbulence;
+pub use turbulence::{RMS_FIELDS, SAMPLE_EVERY_STEPS, StatsLayout, pedestrian_gem};
 
 pub use aerosph_api::scenario::PEDESTRIAN_HEIGHT_M;
 /// Slice name of the pedestrian-level plane.
@@ -144,6 +146,9 @@ pub struct FinalOutput {
     pub files: Vec<ProductFile>,
     /// Goes into `summary.json` under `"fields"`.
     pub summary: serde_json::Value,
+    /// `rms_<slice>` grids from the turbulence statistics (none when the
+    /// run kept none).
+    pub rms_grids: Vec<Grid>,
 }
 
 /// `/probes` message body: the readings of one snapshot.
@@ -161,6 +166,10 @@ pub struct Products {
     snapshots: u64,
     last_grids: Vec<Grid>,
     overlays: Overlays,
+    /// The turbulence statistics' points (None without fixed bounds).
+    stats_layout: Option<StatsLayout>,
+    /// The solver's running sums at the end of the run (`set_stats`).
+    stats: Option<aerosph_sph::stats::StatsSums>,
 }
 
 /// Converts a solver snapshot (wind frame, full pressure, internal energy)
@@ -236,6 +245,16 @@ impl Products {
         let mut seen = std::collections::HashSet::new();
         specs.retain(|s| seen.insert(s.name.clone()));
         let averager = TimeAverager::new(cfg.average_window, cfg.reference_speed_m_s)?;
+        let stats_layout = StatsLayout::new(
+            &specs,
+            &SliceParams {
+                cell_size_m: cfg.cell_size_m,
+                ground_z_m: cfg.ground_z_m,
+                bounds: cfg.bounds,
+                frame: cfg.frame,
+            },
+            &cfg.probes,
+        );
         Ok(Products {
             probes: ProbeRecorder::new(cfg.probes.clone()),
             cfg,
@@ -244,6 +263,8 @@ impl Products {
             snapshots: 0,
             last_grids: Vec::new(),
             overlays: Overlays::default(),
+            stats_layout,
+            stats: None,
         })
     }
 
@@ -440,6 +461,7 @@ impl Products {
             means = fallback.means();
             self.averager = fallback;
         }
+        let (means, rms_grids) = self.from_stats(means);
         let mut files = Vec::new();
         let span = format!("{:.1}-{:.1} s", window.start_s, window.end_s);
         for g in &means {
@@ -466,11 +488,14 @@ impl Products {
                 )?);
             }
         }
-        let summary = self.summary(&means, window);
+        files.extend(self.rms_images(&rms_grids, &span)?);
+        let mut summary = self.summary(&means, window);
+        self.add_stats_summary(&mut summary);
         Ok(FinalOutput {
             mean_grids: means,
             files,
             summary,
+            rms_grids,
         })
     }
 
@@ -533,12 +558,103 @@ impl Products {
         Ok(())
     }
 
-    /// Writes the averaged grids (`/slices/mean_<name>`) at the end of the run.
+    /// Writes the averaged grids (`/slices/mean_<name>`) and the RMS grids
+    /// (`/slices/rms_<name>`) at the end of the run.
     pub fn write_mean_mcap<W: Write + Seek>(
         out: &FinalOutput,
         w: &mut RunWriter<W>,
     ) -> Result<(), ProductsError> {
-        write_grids(&out.mean_grids, w, |g| g.sim_time_s)
+        write_grids(&out.mean_grids, w, |g| g.sim_time_s)?;
+        write_grids(&out.rms_grids, w, |g| g.sim_time_s)
+    }
+
+    /// The turbulence statistics' sample points (wind frame): every slice
+    /// grid's cell centres, then the probes. None without fixed bounds.
+    pub fn stats_layout(&self) -> Option<&StatsLayout> {
+        self.stats_layout.as_ref()
+    }
+
+    /// The solver's running sums at the end of the run, for `finish`.
+    /// Sums of other points than the layout's are refused (logged by the
+    /// caller): the snapshot averages stand in.
+    pub fn set_stats(&mut self, sums: aerosph_sph::stats::StatsSums) -> bool {
+        let fits = self.stats_layout.as_ref().is_some_and(|l| l.matches(&sums));
+        if fits {
+            self.stats = Some(sums);
+        }
+        fits
+    }
+
+    /// The means from the running sums and the RMS grids beside them,
+    /// where the run kept sums with a sample; else the snapshot means and
+    /// no RMS.
+    fn from_stats(&self, means: Vec<Grid>) -> (Vec<Grid>, Vec<Grid>) {
+        let (Some(layout), Some(sums)) = (&self.stats_layout, &self.stats) else {
+            return (means, Vec::new());
+        };
+        if !turbulence::any_sample(sums) {
+            return (means, Vec::new());
+        }
+        let u_ref = self.cfg.reference_speed_m_s;
+        let rms = means
+            .iter()
+            .filter_map(|g| layout.rms_grid(g, sums))
+            .collect();
+        let means = means
+            .into_iter()
+            .map(|g| layout.mean_grid(&g, sums, u_ref).unwrap_or(g))
+            .collect();
+        (means, rms)
+    }
+
+    /// `slices/rms_pedestrian_ti.png`: the pedestrian plane's turbulence
+    /// intensity.
+    fn rms_images(&mut self, rms: &[Grid], span: &str) -> Result<Vec<ProductFile>, ProductsError> {
+        let name = format!("rms_{PEDESTRIAN_SLICE}");
+        let Some(g) = rms.iter().find(|g| g.name == name) else {
+            return Ok(Vec::new());
+        };
+        let title = format!("turbulence intensity  {}  over {span}", g.plane_label);
+        let mut opts = RenderOptions::new("ti", title, ColourRange::FromZero);
+        opts.bar_label = Some("TI = σ(|U|) / mean |U|".to_string());
+        if let Some(map) = &self.cfg.map {
+            opts.overlay = self.overlays.get(g, map);
+        }
+        let img = render_png(g, &opts)?;
+        Ok(vec![self.write_file(&format!("slices/{name}_ti.png"), &img.png)?])
+    }
+
+    /// The statistics' part of the summary: where the means came from,
+    /// samples per slice, and each probe's mean speed, RMS and TI.
+    fn add_stats_summary(&self, summary: &mut serde_json::Value) {
+        let from_sums = self
+            .stats
+            .as_ref()
+            .is_some_and(turbulence::any_sample);
+        summary["statistics"] = serde_json::json!({
+            "source": if from_sums { "running sums every solver step" } else { "snapshots" },
+            "sample_every_steps": SAMPLE_EVERY_STEPS,
+        });
+        let (Some(layout), Some(sums), true) = (&self.stats_layout, &self.stats, from_sums) else {
+            return;
+        };
+        if let Some(slices) = summary["slices"].as_array_mut() {
+            for s in slices {
+                let name = s["name"].as_str().unwrap_or("").trim_start_matches("mean_");
+                s["stats_samples"] = layout.slice_samples(name, sums).into();
+            }
+        }
+        let stats = layout.probe_stats(sums);
+        if let Some(probes) = summary["probes"].as_array_mut() {
+            for p in probes {
+                let Some((_, v)) = stats.iter().find(|(n, _)| p["name"] == n.as_str()) else {
+                    continue;
+                };
+                if let (Some(p), Some(v)) = (p.as_object_mut(), v.as_object()) {
+                    p.extend(v.clone());
+                }
+            }
+        }
     }
 }
 

@@ -11,6 +11,7 @@ use aerosph_fields::FrameTransform;
 use aerosph_fields::slice::Axis;
 use aerosph_geometry::display::{MAX_DISPLAY_TRIANGLES, display_mesh};
 use aerosph_sph::observer::Snapshot;
+use aerosph_sph::stats::Stats;
 use aerosph_sph::{RunSummary, Simulation, SolverError};
 use tokio::sync::{mpsc, watch};
 use tracing::info;
@@ -22,7 +23,7 @@ use crate::checkpoint::writer::{CheckpointWriter, Identity};
 use crate::error::JobError;
 use crate::maps::{MapSetup, crop_margin, speed_scale};
 use crate::mcap::RunMetadata;
-use crate::products::{PEDESTRIAN_HEIGHT_M, Products, ProductsConfig};
+use crate::products::{PEDESTRIAN_HEIGHT_M, Products, ProductsConfig, SAMPLE_EVERY_STEPS};
 use crate::setup::{Prepared, wind};
 use crate::stop::StopFlag;
 
@@ -116,7 +117,23 @@ fn products_config(prepared: &Prepared, job_dir: PathBuf, frame: FrameTransform)
     let d = &prepared.layout.domain;
     cfg.bounds = Some(frame.bounds_to_model(d.min, d.max));
     cfg.map = map_setup(prepared);
+    if let Some(t) = spec.averaging_start_s {
+        cfg.average_window.start_s = t;
+    }
     cfg
+}
+
+/// The turbulence statistics the solver keeps: at the products' points,
+/// over the averaging window (None where the products have no points).
+fn stats_plan(products: &Products, spec: &crate::setup::CaseSpec) -> Option<Stats> {
+    let layout = products.stats_layout()?;
+    Some(Stats {
+        start_s: spec
+            .averaging_start_s
+            .unwrap_or(0.5 * spec.duration_s),
+        every: SAMPLE_EVERY_STEPS,
+        sums: layout.fresh_sums(),
+    })
 }
 
 /// The model and the job-wide colour scale of the maps: the scenario's
@@ -259,6 +276,7 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
     let model = products_cfg.map.as_ref().map(|m| m.display.clone());
     let mut products = Products::new(products_cfg)
         .map_err(|e| JobError::permanent(format!("field products: {e}")))?;
+    sim.stats = stats_plan(&products, spec);
     let checkpoints = checkpoint_interval.map(|interval| {
         CheckpointWriter::new(
             interval,
@@ -286,6 +304,18 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         sim.step = run.step;
         sim.inflow = run.inflow;
         sim.resume = Some(run.point);
+        if let Some(st) = &mut sim.stats {
+            match run.stats {
+                Some(sums) if sums.points == st.sums.points => st.sums = sums,
+                _ => {
+                    let _ = log.send(
+                        "the checkpoint's turbulence statistics are not of this job's points; \
+                         they start again here"
+                            .to_string(),
+                    );
+                }
+            }
+        }
         products.restore(run.products);
         (run.bridge, segments)
     });
@@ -326,6 +356,9 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         && bridge.last_snapshot_t.is_none_or(|t| t < sim.time - eps)
     {
         bridge.snapshot(&snapshot_of(&sim));
+    }
+    if let Some(st) = sim.stats.take() {
+        bridge.set_stats(st.sums);
     }
     let fields = bridge.finish();
     // A solver failure wins: the partial results stay on disk for upload.

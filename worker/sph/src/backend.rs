@@ -59,6 +59,7 @@ use crate::config::SimConfig;
 use crate::diagnostics::Diagnostics;
 use crate::error::SolverError;
 use crate::state::State;
+use crate::stats::StatsSums;
 
 /// One inflow particle for BC to create out of a dead one.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -129,4 +130,18 @@ pub trait Backend {
     /// `dt_cap`: an upper bound for this step (to land on snapshot or end
     /// times exactly).
     fn us(&mut self, dt_cap: f64) -> Result<UsReport, SolverError>;
+
+    /// Turbulence statistics (`crate::stats`): replaces the backend's
+    /// sample points and running sums with `sums` (fresh ones, or a
+    /// checkpoint's). `upload` drops them.
+    fn stats_load(&mut self, sums: &StatsSums) -> Result<(), SolverError>;
+
+    /// Adds one sample of the interpolated air velocity at every loaded
+    /// point, from the state as of the last HFC over the grid of the last
+    /// SP (the driver calls it between HFC and US). Does not change the
+    /// particle state. Errors with no points loaded.
+    fn stats_sample(&mut self) -> Result<(), SolverError>;
+
+    /// Copies the running sums out (points and words), as of now.
+    fn stats_read(&mut self, sums: &mut StatsSums) -> Result<(), SolverError>;
 }

@@ -207,6 +207,44 @@ impl CellGrid {
             }
         }
     }
+
+    /// Calls `f(j)` for every live particle in the cells around the point
+    /// `q` (its cell as SP would place a particle there), in
+    /// [`CellGrid::for_neighbours`]' order: the statistics' sampler.
+    pub fn for_point_neighbours(&self, q: &[f32; 3], mut f: impl FnMut(usize)) {
+        if self.cell_start.len() != self.n_cells() + 1 {
+            return;
+        }
+        let home = self.cell_coord(q);
+        let (nx, ny) = (self.dims[0], self.dims[1]);
+        let mut ax = [[0usize; 3]; 3];
+        let mut cnt = [0usize; 3];
+        for a in 0..3 {
+            let n = self.dims[a] as i64;
+            for k in 0..self.offset_count[a] {
+                let t = home[a] as i64 + self.offsets[a][k] as i64;
+                let t = if self.periodic[a] {
+                    t.rem_euclid(n)
+                } else if t < 0 || t >= n {
+                    continue;
+                } else {
+                    t
+                };
+                ax[a][cnt[a]] = t as usize;
+                cnt[a] += 1;
+            }
+        }
+        for &z in &ax[2][..cnt[2]] {
+            for &y in &ax[1][..cnt[1]] {
+                let row = (z * ny + y) * nx;
+                for &x in &ax[0][..cnt[0]] {
+                    let cell = row + x;
+                    let (s, e) = (self.cell_start[cell], self.cell_start[cell + 1]);
+                    (s as usize..e as usize).for_each(&mut f);
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::state::State;
+use crate::stats::StatsSums;
 use crate::tunnel::inflow::InflowBook;
 
 /// The driver's cursor between two steps, beside the particle state: what
@@ -36,4 +37,7 @@ pub struct Checkpoint {
     pub inflow: Option<InflowBook>,
     /// The driver's own cursor and the integrator state.
     pub point: ResumePoint,
+    /// The turbulence statistics' points and sums so far (None: the run
+    /// keeps none).
+    pub stats: Option<StatsSums>,
 }

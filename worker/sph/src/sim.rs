@@ -36,6 +36,7 @@ use crate::error::{BlowUpSite, SolverError, require_positive};
 use crate::observer::{Control, Observer, Snapshot};
 use crate::resume::{Checkpoint, ResumePoint};
 use crate::state::State;
+use crate::stats::Stats;
 use crate::tunnel::inflow::InflowBook;
 
 /// Wall seconds spent in each stage.
@@ -52,6 +53,10 @@ pub struct StageTimings {
     /// stage above.
     #[serde(default)]
     pub snapshot_download: f64,
+    /// Wall seconds in the turbulence statistics' sampling
+    /// (`Backend::stats_sample`).
+    #[serde(default)]
+    pub stats: f64,
 }
 
 /// A snapshot whose download was begun and not yet delivered.
@@ -165,6 +170,10 @@ pub struct Simulation {
     /// Set to resume from a checkpoint: the next `run` starts from it
     /// instead of a fresh kick-drift-kick sequence (taken by that run).
     pub resume: Option<ResumePoint>,
+    /// Turbulence statistics to keep (`crate::stats`): loaded into the
+    /// backend at the start of `run`, sampled between HFC and US of every
+    /// due step, read back at checkpoints and at the end of `run`.
+    pub stats: Option<Stats>,
 }
 
 impl Simulation {
@@ -179,6 +188,7 @@ impl Simulation {
             step: 0,
             snapshot_interval: None,
             resume: None,
+            stats: None,
         })
     }
 
@@ -293,14 +303,24 @@ impl Simulation {
         let t = Instant::now();
         backend.download(&mut state)?;
         stages.snapshot_download += t.elapsed().as_secs_f64();
+        let stats = self.read_stats(backend)?.map(|s| s.sums.clone());
         observer.on_checkpoint(Checkpoint {
             step: self.step,
             time: self.time,
             state,
             inflow: self.inflow.clone(),
             point,
+            stats,
         });
         Ok(())
+    }
+
+    /// The statistics' sums read back from the backend into `self.stats`.
+    fn read_stats(&mut self, backend: &mut dyn Backend) -> Result<Option<&Stats>, SolverError> {
+        if let Some(st) = &mut self.stats {
+            backend.stats_read(&mut st.sums)?;
+        }
+        Ok(self.stats.as_ref())
     }
 
     /// BC, SP, DC and HFC of one step, timed.
@@ -351,6 +371,9 @@ impl Simulation {
         if let Some(r) = &resume {
             backend.set_previous_dt(r.previous_dt)?;
         }
+        if let Some(st) = &self.stats {
+            backend.stats_load(&st.sums)?;
+        }
         let start = Instant::now();
         let mut stages = StageTimings::default();
         let mut dead_available = match &resume {
@@ -373,6 +396,15 @@ impl Simulation {
                 return Err(e);
             }
             self.deliver(backend, observer, &mut pending, &mut stages)?;
+            if self
+                .stats
+                .as_ref()
+                .is_some_and(|st| st.due(self.time, self.step, eps))
+            {
+                let t = Instant::now();
+                backend.stats_sample()?;
+                stages.stats += t.elapsed().as_secs_f64();
+            }
             let mut cap = t_end - self.time;
             if let Some(ns) = next_snapshot {
                 cap = cap.min((ns - self.time).max(eps));
@@ -423,6 +455,7 @@ impl Simulation {
         // is also the final state below.
         self.deliver(backend, observer, &mut pending, &mut stages)?;
         backend.download(&mut self.state)?;
+        self.read_stats(backend)?;
         Ok(tally.summary(
             backend.name().to_string(),
             self.state.len(),
@@ -515,6 +548,15 @@ mod tests {
         }
         fn us(&mut self, dt_cap: f64) -> Result<UsReport, SolverError> {
             self.inner.us(dt_cap)
+        }
+        fn stats_load(&mut self, sums: &crate::stats::StatsSums) -> Result<(), SolverError> {
+            self.inner.stats_load(sums)
+        }
+        fn stats_sample(&mut self) -> Result<(), SolverError> {
+            self.inner.stats_sample()
+        }
+        fn stats_read(&mut self, sums: &mut crate::stats::StatsSums) -> Result<(), SolverError> {
+            self.inner.stats_read(sums)
         }
     }
 

@@ -11,14 +11,18 @@
 //   u32 launch[6][2] (blocks, threads of dc_eos, dc_walls, hfc_rates,
 //   us_close_reduce, diag_finalize, us_open);
 //   Grid; Phys; P (32 byte offsets into the arrays); u64 array bytes;
-//   the arrays (the f32 buffers, h if has_h, kind, flags); the cell starts.
-// Output (argv[2].dc, .hfc, .us): the arrays, then DiagResult.
+//   the arrays (the f32 buffers, h if has_h, kind, flags); the cell starts;
+//   then u32 n_points, f32 points[3 n_points] (the statistics' points).
+// Output (argv[2].dc, .hfc, .us): the arrays, then DiagResult; .stats: the
+// statistics' f64 words after two samples of the state after HFC
+// (CudaBackend::stats_sample, kernels/stats.cu).
 #include "cuda_shim.h"
 
 #include "../../kernels/dc.cu"
 #include "../../kernels/hfc.cu"
 #include "../../kernels/us.cu"
 #include "../../kernels/diag.cu"
+#include "../../kernels/stats.cu"
 
 #include <chrono>
 #include <string>
@@ -34,6 +38,7 @@ struct Input {
     P p;
     std::vector<u64> arrays;    // 8-byte words: any array's start is aligned
     std::vector<u32> cell_start;
+    std::vector<float> points;  // x y z per statistics point
 };
 
 static bool read_input(const char* path, Input& in) {
@@ -49,6 +54,12 @@ static bool read_input(const char* path, Input& in) {
         in.cell_start.resize(in.n_cell_start);
         ok = fread(in.arrays.data(), 1, bytes, f) == bytes &&
              fread(in.cell_start.data(), 4, in.n_cell_start, f) == in.n_cell_start;
+    }
+    u32 n_points = 0;
+    if (ok) ok = fread(&n_points, 4, 1, f) == 1;
+    if (ok) {
+        in.points.resize(3 * (size_t)n_points);
+        ok = fread(in.points.data(), 4, in.points.size(), f) == in.points.size();
     }
     fclose(f);
     if (!ok) { fprintf(stderr, "%s: short input\n", path); return false; }
@@ -97,6 +108,17 @@ int main(int argc, char** argv) {
     run(2, [&] { hfc_rates(n, p, in.g, in.ph, cs); });
     lap(1);
     if (!dump(out + ".hfc", in, res)) return 2;
+    // CudaBackend::stats_sample, twice (the second adds to the first's sums).
+    {
+        const int np = (int)(in.points.size() / 3);
+        std::vector<double> sums((size_t)STATS_WORDS * np, 0.0);
+        for (int k = 0; k < 2; ++k)
+            launch((np + 255) / 256, 256, [&] { stats_accumulate(np, p, in.g, in.ph, cs, in.points.data(), sums.data()); });
+        FILE* f = fopen((out + ".stats").c_str(), "wb");
+        if (!f) { perror("stats"); return 2; }
+        bool ok = fwrite(sums.data(), 8, sums.size(), f) == sums.size();
+        if (fclose(f) != 0 || !ok) return 2;
+    }
     // CudaBackend::us
     const int closing = (int)in.closing, blocks = (int)in.launch[3][0];
     run(3, [&] { us_close_reduce(n, p, in.ph, closing, &res, partials.data()); });

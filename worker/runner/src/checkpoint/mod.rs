@@ -20,6 +20,7 @@
 pub mod arrays;
 pub mod format;
 pub mod resume;
+pub mod stats;
 pub mod writer;
 
 use aerosph_sph::resume::ResumePoint;
@@ -56,4 +57,8 @@ pub struct RunPart {
     pub point: ResumePoint,
     pub bridge: BridgeState,
     pub products: ProductsState,
+    /// The turbulence statistics' points and sums: binary sections of
+    /// their own (`stats`), not part of the JSON.
+    #[serde(skip)]
+    pub stats: Option<aerosph_sph::stats::StatsSums>,
 }

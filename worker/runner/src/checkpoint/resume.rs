@@ -25,7 +25,8 @@ pub fn decode(bytes: &[u8], solver_version: &str) -> Result<Loaded, CheckpointEr
     let header = parsed.header.clone();
     let n = usize::try_from(header.particles)
         .map_err(|_| CheckpointError::Malformed("particle count".into()))?;
-    let run: RunPart = serde_json::from_slice(&parsed.section("run")?.decompress("run")?)?;
+    let mut run: RunPart = serde_json::from_slice(&parsed.section("run")?.decompress("run")?)?;
+    run.stats = super::stats::read(&parsed)?;
     let state = arrays::state(&parsed, n)?;
     if state.len() != n {
         return Err(CheckpointError::Mismatch(format!(

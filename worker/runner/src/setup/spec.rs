@@ -71,6 +71,8 @@ pub struct CaseSpec {
     pub probes: Vec<ProbeSpec>,
     /// Top of the maps' speed colour scale, m/s, when the scenario fixes it.
     pub map_speed_max_m_s: Option<f64>,
+    /// Start of the averaging window, s (None: the second half of the run).
+    pub averaging_start_s: Option<f64>,
 }
 
 impl CaseSpec {
@@ -134,6 +136,7 @@ impl CaseSpec {
                 })
                 .collect(),
             map_speed_max_m_s: s.outputs.map_speed_max_m_s,
+            averaging_start_s: s.outputs.averaging_start_s,
         }
     }
 }

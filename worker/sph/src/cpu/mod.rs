@@ -17,6 +17,7 @@ use crate::config::SimConfig;
 use crate::error::SolverError;
 use crate::grid::CellGrid;
 use crate::state::State;
+use crate::stats::StatsSums;
 use crate::wendland::SUPPORT;
 
 #[derive(Debug, Default)]
@@ -34,6 +35,8 @@ pub struct CpuBackend {
     pending: bool,
     /// DC's per-particle factors for HFC (Balsara, ν).
     factors: dc::PairFactors,
+    /// The statistics' points and running sums (`stats_load`).
+    stats: Option<StatsSums>,
 }
 
 impl CpuBackend {
@@ -66,6 +69,7 @@ impl Backend for CpuBackend {
         self.config = Some(config.clone());
         self.dt_prev = None;
         self.pending = false;
+        self.stats = None;
         Ok(())
     }
 
@@ -150,6 +154,30 @@ impl Backend for CpuBackend {
         let report = us::run(&mut self.state, config, self.dt_prev, dt_cap);
         self.dt_prev = Some(report.dt);
         Ok(report)
+    }
+
+    fn stats_load(&mut self, sums: &StatsSums) -> Result<(), SolverError> {
+        sums.validate()?;
+        self.stats = Some(sums.clone());
+        Ok(())
+    }
+
+    fn stats_sample(&mut self) -> Result<(), SolverError> {
+        let stats = self.stats.as_mut().ok_or_else(|| SolverError::Backend {
+            backend: "cpu".into(),
+            message: "stats_sample with no points loaded".into(),
+        })?;
+        crate::stats::sampler::accumulate(&self.state, &self.grid, stats);
+        Ok(())
+    }
+
+    fn stats_read(&mut self, sums: &mut StatsSums) -> Result<(), SolverError> {
+        let stats = self.stats.as_ref().ok_or_else(|| SolverError::Backend {
+            backend: "cpu".into(),
+            message: "stats_read with no points loaded".into(),
+        })?;
+        sums.clone_from(stats);
+        Ok(())
     }
 }
 
