@@ -164,6 +164,12 @@ mod tests {
             "RADIX_THREADS",
             "RADIX_CHUNKS",
             "RADIX_ITEMS",
+            "STATS_WORDS",
+            "STATS_N",
+            "STATS_SHIFT",
+            "STATS_SUM",
+            "STATS_SUM_SQ",
+            "STATS_SUM_UV",
         ];
         let all = constants();
         assert_eq!(all.len(), names.len());

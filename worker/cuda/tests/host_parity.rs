@@ -41,7 +41,10 @@
 //!   acc.x differs by 1.730e-2" (the factor is not a `State` field: it
 //!   shows in HFC's rates);
 //! - us.cu, the switch's source × 1.01: "random-box after us: alpha
-//!   differs by 6.325e-3 of its scale 3.587e-2".
+//!   differs by 6.325e-3 of its scale 3.587e-2";
+//! - stats.cu, the u sum × 1.01 (2026-12-22): "random-box stats: point 0
+//!   mean 0: -0.49903634038833944 vs -0.5040267037922229 (3.61e-3 of
+//!   1.383e0)".
 //!
 //! The statistics stage (`kernels/stats.cu`, `aerosph_sph::stats`) runs
 //! after HFC on both sides, twice, at 300 random points; each point's
@@ -189,7 +192,7 @@ fn compare_stats(name: &str, cpu: &StatsSums, dump: &[u8]) -> Vec<String> {
         .fold(0.0f64, f64::max)
         .max(1e-30);
     let mut out = Vec::new();
-    let mut sampled = 0;
+    let (mut sampled, mut worst) = (0, 0.0f64);
     for i in 0..cpu.len() {
         match (cpu.moments(i), host.moments(i)) {
             (None, None) => {}
@@ -197,6 +200,7 @@ fn compare_stats(name: &str, cpu: &StatsSums, dump: &[u8]) -> Vec<String> {
                 sampled += 1;
                 for k in 0..4 {
                     let d = (c.mean[k] - h.mean[k]).abs() / scale;
+                    worst = worst.max(d);
                     if !(d <= TOL_ONE_STEP) {
                         out.push(format!(
                             "{name} stats: point {i} mean {k}: {} vs {} ({d:.2e} of {scale:.3e})",
@@ -215,6 +219,7 @@ fn compare_stats(name: &str, cpu: &StatsSums, dump: &[u8]) -> Vec<String> {
     if sampled == 0 {
         out.push(format!("{name} stats: none of {} points sampled", cpu.len()));
     }
+    eprintln!("{name}: stats at {sampled} of {} points, worst mean {worst:.1e}", cpu.len());
     out
 }
 

@@ -641,7 +641,8 @@ impl Products {
         if let Some(slices) = summary["slices"].as_array_mut() {
             for s in slices {
                 let name = s["name"].as_str().unwrap_or("").trim_start_matches("mean_");
-                s["stats_samples"] = layout.slice_samples(name, sums).into();
+                let samples = layout.slice_samples(name, sums);
+                s["stats_samples"] = samples.into();
             }
         }
         let stats = layout.probe_stats(sums);

@@ -195,16 +195,14 @@ fn wind_tunnel() -> Simulation {
     cases::build("uniform-wind", &opts).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// A 10 × 4 plane of points 1.75 m above the tunnel's floor, in the
-/// interior (past the inflow region, before the outflow region).
-fn pedestrian_points(sim: &Simulation) -> Vec<[f32; 3]> {
-    let d = &sim.config.domain;
+/// A 10 × 4 plane of points 1.75 m above the tunnel's floor (z = 0; the
+/// air is 0 ≤ z ≤ 5 m, |y| ≤ 2.5 m, the walls beyond), in the interior
+/// (past the inflow region, before the outflow region).
+fn pedestrian_points() -> Vec<[f32; 3]> {
     let mut v = Vec::new();
     for i in 0..10 {
         for j in 0..4 {
-            let x = d.min[0] + (d.max[0] - d.min[0]) * (0.3 + 0.04 * i as f32);
-            let y = d.min[1] + (d.max[1] - d.min[1]) * (0.2 + 0.2 * j as f32);
-            v.push([x, y, d.min[2] + 1.75]);
+            v.push([6.0 + 0.9 * i as f32, -1.8 + 1.2 * j as f32, 1.75]);
         }
     }
     v
@@ -223,7 +221,7 @@ impl Observer for Steps {
 #[test]
 fn the_sums_equal_a_direct_recomputation_and_stay_the_same_size() {
     let mut sim = wind_tunnel();
-    let points = pedestrian_points(&sim);
+    let points = pedestrian_points();
     let n_points = points.len();
     sim.stats = Some(Stats {
         start_s: 0.0,
@@ -275,14 +273,15 @@ fn the_sums_equal_a_direct_recomputation_and_stay_the_same_size() {
     }
 }
 
-/// The bar of the uniform-wind test below, measured: RMS of |U| up to
-/// 3.2e-3 m/s and mean |U| within 0.05 % of 10 m/s (CPU, 2026-12-22).
-const UNIFORM_RMS_BAR_M_S: f64 = 1.0e-2;
+/// The bar of the uniform-wind test below, 25 × what it measured: RMS of
+/// u and |U| up to 4.1e-5 m/s, mean |U| within 5.2e-6 of 10 m/s (CPU,
+/// 2026-12-22; the inflow state is the exact answer everywhere).
+const UNIFORM_RMS_BAR_M_S: f64 = 1.0e-3;
 
 #[test]
 fn uniform_wind_has_no_fluctuation_and_its_mean_speed() {
     let mut sim = wind_tunnel();
-    let points = pedestrian_points(&sim);
+    let points = pedestrian_points();
     sim.stats = Some(Stats {
         start_s: 0.05,
         every: 1,
@@ -334,7 +333,7 @@ impl Observer for StopAt {
 fn a_resumed_run_keeps_the_sums_bit_for_bit() {
     let t_end = 0.02;
     let with_stats = |sim: &mut Simulation| {
-        let points = pedestrian_points(sim);
+        let points = pedestrian_points();
         sim.snapshot_interval = Some(t_end / 4.0);
         sim.stats = Some(Stats {
             start_s: 0.0,
@@ -382,3 +381,4 @@ fn a_resumed_run_keeps_the_sums_bit_for_bit() {
     assert!(!bits(&full).is_empty());
     assert!(bits(&full) == bits(&second), "the resumed run's sums differ");
 }
+
