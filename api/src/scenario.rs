@@ -806,12 +806,22 @@ mod tests {
             v["outputs"] = json!({ "averaging_start_s": t });
             v
         };
-        assert_eq!(Scenario::parse(minimal()).unwrap().outputs.averaging_start_s, None);
+        assert_eq!(
+            Scenario::parse(minimal())
+                .unwrap()
+                .outputs
+                .averaging_start_s,
+            None
+        );
         let s = Scenario::parse(with(json!(12.5))).unwrap();
         assert_eq!(s.outputs.averaging_start_s, Some(12.5));
         assert!(Scenario::parse(with(json!(0.0))).is_ok());
         for bad in [json!(-1.0), json!(60.0), json!(61.0)] {
-            assert_eq!(field_of(with(bad.clone())), "outputs.averaging_start_s", "{bad}");
+            assert_eq!(
+                field_of(with(bad.clone())),
+                "outputs.averaging_start_s",
+                "{bad}"
+            );
         }
     }
 }

@@ -11,8 +11,8 @@ use cudarc::driver::{CudaSlice, CudaStream, PushKernelArg};
 use crate::device::Gpu;
 use crate::error::CudaError;
 use crate::launch::cover;
-use crate::params::{GridArg, PhysArg};
 use crate::params::StatePtrs;
+use crate::params::{GridArg, PhysArg};
 
 /// The points (x, y, z interleaved) and their words on the device; no
 /// buffers for an empty set.

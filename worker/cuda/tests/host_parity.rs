@@ -217,9 +217,15 @@ fn compare_stats(name: &str, cpu: &StatsSums, dump: &[u8]) -> Vec<String> {
         }
     }
     if sampled == 0 {
-        out.push(format!("{name} stats: none of {} points sampled", cpu.len()));
+        out.push(format!(
+            "{name} stats: none of {} points sampled",
+            cpu.len()
+        ));
     }
-    eprintln!("{name}: stats at {sampled} of {} points, worst mean {worst:.1e}", cpu.len());
+    eprintln!(
+        "{name}: stats at {sampled} of {} points, worst mean {worst:.1e}",
+        cpu.len()
+    );
     out
 }
 

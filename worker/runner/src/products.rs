@@ -621,16 +621,15 @@ impl Products {
             opts.overlay = self.overlays.get(g, map);
         }
         let img = render_png(g, &opts)?;
-        Ok(vec![self.write_file(&format!("slices/{name}_ti.png"), &img.png)?])
+        Ok(vec![
+            self.write_file(&format!("slices/{name}_ti.png"), &img.png)?,
+        ])
     }
 
     /// The statistics' part of the summary: where the means came from,
     /// samples per slice, and each probe's mean speed, RMS and TI.
     fn add_stats_summary(&self, summary: &mut serde_json::Value) {
-        let from_sums = self
-            .stats
-            .as_ref()
-            .is_some_and(turbulence::any_sample);
+        let from_sums = self.stats.as_ref().is_some_and(turbulence::any_sample);
         summary["statistics"] = serde_json::json!({
             "source": if from_sums { "running sums every solver step" } else { "snapshots" },
             "sample_every_steps": SAMPLE_EVERY_STEPS,

@@ -128,9 +128,7 @@ fn products_config(prepared: &Prepared, job_dir: PathBuf, frame: FrameTransform)
 fn stats_plan(products: &Products, spec: &crate::setup::CaseSpec) -> Option<Stats> {
     let layout = products.stats_layout()?;
     Some(Stats {
-        start_s: spec
-            .averaging_start_s
-            .unwrap_or(0.5 * spec.duration_s),
+        start_s: spec.averaging_start_s.unwrap_or(0.5 * spec.duration_s),
         every: SAMPLE_EVERY_STEPS,
         sums: layout.fresh_sums(),
     })

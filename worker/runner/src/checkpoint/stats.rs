@@ -35,10 +35,7 @@ pub fn read(p: &Parsed<'_>) -> Result<Option<StatsSums>, CheckpointError> {
     }
     let (points, sums) = (p.section(POINTS)?, p.section(SUMS)?);
     let n = points.raw_len / 12;
-    if points.raw_len % 12 != 0
-        || n > MAX_POINTS
-        || sums.raw_len != n * 8 * SUMS_PER_POINT as u64
-    {
+    if points.raw_len % 12 != 0 || n > MAX_POINTS || sums.raw_len != n * 8 * SUMS_PER_POINT as u64 {
         return Err(CheckpointError::Mismatch(format!(
             "statistics of {} and {} bytes: not {SUMS_PER_POINT} sums for each of up to {MAX_POINTS} points",
             points.raw_len, sums.raw_len

@@ -25,7 +25,7 @@ fn prepared() -> crate::setup::Prepared {
         "duration_s": 0.08,
         "outputs": {"snapshot_interval_s": 0.01,
                     "slice_heights_m": [0.5], "vertical_slices": [{"axis": "y", "offset_m": 0.0}],
-                    "point_cloud_stride": 2,
+                    "point_cloud_stride": 2, "averaging_start_s": 0.005,
                     "probes": [{"name": "front", "position_m": [-1.0, 0.0, 0.5]}]},
         "backend": "cpu"
     }))
@@ -151,6 +151,9 @@ fn a_job_resumed_from_its_shutdown_checkpoint_writes_the_uninterrupted_result() 
     let at = input.loaded.header.step;
     assert!(at > 0 && at < full.summary["steps"].as_u64().unwrap());
     let written = input.loaded.run.bridge.segments_written;
+    // The turbulence sums ride along, with samples since t = 0.005 s.
+    let sums = input.loaded.run.stats.as_ref().unwrap();
+    assert!((0..sums.len()).any(|i| sums.moments(i).is_some_and(|m| m.samples > 10)));
     assert_eq!(
         stopped.summary["snapshots"].as_u64(),
         Some(u64::from(written))
@@ -186,6 +189,8 @@ fn a_job_resumed_from_its_shutdown_checkpoint_writes_the_uninterrupted_result() 
     );
     let snapshots = |m: &[(String, u64, Vec<u8>)]| m.iter().filter(|x| x.0 == "/particles").count();
     assert_eq!(snapshots(&a), 9, "t = 0 and every 0.01 s");
+    assert!(a.iter().any(|m| m.0 == "/slices/rms_pedestrian"));
+    assert!(full.summary["fields"]["probes"][0]["ti"].is_f64());
     assert_eq!(a.len(), b.len(), "message count");
     for (k, (x, y)) in a.iter().zip(&b).enumerate() {
         assert_eq!((&x.0, x.1), (&y.0, y.1), "message {k}");

@@ -136,7 +136,9 @@ impl StatsLayout {
         let mut values = vec![vec![f32::NAN; cells.len()]; 6];
         for (i, m) in cells.iter().enumerate() {
             let Some(m) = m else { continue };
-            let v = self.frame.vector_to_model([m.mean[0], m.mean[1], m.mean[2]]);
+            let v = self
+                .frame
+                .vector_to_model([m.mean[0], m.mean[1], m.mean[2]]);
             let row = [
                 m.mean_speed(),
                 v[0],
@@ -194,7 +196,8 @@ impl StatsLayout {
     /// nulls where the probe got no sample.
     pub fn probe_stats(&self, sums: &StatsSums) -> Vec<(String, serde_json::Value)> {
         let num = |x: f64| {
-            serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, serde_json::Value::Number)
+            serde_json::Number::from_f64(x)
+                .map_or(serde_json::Value::Null, serde_json::Value::Number)
         };
         self.probes
             .iter()

@@ -70,7 +70,11 @@ impl StatsSums {
                 ),
             ));
         }
-        if let Some(i) = self.points.iter().position(|p| !p.iter().all(|x| x.is_finite())) {
+        if let Some(i) = self
+            .points
+            .iter()
+            .position(|p| !p.iter().all(|x| x.is_finite()))
+        {
             return Err(SolverError::invalid(
                 "stats",
                 format!("sample point {i} is not finite"),
@@ -81,7 +85,9 @@ impl StatsSums {
 
     /// The moments of point `i` (None without a sample).
     pub fn moments(&self, i: usize) -> Option<PointMoments> {
-        let w = self.sums.get(i * SUMS_PER_POINT..(i + 1) * SUMS_PER_POINT)?;
+        let w = self
+            .sums
+            .get(i * SUMS_PER_POINT..(i + 1) * SUMS_PER_POINT)?;
         let n = w[N];
         if n < 1.0 {
             return None;

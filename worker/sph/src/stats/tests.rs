@@ -64,12 +64,22 @@ fn a_sine_over_whole_periods_gives_its_mean_rms_ti_and_gem() {
         sampler::accumulate(&st, &grid, &mut sums);
     }
     for i in 0..sums.len() {
-        let m = sums.moments(i).unwrap_or_else(|| panic!("point {i}: no sample"));
+        let m = sums
+            .moments(i)
+            .unwrap_or_else(|| panic!("point {i}: no sample"));
         assert_eq!(m.samples, (periods * per_period) as u64);
         let rms = a / 2f64.sqrt();
         assert!(rel(m.mean[0], u0) < 1e-6, "mean u {}", m.mean[0]);
-        assert!(rel(m.mean_speed(), u0) < 1e-6, "mean |U| {}", m.mean_speed());
-        assert!(rel(m.var[0].sqrt(), rms) < 1e-6, "rms u {}", m.var[0].sqrt());
+        assert!(
+            rel(m.mean_speed(), u0) < 1e-6,
+            "mean |U| {}",
+            m.mean_speed()
+        );
+        assert!(
+            rel(m.var[0].sqrt(), rms) < 1e-6,
+            "rms u {}",
+            m.var[0].sqrt()
+        );
         assert!(rel(m.rms_speed(), rms) < 1e-6, "rms |U| {}", m.rms_speed());
         assert!(m.var[1] == 0.0 && m.var[2] == 0.0 && m.cov_uv == 0.0);
         assert!(rel(m.ti(), rms / u0) < 1e-6);
@@ -130,7 +140,12 @@ fn brute_sample(st: &State, q: &[f32; 3]) -> Option<[f64; 4]> {
     }
     (w_sum > 0.0).then(|| {
         let v = v.map(|x| x / w_sum);
-        [v[0], v[1], v[2], (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()]
+        [
+            v[0],
+            v[1],
+            v[2],
+            (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
+        ]
     })
 }
 
@@ -357,8 +372,13 @@ fn a_resumed_run_keeps_the_sums_bit_for_bit() {
         .run(&mut CpuBackend::new(), t_end, &mut obs)
         .unwrap_or_else(|e| panic!("{e}"));
     let ckpt = obs.taken.unwrap_or_else(|| panic!("no checkpoint"));
-    let sums = ckpt.stats.unwrap_or_else(|| panic!("no sums in the checkpoint"));
-    assert!(sums.moments(0).is_some_and(|m| m.samples == 7), "steps 0, 2, …, 12");
+    let sums = ckpt
+        .stats
+        .unwrap_or_else(|| panic!("no sums in the checkpoint"));
+    assert!(
+        sums.moments(0).is_some_and(|m| m.samples == 7),
+        "steps 0, 2, …, 12"
+    );
 
     let mut second = wind_tunnel();
     with_stats(&mut second);
@@ -374,11 +394,13 @@ fn a_resumed_run_keeps_the_sums_bit_for_bit() {
         .run(&mut CpuBackend::new(), t_end, &mut Steps(0))
         .unwrap_or_else(|e| panic!("{e}"));
     let bits = |s: &Simulation| -> Vec<u64> {
-        s.stats
-            .as_ref()
-            .map_or_else(Vec::new, |s| s.sums.sums.iter().map(|x| x.to_bits()).collect())
+        s.stats.as_ref().map_or_else(Vec::new, |s| {
+            s.sums.sums.iter().map(|x| x.to_bits()).collect()
+        })
     };
     assert!(!bits(&full).is_empty());
-    assert!(bits(&full) == bits(&second), "the resumed run's sums differ");
+    assert!(
+        bits(&full) == bits(&second),
+        "the resumed run's sums differ"
+    );
 }
-

@@ -107,11 +107,17 @@ fn mean_and_rms_grids_come_from_the_sums_in_model_axes() {
         .iter()
         .find(|g| g.name == "rms_pedestrian")
         .unwrap();
-    assert_eq!((rms.columns, rms.rows, rms.origin), (ped.columns, ped.rows, ped.origin));
+    assert_eq!(
+        (rms.columns, rms.rows, rms.origin),
+        (ped.columns, ped.rows, ped.origin)
+    );
     let (s, c) = 30f64.to_radians().sin_cos();
     let sigma = a / 2f64.sqrt();
     let close = |x: f32, want: f64, what: &str| {
-        assert!((x as f64 - want).abs() <= 1e-5 * want.abs().max(1.0), "{what}: {x} vs {want}")
+        assert!(
+            (x as f64 - want).abs() <= 1e-5 * want.abs().max(1.0),
+            "{what}: {x} vs {want}"
+        )
     };
     let (mut fluid, mut solid) = (0, 0);
     for i in 0..ped.cells.len() {
@@ -138,7 +144,10 @@ fn mean_and_rms_grids_come_from_the_sums_in_model_axes() {
             CellClass::Empty => assert!(get(rms, "ti").is_nan()),
         }
     }
-    assert!(fluid > 100 && solid > 0, "{fluid} fluid, {solid} solid cells");
+    assert!(
+        fluid > 100 && solid > 0,
+        "{fluid} fluid, {solid} solid cells"
+    );
     let gem = pedestrian_gem(&fin.rms_grids).unwrap();
     assert_eq!(gem.len(), ped.cells.len());
 
