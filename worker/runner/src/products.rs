@@ -631,7 +631,7 @@ impl Products {
     fn add_stats_summary(&self, summary: &mut serde_json::Value) {
         let from_sums = self.stats.as_ref().is_some_and(turbulence::any_sample);
         summary["statistics"] = serde_json::json!({
-            "source": if from_sums { "running sums every solver step" } else { "snapshots" },
+            "source": if from_sums { "running sums of the solver's steps" } else { "snapshots" },
             "sample_every_steps": SAMPLE_EVERY_STEPS,
         });
         let (Some(layout), Some(sums), true) = (&self.stats_layout, &self.stats, from_sums) else {

@@ -153,7 +153,7 @@ fn a_job_resumed_from_its_shutdown_checkpoint_writes_the_uninterrupted_result() 
     let written = input.loaded.run.bridge.segments_written;
     // The turbulence sums ride along, with samples since t = 0.005 s.
     let sums = input.loaded.run.stats.as_ref().unwrap();
-    assert!((0..sums.len()).any(|i| sums.moments(i).is_some_and(|m| m.samples > 10)));
+    assert!((0..sums.len()).any(|i| sums.moments(i).is_some_and(|m| m.samples >= 2)));
     assert_eq!(
         stopped.summary["snapshots"].as_u64(),
         Some(u64::from(written))

@@ -23,12 +23,15 @@ pub const RMS_FIELDS: [(&str, &str); 5] = [
     ("gem", "m/s"),
 ];
 
-/// Samples once every this many solver steps. Sampling every step costs
-/// on the CPU about as much as a tenth of a DC pass per 10⁵ points
-/// (measured: see ARCHITECTURE.md, "turbulence statistics"); steps are
-/// milliseconds of flow apart, far finer than any gust, so every step is
-/// kept.
-pub const SAMPLE_EVERY_STEPS: u64 = 1;
+/// Samples once every this many solver steps. Measured on the CPU (2
+/// shared cores, uniform-wind case at 16 cells across: 31 488 particles,
+/// 20 000 points, 2026-12-22): a sample costs 150 ms, a step's HFC 130 ms
+/// and DC 30 ms, so sampling every step would more than double a step
+/// where points are as many as particles (a job's slices have a few % of
+/// its particle count). Ten steps apart the samples are still far closer
+/// than any gust (a step is ~10⁻³ s of flow at 1 m spacing), so every
+/// tenth step costs ~1/10 of that and loses nothing of the statistics.
+pub const SAMPLE_EVERY_STEPS: u64 = 10;
 
 /// One slice's share of the points.
 #[derive(Debug, Clone)]
