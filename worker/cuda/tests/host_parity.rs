@@ -201,7 +201,7 @@ fn compare_stats(name: &str, cpu: &StatsSums, dump: &[u8]) -> Vec<String> {
                 for k in 0..4 {
                     let d = (c.mean[k] - h.mean[k]).abs() / scale;
                     worst = worst.max(d);
-                    if !(d <= TOL_ONE_STEP) {
+                    if d.is_nan() || d > TOL_ONE_STEP {
                         out.push(format!(
                             "{name} stats: point {i} mean {k}: {} vs {} ({d:.2e} of {scale:.3e})",
                             c.mean[k], h.mean[k]

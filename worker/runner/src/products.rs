@@ -461,7 +461,7 @@ impl Products {
             means = fallback.means();
             self.averager = fallback;
         }
-        let (means, rms_grids) = self.from_stats(means);
+        let (means, rms_grids) = self.grids_of_stats(means);
         let mut files = Vec::new();
         let span = format!("{:.1}-{:.1} s", window.start_s, window.end_s);
         for g in &means {
@@ -588,7 +588,7 @@ impl Products {
     /// The means from the running sums and the RMS grids beside them,
     /// where the run kept sums with a sample; else the snapshot means and
     /// no RMS.
-    fn from_stats(&self, means: Vec<Grid>) -> (Vec<Grid>, Vec<Grid>) {
+    fn grids_of_stats(&self, means: Vec<Grid>) -> (Vec<Grid>, Vec<Grid>) {
         let (Some(layout), Some(sums)) = (&self.stats_layout, &self.stats) else {
             return (means, Vec::new());
         };

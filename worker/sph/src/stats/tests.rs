@@ -134,8 +134,8 @@ fn brute_sample(st: &State, q: &[f32; 3]) -> Option<[f64; 4]> {
         }
         let w = (st.mass[j] / st.rho[j] * wendland::w(r2.sqrt(), st.h[j])) as f64;
         w_sum += w;
-        for a in 0..3 {
-            v[a] += w * st.vel[j][a] as f64;
+        for (s, x) in v.iter_mut().zip(st.vel[j]) {
+            *s += w * x as f64;
         }
     }
     (w_sum > 0.0).then(|| {
