@@ -126,6 +126,7 @@ pub(crate) fn empty_run_part(
             snapshots: 0,
             last_grids: Vec::new(),
         },
+        stats: None,
     })
 }
 

@@ -22,17 +22,27 @@ pub struct PedestrianMeta {
 
 /// The mean pedestrian grid among `means` as a [`PedestrianField`];
 /// `None` when the run produced none (the plane missed the domain).
-/// Cells that are not fluid, or hold no finite mean, are `None`.
-pub fn from_means(means: &[Grid], meta: PedestrianMeta, samples: u32) -> Option<PedestrianField> {
+/// Cells that are not fluid, or hold no finite mean, are `None`; so are
+/// those cells of `gem` (the statistics' gust-equivalent mean speed, row
+/// for row as the mean grid), which is dropped whole if its size differs.
+pub fn from_means(
+    means: &[Grid],
+    gem: Option<&[f32]>,
+    meta: PedestrianMeta,
+    samples: u32,
+) -> Option<PedestrianField> {
     let name = format!("mean_{PEDESTRIAN_SLICE}");
     let g = means.iter().find(|g| g.name == name)?;
     let speed = g.fields.iter().find(|f| f.name == "mean_speed")?;
-    let mean_speed_m_s = speed
-        .values
-        .iter()
-        .zip(&g.cells)
-        .map(|(&v, &c)| (c == CellClass::Fluid && v.is_finite()).then_some(v))
-        .collect();
+    let fluid = |values: &[f32]| -> Vec<Option<f32>> {
+        values
+            .iter()
+            .zip(&g.cells)
+            .map(|(&v, &c)| (c == CellClass::Fluid && v.is_finite()).then_some(v))
+            .collect()
+    };
+    let mean_speed_m_s = fluid(&speed.values);
+    let gem_m_s = gem.filter(|v| v.len() == speed.values.len()).map(fluid);
     Some(PedestrianField {
         version: PEDESTRIAN_FIELD_VERSION,
         wind_direction_deg: meta.wind_direction_deg,
@@ -46,7 +56,7 @@ pub fn from_means(means: &[Grid], meta: PedestrianMeta, samples: u32) -> Option<
         columns: g.columns as u32,
         rows: g.rows as u32,
         mean_speed_m_s,
-        gem_m_s: None,
+        gem_m_s,
         samples,
     })
 }
@@ -99,7 +109,7 @@ mod tests {
             reference_height_m: 10.0,
             height_m: 1.75,
         };
-        let f = from_means(&[grid()], meta, 5).unwrap();
+        let f = from_means(&[grid()], None, meta, 5).unwrap();
         let (name, bytes) = encode(&f);
         assert_eq!(name, "fields/pedestrian.json");
         let back: PedestrianField = serde_json::from_slice(&bytes).unwrap();
@@ -111,6 +121,26 @@ mod tests {
         );
         assert_eq!(back.cell_centre(2, 1), [1.0, 1.0, 1.75]);
         assert_eq!(back.wind_direction_deg, 90.0);
-        assert!(from_means(&[], meta, 0).is_none());
+        assert_eq!(back.gem_m_s, None);
+        assert!(from_means(&[], None, meta, 0).is_none());
+    }
+
+    #[test]
+    fn the_gust_speeds_follow_the_mean_grid_s_cells_or_are_dropped() {
+        let meta = PedestrianMeta {
+            wind_direction_deg: 0.0,
+            reference_speed_m_s: 8.0,
+            reference_height_m: 10.0,
+            height_m: 1.75,
+        };
+        let gem = [2.0, 2.5, 3.0, 5.0, 6.0, f32::NAN];
+        let f = from_means(&[grid()], Some(&gem), meta, 5).unwrap();
+        f.check().unwrap();
+        assert_eq!(
+            f.gem_m_s.unwrap(),
+            [Some(2.0), None, None, Some(5.0), None, None]
+        );
+        let short = from_means(&[grid()], Some(&gem[..3]), meta, 5).unwrap();
+        assert_eq!(short.gem_m_s, None);
     }
 }
