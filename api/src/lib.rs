@@ -15,6 +15,7 @@ pub mod pedestrian_field;
 pub mod scenario;
 pub mod study;
 pub mod validate;
+pub mod ventilation;
 pub mod warning;
 pub mod worker;
 
@@ -35,6 +36,7 @@ pub use scenario::{
 };
 pub use study::{Climate, Criteria, SectorClimate};
 pub use validate::{FieldError, ValidationErrors};
+pub use ventilation::{DeviceBox, VentilationDevice, VentilationKind};
 pub use warning::Warning;
 pub use worker::{
     BackendCapacity, CHECKPOINT_ARTIFACT, CHECKPOINT_SIM_TIME_HEADER, CHECKPOINT_STEP_HEADER,

@@ -71,6 +71,9 @@ pub struct Scenario {
     pub outputs: Outputs,
     #[serde(default)]
     pub backend: Device,
+    /// Fans and aspirators (v1.1; default none), see `ventilation`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub devices: Vec<crate::ventilation::VentilationDevice>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -388,6 +391,7 @@ impl Scenario {
         c.in_open_closed("duration_s", self.duration_s, 0.0, MAX_DURATION_S, "s");
         self.outputs.check(&mut c);
         self.check_snapshot_count(&mut c);
+        crate::ventilation::check(&self.devices, &mut c);
         errors.into_result()
     }
 

@@ -163,6 +163,7 @@ fn setup_params(s: &Scenario) -> pipeline::SetupParams {
 pub fn plan(s: &Scenario, mesh: &Mesh) -> Result<Planned, EstimateError> {
     let setup = pipeline::prepare(mesh, &setup_params(s)).map_err(|e| geometry_error(s, e))?;
     let d = setup.domain;
+    crate::device_check::check(s, mesh, &d)?;
     let fill_sites: f64 = setup
         .mesh
         .bbox()

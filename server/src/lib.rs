@@ -34,6 +34,7 @@ pub mod checkpoint_store;
 pub mod config;
 pub mod dashboard;
 pub mod db;
+pub mod device_check;
 pub mod download;
 pub mod embedded;
 pub mod error;

@@ -334,6 +334,15 @@ mod tests {
         fn us(&mut self, cap: f64) -> Result<UsReport, SolverError> {
             self.0.us(cap)
         }
+        fn set_devices(&mut self, d: &aerosph_sph::devices::Devices) -> Result<(), SolverError> {
+            self.0.set_devices(d)
+        }
+        fn sink(&mut self, counts: &[u32]) -> Result<(), SolverError> {
+            self.0.sink(counts)
+        }
+        fn sink_totals(&mut self) -> Result<Vec<aerosph_sph::devices::Removed>, SolverError> {
+            self.0.sink_totals()
+        }
     }
 
     fn tunnel() -> Simulation {

@@ -80,6 +80,17 @@ pub struct CudaBackend {
     profiler: Option<Profiler>,
     /// Snapshot copies (`begin_download`); made at the first one.
     download: Option<Downloader>,
+    /// The ventilation devices (`set_devices`), kept across uploads.
+    vent: Vent,
+}
+
+/// The fans as `fan_apply` takes them, the aspirators' boxes and their
+/// totals on the device (allocated by `set_devices`).
+#[derive(Default)]
+struct Vent {
+    fans: crate::devices::FansArg,
+    sinks: Vec<crate::devices::SinkBoxArg>,
+    totals: Option<CudaSlice<crate::devices::SinkTotalArg>>,
 }
 
 impl Drop for CudaBackend {
@@ -115,6 +126,7 @@ impl CudaBackend {
             run: None,
             profiler: None,
             download: None,
+            vent: Vent::default(),
         })
     }
 
@@ -535,6 +547,17 @@ impl Backend for CudaBackend {
                 .launch(cfg)
         }
         .map_err(CudaError::driver("launch hfc_rates"))?;
+        if self.vent.fans.n > 0 {
+            // SAFETY: argument list matches devices.cu fan_apply.
+            unsafe {
+                s.launch_builder(gpu.func("fan_apply")?)
+                    .arg(&ni)
+                    .arg(&ptrs)
+                    .arg(&self.vent.fans)
+                    .launch(cover(n))
+            }
+            .map_err(CudaError::driver("launch fan_apply"))?;
+        }
         Ok(())
     }
 
@@ -658,5 +681,78 @@ impl Backend for CudaBackend {
             dt_limiter: w.dt_index() as usize,
             non_finite: (nf != u32::MAX).then_some(nf as usize),
         })
+    }
+
+    fn set_devices(&mut self, devices: &aerosph_sph::devices::Devices) -> Result<(), SolverError> {
+        devices.validate()?;
+        let s = &self.gpu.stream;
+        self.vent.fans = crate::devices::fans_arg(devices);
+        self.vent.sinks = devices
+            .aspirators
+            .iter()
+            .map(|a| crate::devices::sink_box(&a.region))
+            .collect();
+        self.vent.totals = if self.vent.sinks.is_empty() {
+            None
+        } else {
+            Some(
+                s.alloc_zeros::<crate::devices::SinkTotalArg>(self.vent.sinks.len())
+                    .map_err(CudaError::driver("allocate sink totals"))?,
+            )
+        };
+        Ok(())
+    }
+
+    fn sink(&mut self, counts: &[u32]) -> Result<(), SolverError> {
+        if !counts.iter().any(|&c| c > 0) {
+            return Ok(());
+        }
+        self.fence(crate::download::Writes::State)?;
+        let gpu = &self.gpu;
+        let run = self
+            .run
+            .as_ref()
+            .ok_or_else(|| CudaError::Invalid("sink before upload".into()))?;
+        let s = &gpu.stream;
+        let ni = run.st.n as i32;
+        let ptrs = run.st.ptrs(s);
+        let Some(totals) = self.vent.totals.as_mut() else {
+            return Ok(());
+        };
+        for (k, (b, &count)) in self.vent.sinks.iter().zip(counts).enumerate() {
+            if count == 0 {
+                continue;
+            }
+            let mut total = totals.slice_mut(k..k + 1);
+            // SAFETY: argument list matches devices.cu sink_take; one
+            // block of SINK_THREADS, as the kernel's shared arrays assume.
+            unsafe {
+                s.launch_builder(gpu.func("sink_take")?)
+                    .arg(&ni)
+                    .arg(&ptrs)
+                    .arg(b)
+                    .arg(&count)
+                    .arg(&mut total)
+                    .launch(LaunchConfig {
+                        grid_dim: (1, 1, 1),
+                        block_dim: (crate::devices::SINK_THREADS, 1, 1),
+                        shared_mem_bytes: 0,
+                    })
+            }
+            .map_err(CudaError::driver("launch sink_take"))?;
+        }
+        Ok(())
+    }
+
+    fn sink_totals(&mut self) -> Result<Vec<aerosph_sph::devices::Removed>, SolverError> {
+        let Some(t) = &self.vent.totals else {
+            return Ok(Vec::new());
+        };
+        let host = self
+            .gpu
+            .stream
+            .clone_dtoh(t)
+            .map_err(CudaError::driver("read back sink totals"))?;
+        Ok(host.iter().map(crate::devices::removed).collect())
     }
 }

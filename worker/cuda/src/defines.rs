@@ -88,6 +88,9 @@ pub fn constants() -> Vec<(&'static str, Constant)> {
         ("RADIX_THREADS", Int(crate::sort::RADIX_THREADS.into())),
         ("RADIX_CHUNKS", Int(crate::sort::RADIX_CHUNKS.into())),
         ("RADIX_ITEMS", Int(crate::sort::RADIX_ITEMS as i64)),
+        // Ventilation devices (kernels/devices.cu).
+        ("MAX_FANS", Int(aerosph_sph::devices::MAX_FANS as i64)),
+        ("SINK_THREADS", Int(crate::devices::SINK_THREADS.into())),
     ]
 }
 
@@ -156,6 +159,8 @@ mod tests {
             "RADIX_THREADS",
             "RADIX_CHUNKS",
             "RADIX_ITEMS",
+            "MAX_FANS",
+            "SINK_THREADS",
         ];
         let all = constants();
         assert_eq!(all.len(), names.len());

@@ -37,6 +37,7 @@ pub const HEADERS: &[(&str, &str)] = &[
     header!("physics/conductivity.cuh"),
     header!("physics/delta_sph.cuh"),
     header!("physics/eos.cuh"),
+    header!("physics/fan.cuh"),
     header!("physics/gravity.cuh"),
     header!("physics/pressure.cuh"),
     header!("physics/sps.cuh"),
@@ -133,9 +134,10 @@ pub const DC: KernelSource = family!("dc");
 pub const HFC: KernelSource = family!("hfc");
 pub const US: KernelSource = family!("us");
 pub const DIAG: KernelSource = family!("diag");
+pub const DEVICES: KernelSource = family!("devices");
 
 /// Every family, in stage order.
-pub const ALL: &[KernelSource] = &[BC, SP, DC, HFC, US, DIAG];
+pub const ALL: &[KernelSource] = &[BC, SP, DC, HFC, US, DIAG, DEVICES];
 
 #[cfg(test)]
 mod tests {

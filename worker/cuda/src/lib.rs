@@ -11,6 +11,7 @@ pub mod backend;
 pub mod compile;
 pub mod defines;
 pub mod device;
+pub mod devices;
 pub mod download;
 pub mod error;
 pub mod kernels;

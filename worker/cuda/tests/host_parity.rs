@@ -18,8 +18,11 @@
 //! closed tunnel box with every term switched on (adaptive h, Balsara,
 //! Smagorinsky, conductivity, δ-SPH, reference atmosphere), and step 1 of
 //! every validation case (`cases::NAMES`) at its smallest resolution, with
-//! the inserts of its inflow book. Non-periodic grids take the warp-row
-//! walks, periodic ones (Sod, Couette, ...) the per-lane walks.
+//! the inserts of its inflow book, and the empty tunnel with a fan (after
+//! HFC: `fan_apply`) and two overlapping aspirators, whose sink stage
+//! (`sink_take`) runs on the sorted input and is compared on its own: the
+//! same particles dead, the same totals. Non-periodic grids take the
+//! warp-row walks, periodic ones (Sod, Couette, ...) the per-lane walks.
 //!
 //! With `HFC_FAST_MATH=0` (the host has no MUFU approximations) the two
 //! sides agree to the bit after DC and HFC, and after US within a few ε
@@ -59,7 +62,9 @@ use aerosph_cuda::state::{
 use aerosph_sph::backend::{Backend, UsReport};
 use aerosph_sph::cases::{self, CaseOptions};
 use aerosph_sph::compare::{Point, TOL_ONE_STEP, compare};
+use aerosph_cuda::devices::{fans_arg, sink_box};
 use aerosph_sph::config::{SimConfig, TunnelRegions};
+use aerosph_sph::devices::{Aspirator, Devices, Fan, Region, Removed};
 use aerosph_sph::grid::CellGrid;
 use aerosph_sph::state::{FIXED, ParticleInit, ParticleType, State, TypeCounts, flags};
 use aerosph_sph::wendland::SUPPORT;
@@ -74,6 +79,9 @@ const DT_CAP: f64 = 1.0e9;
 struct Scenario {
     name: String,
     sim: Simulation,
+    /// Fans set before HFC; aspirators with the count each sink takes.
+    devices: Devices,
+    sink_counts: Vec<u32>,
 }
 
 /// The CPU's side of one step: the sorted input (after BC and SP), its
@@ -84,6 +92,8 @@ struct CpuStep {
     cell_start: Vec<u32>,
     after: [State; 3],
     report: UsReport,
+    /// The sink stage on the input, with the aspirators' totals.
+    sink: Option<(State, Vec<Removed>)>,
 }
 
 const STAGES: [(&str, Point); 3] = [
@@ -99,6 +109,7 @@ fn cpu_step(sc: &mut Scenario) -> CpuStep {
         r.unwrap_or_else(|e| panic!("{}: CPU {what}: {e}", sc.name))
     };
     ok(b.upload(&sc.sim.state, &config), "upload");
+    ok(b.set_devices(&sc.devices), "set_devices");
     let dead = sc.sim.state.counts().dead as usize;
     let inserts = sc
         .sim
@@ -118,6 +129,16 @@ fn cpu_step(sc: &mut Scenario) -> CpuStep {
         "{}: SP's order is not sorted",
         sc.name
     );
+    let sink = (!sc.devices.aspirators.is_empty()).then(|| {
+        let mut c = CpuBackend::new();
+        ok(c.upload(&input, &config), "upload for sink");
+        ok(c.set_devices(&sc.devices), "set_devices");
+        ok(c.sink(&sc.sink_counts), "sink");
+        let totals = c
+            .sink_totals()
+            .unwrap_or_else(|e| panic!("{}: CPU sink totals: {e}", sc.name));
+        (c.state().clone(), totals)
+    });
     ok(b.dc(), "dc");
     let after_dc = b.state().clone();
     ok(b.hfc(), "hfc");
@@ -131,6 +152,7 @@ fn cpu_step(sc: &mut Scenario) -> CpuStep {
         cell_start: grid.cell_start.clone(),
         after: [after_dc, after_hfc, b.state().clone()],
         report,
+        sink,
     }
 }
 
@@ -205,7 +227,8 @@ fn layout(input: &State, config: &SimConfig) -> (Layout, Vec<u8>) {
 }
 
 /// The host program's input file for one step (see stages.cpp).
-fn host_input(step: &CpuStep, config: &SimConfig) -> (Layout, Vec<u8>) {
+fn host_input(step: &CpuStep, sc: &Scenario) -> (Layout, Vec<u8>) {
+    let config = &sc.sim.config;
     let n = step.input.len();
     let (l, state_bytes) = layout(&step.input, config);
     let phys = PhysArg::from_config(config, l.packed.h_const);
@@ -236,6 +259,12 @@ fn host_input(step: &CpuStep, config: &SimConfig) -> (Layout, Vec<u8>) {
     out.extend(raw(&phys));
     out.extend(state_bytes);
     out.extend(step.cell_start.iter().flat_map(|w| w.to_le_bytes()));
+    out.extend(raw(&fans_arg(&sc.devices)));
+    out.extend((sc.devices.aspirators.len() as u32).to_le_bytes());
+    for (a, &c) in sc.devices.aspirators.iter().zip(&sc.sink_counts) {
+        out.extend(raw(&sink_box(&a.region)));
+        out.extend(c.to_le_bytes());
+    }
     (l, out)
 }
 
@@ -281,7 +310,7 @@ fn check(bin: &Path, dir: &Path, mut sc: Scenario) -> Vec<String> {
     let step = cpu_step(&mut sc);
     let config = sc.sim.config.clone();
     let n = step.input.len();
-    let (l, input) = host_input(&step, &config);
+    let (l, input) = host_input(&step, &sc);
     let input_path = dir.join(format!("{}.in", sc.name));
     std::fs::write(&input_path, input).unwrap_or_else(|e| panic!("{}: {e}", input_path.display()));
     let prefix = dir.join(&sc.name);
@@ -321,6 +350,9 @@ fn check(bin: &Path, dir: &Path, mut sc: Scenario) -> Vec<String> {
         }
         diag = Some(words);
     }
+    if let Some((cpu, totals)) = &step.sink {
+        failures.extend(compare_sink(&sc.name, &prefix, &l, n, cpu, totals));
+    }
     let words = diag.expect("three stages");
     failures.extend(compare_reports(&sc.name, &step.report, &words));
     eprintln!(
@@ -332,6 +364,41 @@ fn check(bin: &Path, dir: &Path, mut sc: Scenario) -> Vec<String> {
         String::from_utf8_lossy(&out.stdout).trim()
     );
     failures
+}
+
+/// The sink stage: the same particles dead (types compared exactly) and
+/// the same totals (the volume sums in another order).
+fn compare_sink(
+    name: &str,
+    prefix: &Path,
+    l: &Layout,
+    n: usize,
+    cpu: &State,
+    totals: &[Removed],
+) -> Vec<String> {
+    let path = prefix.with_extension("sink");
+    let dump = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let padded = l.bytes.div_ceil(8) * 8;
+    assert_eq!(dump.len(), padded + 16 * totals.len(), "sink dump size");
+    let mut out = Vec::new();
+    let kinds = &dump[l.kind_at..l.kind_at + n];
+    let differ = kinds.iter().zip(&cpu.kind).filter(|(a, b)| a != b).count();
+    if differ > 0 {
+        out.push(format!("{name} after sink: {differ} particles differ in type"));
+    }
+    for (k, t) in totals.iter().enumerate() {
+        let at = padded + 16 * k;
+        let word = |o: usize| u64::from_le_bytes(dump[o..o + 8].try_into().expect("8 bytes"));
+        let (count, volume) = (word(at), f64::from_bits(word(at + 8)));
+        let rel = (volume - t.volume_m3).abs() / t.volume_m3.abs().max(1e-300);
+        if count != t.count || rel > 1e-12 {
+            out.push(format!(
+                "{name} after sink: aspirator {k} took {count} ({volume} m³), the CPU {} ({} m³)",
+                t.count, t.volume_m3
+            ));
+        }
+    }
+    out
 }
 
 /// US's step and type counts, as verify compares the backends' reports.
@@ -495,6 +562,8 @@ fn random_box(mix: &Mix) -> Scenario {
     Scenario {
         name: mix.name.into(),
         sim,
+        devices: Devices::default(),
+        sink_counts: Vec::new(),
     }
 }
 
@@ -515,7 +584,40 @@ fn case(name: &str) -> Scenario {
     Scenario {
         name: name.into(),
         sim,
+        devices: Devices::default(),
+        sink_counts: Vec::new(),
     }
+}
+
+/// Step 1 of the empty tunnel with a fan (driving the air against and
+/// across the wind) and two overlapping aspirators, the second asking for
+/// more than its box holds.
+fn tunnel_with_devices() -> Scenario {
+    let mut sc = case("uniform-wind");
+    sc.name = "uniform-wind-devices".into();
+    let region = |x0: f32, x1: f32, z0: f32, z1: f32| Region {
+        min: [x0, -3.0, z0],
+        max: [x1, 3.0, z1],
+    };
+    sc.devices = Devices {
+        fans: vec![Fan {
+            region: region(8.0, 12.0, 0.0, 3.0),
+            velocity: [6.0, 2.0, -1.0],
+            inv_tau: 20.0,
+        }],
+        aspirators: vec![
+            Aspirator {
+                region: region(3.0, 8.0, 1.0, 4.0),
+                rate_per_s: 1.0,
+            },
+            Aspirator {
+                region: region(5.0, 10.0, 0.0, 5.0),
+                rate_per_s: 1.0,
+            },
+        ],
+    };
+    sc.sink_counts = vec![25, 100_000];
+    sc
 }
 
 #[test]
@@ -531,6 +633,7 @@ fn the_kernels_agree_with_the_cpu_stage_by_stage() {
     support::build(&host.cxx, &host.src, &bin, &["HFC_FAST_MATH=0".into()]);
     let mut scenarios = vec![random_box(&SLOW), random_box(&FAST)];
     scenarios.extend(cases::NAMES.iter().map(|name| case(name)));
+    scenarios.push(tunnel_with_devices());
     let mut failures = Vec::new();
     for sc in scenarios {
         failures.extend(check(&bin, &host.dir, sc));

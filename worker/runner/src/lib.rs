@@ -25,6 +25,7 @@ pub mod products;
 pub mod setup;
 mod solve;
 mod stop;
+mod ventilation;
 
 use std::path::PathBuf;
 

@@ -25,6 +25,7 @@ use crate::mcap::RunMetadata;
 use crate::products::{PEDESTRIAN_HEIGHT_M, Products, ProductsConfig};
 use crate::setup::{Prepared, wind};
 use crate::stop::StopFlag;
+use crate::ventilation;
 
 pub struct SolveInput {
     pub prepared: Prepared,
@@ -242,6 +243,12 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
     let (mut sim, tunnel, estimate): (Simulation, _, _) =
         wind::build(&prepared).map_err(solver_error)?;
     sim.snapshot_interval = Some(spec.snapshot_interval_s);
+    sim.devices = ventilation::solver_devices(
+        &spec.devices,
+        &prepared.frame,
+        prepared.spacing_m(),
+        estimate.dt_s,
+    );
     let resume = resume.and_then(|r| fits(&sim, r, &log));
     let particles = sim.state.len();
     progress.send_modify(|p| {
@@ -257,6 +264,7 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
     let frame = frame_transform(&prepared);
     let products_cfg = products_config(&prepared, job_dir.clone(), frame);
     let model = products_cfg.map.as_ref().map(|m| m.display.clone());
+    let mut meter = ventilation::FanMeter::new(&sim.devices, products_cfg.average_window);
     let mut products = Products::new(products_cfg)
         .map_err(|e| JobError::permanent(format!("field products: {e}")))?;
     let checkpoints = checkpoint_interval.map(|interval| {
@@ -315,7 +323,14 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         bridge.snapshot(&snapshot_of(&sim));
     }
     info!(particles, backend = %backend, "solver starting");
-    let outcome = sim.run(be.as_mut(), spec.duration_s, &mut bridge);
+    let outcome = sim.run(
+        be.as_mut(),
+        spec.duration_s,
+        &mut ventilation::Metered {
+            inner: &mut bridge,
+            meter: &mut meter,
+        },
+    );
 
     // A last snapshot at the end, unless the interval just wrote one; also
     // after an early stop, so shutdown hands over the latest state, unless
@@ -325,6 +340,7 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         && !bridge.stopped_with_checkpoint
         && bridge.last_snapshot_t.is_none_or(|t| t < sim.time - eps)
     {
+        meter.record(&snapshot_of(&sim));
         bridge.snapshot(&snapshot_of(&sim));
     }
     let fields = bridge.finish();
@@ -348,6 +364,11 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
             "fields": fields,
         }),
     );
+    let mut summary = summary;
+    if !spec.devices.is_empty() {
+        summary["devices"] =
+            ventilation::summary(&spec.devices, &prepared.frame, &sim.devices, &meter);
+    }
     let path = job_dir.join("summary.json");
     let text = serde_json::to_vec_pretty(&summary)
         .map_err(|e| JobError::permanent(format!("encoding summary.json: {e}")))?;

@@ -56,6 +56,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::SimConfig;
+use crate::devices::{Devices, Removed};
 use crate::diagnostics::Diagnostics;
 use crate::error::SolverError;
 use crate::state::State;
@@ -129,4 +130,19 @@ pub trait Backend {
     /// `dt_cap`: an upper bound for this step (to land on snapshot or end
     /// times exactly).
     fn us(&mut self, dt_cap: f64) -> Result<UsReport, SolverError>;
+
+    /// Sets the run's ventilation devices (after `upload`, which keeps
+    /// them): from the next HFC on, every gas particle inside a fan's box
+    /// gets the fan's acceleration (`physics::fan`) added to `acc`, after
+    /// all other terms, fans in order; the sink totals restart at zero.
+    fn set_devices(&mut self, devices: &Devices) -> Result<(), SolverError>;
+
+    /// The sink stage (before BC): for each aspirator k in order, the
+    /// first `counts[k]` gas particles (lowest indices) inside its box
+    /// become dead; fewer if fewer are there. Adds them to the totals.
+    fn sink(&mut self, counts: &[u32]) -> Result<(), SolverError>;
+
+    /// What each aspirator has taken since `set_devices` (a read from the
+    /// backend: not for every step).
+    fn sink_totals(&mut self) -> Result<Vec<Removed>, SolverError>;
 }

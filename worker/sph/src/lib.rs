@@ -18,6 +18,7 @@ pub mod config;
 pub mod cpu;
 #[cfg(feature = "decomp")]
 pub mod decomp;
+pub mod devices;
 pub mod diagnostics;
 pub mod error;
 pub mod grid;

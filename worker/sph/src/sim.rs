@@ -31,6 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::backend::{Backend, UsReport};
 use crate::config::SimConfig;
+use crate::devices::DeviceRun;
 use crate::diagnostics::{Diagnostics, StepDiagnostics};
 use crate::error::{BlowUpSite, SolverError, require_positive};
 use crate::observer::{Control, Observer, Snapshot};
@@ -165,6 +166,8 @@ pub struct Simulation {
     /// Set to resume from a checkpoint: the next `run` starts from it
     /// instead of a fresh kick-drift-kick sequence (taken by that run).
     pub resume: Option<ResumePoint>,
+    /// Fans and aspirators (empty: none) and the aspirators' account.
+    pub devices: DeviceRun,
 }
 
 impl Simulation {
@@ -179,6 +182,7 @@ impl Simulation {
             step: 0,
             snapshot_interval: None,
             resume: None,
+            devices: DeviceRun::default(),
         })
     }
 
@@ -351,6 +355,7 @@ impl Simulation {
         if let Some(r) = &resume {
             backend.set_previous_dt(r.previous_dt)?;
         }
+        self.devices.start(backend)?;
         let start = Instant::now();
         let mut stages = StageTimings::default();
         let mut dead_available = match &resume {
@@ -366,6 +371,8 @@ impl Simulation {
         let eps = 1e-12 * t_end.max(1.0);
         let mut pending: Option<PendingSnapshot> = None;
         while self.time < t_end - eps {
+            let dt_prev = backend.previous_dt();
+            self.devices.sink(backend, dt_prev)?;
             if let Err(e) = self.stages_before_us(backend, dead_available, &mut stages) {
                 // The snapshot was due before this step: deliver it anyway
                 // if the backend still can; the stage's error wins.
@@ -423,6 +430,7 @@ impl Simulation {
         // is also the final state below.
         self.deliver(backend, observer, &mut pending, &mut stages)?;
         backend.download(&mut self.state)?;
+        self.devices.collect(backend)?;
         Ok(tally.summary(
             backend.name().to_string(),
             self.state.len(),
@@ -515,6 +523,15 @@ mod tests {
         }
         fn us(&mut self, dt_cap: f64) -> Result<UsReport, SolverError> {
             self.inner.us(dt_cap)
+        }
+        fn set_devices(&mut self, d: &crate::devices::Devices) -> Result<(), SolverError> {
+            self.inner.set_devices(d)
+        }
+        fn sink(&mut self, counts: &[u32]) -> Result<(), SolverError> {
+            self.inner.sink(counts)
+        }
+        fn sink_totals(&mut self) -> Result<Vec<crate::devices::Removed>, SolverError> {
+            self.inner.sink_totals()
         }
     }
 

@@ -11,19 +11,27 @@
 //   u32 launch[6][2] (blocks, threads of dc_eos, dc_walls, hfc_rates,
 //   us_close_reduce, diag_finalize, us_open);
 //   Grid; Phys; P (32 byte offsets into the arrays); u64 array bytes;
-//   the arrays (the f32 buffers, h if has_h, kind, flags); the cell starts.
-// Output (argv[2].dc, .hfc, .us): the arrays, then DiagResult.
+//   the arrays (the f32 buffers, h if has_h, kind, flags); the cell starts;
+//   Fans (fan_apply after hfc_rates when n > 0); u32 n_sinks, then per
+//   aspirator SinkBox and u32 count.
+// Output (argv[2].dc, .hfc, .us): the arrays, then DiagResult; with
+// aspirators also .sink: sink_take run on a copy of the input, the arrays,
+// then the SinkTotal of each.
 #include "cuda_shim.h"
 
 #include "../../kernels/dc.cu"
 #include "../../kernels/hfc.cu"
 #include "../../kernels/us.cu"
 #include "../../kernels/diag.cu"
+#include "../../kernels/devices.cu"
 
 #include <chrono>
 #include <string>
 
 static_assert(sizeof(Grid) == 64 && sizeof(Phys) == 192 && sizeof(P) == 32 * 8, "params.rs layouts");
+static_assert(sizeof(FanBox) == 40 && sizeof(Fans) == MAX_FANS * 40 + 8 && sizeof(SinkBox) == 24 &&
+                  sizeof(SinkTotal) == 16,
+              "devices.rs layouts");
 
 struct Input {
     u32 n, n_cell_start, has_h, closing;
@@ -34,6 +42,9 @@ struct Input {
     P p;
     std::vector<u64> arrays;    // 8-byte words: any array's start is aligned
     std::vector<u32> cell_start;
+    Fans fans;
+    std::vector<SinkBox> sinks;
+    std::vector<u32> sink_counts;
 };
 
 static bool read_input(const char* path, Input& in) {
@@ -49,6 +60,15 @@ static bool read_input(const char* path, Input& in) {
         in.cell_start.resize(in.n_cell_start);
         ok = fread(in.arrays.data(), 1, bytes, f) == bytes &&
              fread(in.cell_start.data(), 4, in.n_cell_start, f) == in.n_cell_start;
+    }
+    u32 n_sinks = 0;
+    ok = ok && fread(&in.fans, sizeof in.fans, 1, f) == 1 && fread(&n_sinks, 4, 1, f) == 1;
+    for (u32 k = 0; ok && k < n_sinks; ++k) {
+        SinkBox b;
+        u32 c = 0;
+        ok = fread(&b, sizeof b, 1, f) == 1 && fread(&c, 4, 1, f) == 1;
+        in.sinks.push_back(b);
+        in.sink_counts.push_back(c);
     }
     fclose(f);
     if (!ok) { fprintf(stderr, "%s: short input\n", path); return false; }
@@ -88,6 +108,26 @@ int main(int argc, char** argv) {
         took[k] = std::chrono::duration<double>(t - t0).count();
         t0 = t;
     };
+    // CudaBackend::sink, on a copy (the stages below start from the input).
+    if (!in.sinks.empty()) {
+        Input copy = in;
+        const u64 shift = (u64)(uintptr_t)copy.arrays.data() - (u64)(uintptr_t)in.arrays.data();
+        u64 words[32];
+        memcpy(words, &copy.p, sizeof words);
+        for (u64& w : words) if (w) w += shift;
+        memcpy(&copy.p, words, sizeof words);
+        std::vector<SinkTotal> totals(in.sinks.size());
+        memset(totals.data(), 0, totals.size() * sizeof(SinkTotal));
+        for (size_t k = 0; k < in.sinks.size(); ++k) {
+            if (in.sink_counts[k] == 0) continue;
+            launch(1, SINK_THREADS, [&] { sink_take(n, copy.p, in.sinks[k], in.sink_counts[k], &totals[k]); });
+        }
+        FILE* f = fopen((out + ".sink").c_str(), "wb");
+        if (!f) { perror("sink"); return 2; }
+        bool ok = fwrite(copy.arrays.data(), 8, copy.arrays.size(), f) == copy.arrays.size() &&
+                  fwrite(totals.data(), sizeof(SinkTotal), totals.size(), f) == totals.size();
+        if (fclose(f) != 0 || !ok) return 2;
+    }
     // CudaBackend::dc
     run(0, [&] { dc_eos(n, p, in.g, in.ph, cs); });
     run(1, [&] { dc_walls(n, p, in.g, in.ph, cs); });
@@ -95,6 +135,7 @@ int main(int argc, char** argv) {
     if (!dump(out + ".dc", in, res)) return 2;
     // CudaBackend::hfc
     run(2, [&] { hfc_rates(n, p, in.g, in.ph, cs); });
+    if (in.fans.n > 0) run(0, [&] { fan_apply(n, p, in.fans); });
     lap(1);
     if (!dump(out + ".hfc", in, res)) return 2;
     // CudaBackend::us

@@ -71,6 +71,8 @@ pub struct CaseSpec {
     pub probes: Vec<ProbeSpec>,
     /// Top of the maps' speed colour scale, m/s, when the scenario fixes it.
     pub map_speed_max_m_s: Option<f64>,
+    /// Fans and aspirators, model frame (see `crate::ventilation`).
+    pub devices: Vec<aerosph_api::VentilationDevice>,
 }
 
 impl CaseSpec {
@@ -134,6 +136,7 @@ impl CaseSpec {
                 })
                 .collect(),
             map_speed_max_m_s: s.outputs.map_speed_max_m_s,
+            devices: s.devices.clone(),
         }
     }
 }

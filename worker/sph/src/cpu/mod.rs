@@ -5,6 +5,7 @@
 
 mod bc;
 mod dc;
+mod devices;
 mod hfc;
 mod us;
 
@@ -14,6 +15,7 @@ pub(crate) use us::REDUCE_CHUNK;
 
 use crate::backend::{Backend, InflowInsert, UsReport};
 use crate::config::SimConfig;
+use crate::devices::{Devices, Removed};
 use crate::error::SolverError;
 use crate::grid::CellGrid;
 use crate::state::State;
@@ -34,6 +36,9 @@ pub struct CpuBackend {
     pending: bool,
     /// DC's per-particle factors for HFC (Balsara, ν).
     factors: dc::PairFactors,
+    /// The ventilation devices (`set_devices`) and what the aspirators took.
+    devices: Devices,
+    sink_totals: Vec<Removed>,
 }
 
 impl CpuBackend {
@@ -139,6 +144,7 @@ impl Backend for CpuBackend {
             });
         }
         hfc::run(&mut self.state, &self.grid, config, &self.factors);
+        devices::apply_fans(&mut self.state, &self.devices.fans);
         Ok(())
     }
 
@@ -150,6 +156,27 @@ impl Backend for CpuBackend {
         let report = us::run(&mut self.state, config, self.dt_prev, dt_cap);
         self.dt_prev = Some(report.dt);
         Ok(report)
+    }
+
+    fn set_devices(&mut self, devices: &Devices) -> Result<(), SolverError> {
+        self.config()?;
+        devices.validate()?;
+        self.devices = devices.clone();
+        self.sink_totals = vec![Removed::default(); devices.aspirators.len()];
+        Ok(())
+    }
+
+    fn sink(&mut self, counts: &[u32]) -> Result<(), SolverError> {
+        for (k, a) in self.devices.aspirators.iter().enumerate() {
+            let got = devices::sink(&mut self.state, &a.region, counts.get(k).copied().unwrap_or(0));
+            self.sink_totals[k].count += got.count;
+            self.sink_totals[k].volume_m3 += got.volume_m3;
+        }
+        Ok(())
+    }
+
+    fn sink_totals(&mut self) -> Result<Vec<Removed>, SolverError> {
+        Ok(self.sink_totals.clone())
     }
 }
 

@@ -342,6 +342,13 @@ fn validate(
 ) -> Result<(), SolverError> {
     params.validate()?;
     require_positive("t_end", t_end)?;
+    // The slab driver has no sink stage nor fans yet: refuse, not ignore.
+    if !sim.devices.devices.is_empty() {
+        return Err(SolverError::invalid(
+            "devices",
+            "ventilation devices run on one slab only (Simulation::run)",
+        ));
+    }
     if let Some(iv) = sim.snapshot_interval {
         require_positive("snapshot_interval", iv)?;
     }

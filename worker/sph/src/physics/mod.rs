@@ -8,9 +8,11 @@
 //! arithmetic of the stage loops (`cpu/dc.rs`, `cpu/hfc.rs`, `cpu/us.rs`),
 //! in the same order, so that naming them changed no bit of the results.
 
+pub mod aspirator;
 pub mod conductivity;
 pub mod delta_sph;
 pub mod eos;
+pub mod fan;
 pub mod gravity;
 pub mod pressure;
 pub mod sps;
