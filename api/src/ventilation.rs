@@ -86,7 +86,9 @@ pub(crate) fn check(devices: &[VentilationDevice], c: &mut Checker<'_>) {
         match d.kind {
             VentilationKind::Fan => {
                 match d.velocity_m_s {
-                    None => c.errors.push(at("velocity_m_s"), "a fan needs velocity_m_s"),
+                    None => c
+                        .errors
+                        .push(at("velocity_m_s"), "a fan needs velocity_m_s"),
                     Some(v) => check_velocity(v, &at("velocity_m_s"), c),
                 }
                 if d.flow_m3_s.is_some() {
@@ -96,7 +98,9 @@ pub(crate) fn check(devices: &[VentilationDevice], c: &mut Checker<'_>) {
             }
             VentilationKind::Aspirator => {
                 match d.flow_m3_s {
-                    None => c.errors.push(at("flow_m3_s"), "an aspirator needs flow_m3_s"),
+                    None => c
+                        .errors
+                        .push(at("flow_m3_s"), "an aspirator needs flow_m3_s"),
                     Some(q) => c.in_open_closed(&at("flow_m3_s"), q, 0.0, MAX_FLOW_M3_S, "m³/s"),
                 }
                 if d.velocity_m_s.is_some() {
@@ -111,7 +115,8 @@ pub(crate) fn check(devices: &[VentilationDevice], c: &mut Checker<'_>) {
 fn check_box(b: &DeviceBox, field: &str, c: &mut Checker<'_>) {
     for a in 0..3 {
         let (lo, hi) = (b.min[a], b.max[a]);
-        let ok = c.finite(&format!("{field}.min[{a}]"), lo) & c.finite(&format!("{field}.max[{a}]"), hi);
+        let ok =
+            c.finite(&format!("{field}.min[{a}]"), lo) & c.finite(&format!("{field}.max[{a}]"), hi);
         if !ok {
             continue;
         }
@@ -191,8 +196,14 @@ mod tests {
 
     #[test]
     fn bad_devices_name_their_field() {
-        assert_eq!(first(json!([fan("a"), asp("b", json!(0.0))])), "devices[1].flow_m3_s");
-        assert_eq!(first(json!([fan("a"), asp("b", json!(1e9))])), "devices[1].flow_m3_s");
+        assert_eq!(
+            first(json!([fan("a"), asp("b", json!(0.0))])),
+            "devices[1].flow_m3_s"
+        );
+        assert_eq!(
+            first(json!([fan("a"), asp("b", json!(1e9))])),
+            "devices[1].flow_m3_s"
+        );
         assert_eq!(first(json!([fan("a"), fan("a")])), "devices[1].name");
         let mut f = fan("a");
         f["box_m"]["max"][2] = json!(9.0);
@@ -206,8 +217,11 @@ mod tests {
         let mut a = asp("a", json!(3.0));
         a["velocity_m_s"] = json!([1, 0, 0]);
         assert_eq!(first(json!([a])), "devices[0].velocity_m_s");
-        assert_eq!(first(json!([{"name": "x", "kind": "heater",
-            "box_m": {"min": [0, 0, 0], "max": [1, 1, 1]}}])), "devices[0].kind");
+        assert_eq!(
+            first(json!([{"name": "x", "kind": "heater",
+            "box_m": {"min": [0, 0, 0], "max": [1, 1, 1]}}])),
+            "devices[0].kind"
+        );
         let many: Vec<_> = (0..17).map(|k| fan(&format!("f{k}"))).collect();
         assert_eq!(first(json!(many)), "devices");
     }

@@ -99,6 +99,7 @@ fn run_part(step: u64, time: f64, previous_dt: Option<f64>) -> anyhow::Result<Ru
             snapshots: 0,
             last_grids: Vec::new(),
         },
+        devices: None,
     })
 }
 

@@ -150,8 +150,16 @@ mod tests {
         let straddle = [hi[0] - 0.1, lo[1], lo[2]];
         assert!(overlaps_model(&cube, straddle, [hi[0] + 1.0, hi[1], hi[2]]));
         let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
-        assert!(overlaps_model(&cube, sub(c, [0.2; 3]), [c[0] + 0.2, c[1] + 0.2, c[2] + 0.2]));
-        assert!(!overlaps_model(&cube, [hi[0] + 0.5, lo[1], lo[2]], [hi[0] + 2.0, hi[1], hi[2]]));
+        assert!(overlaps_model(
+            &cube,
+            sub(c, [0.2; 3]),
+            [c[0] + 0.2, c[1] + 0.2, c[2] + 0.2]
+        ));
+        assert!(!overlaps_model(
+            &cube,
+            [hi[0] + 0.5, lo[1], lo[2]],
+            [hi[0] + 2.0, hi[1], hi[2]]
+        ));
         // Diagonal: a box off a tilted triangle's plane but inside its hull.
         let tri = [[0.0, 0.0, 0.0], [4.0, 0.0, 4.0], [0.0, 4.0, 4.0]];
         assert!(!triangle_meets_box(tri, [3.0, 3.0, 0.5], [0.4; 3]));

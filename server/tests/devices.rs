@@ -18,8 +18,21 @@ async fn start(dir: &std::path::Path) -> Server {
 
 /// The cube [0, 10 m]³ as a binary STL (12 triangles, outward normals).
 fn cube_stl() -> Vec<u8> {
-    let p = |i: usize| [(i & 1) as f32 * 10.0, ((i >> 1) & 1) as f32 * 10.0, ((i >> 2) & 1) as f32 * 10.0];
-    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let p = |i: usize| {
+        [
+            (i & 1) as f32 * 10.0,
+            ((i >> 1) & 1) as f32 * 10.0,
+            ((i >> 2) & 1) as f32 * 10.0,
+        ]
+    };
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
     let mut b = vec![0u8; 80];
     b.extend_from_slice(&12u32.to_le_bytes());
     for q in quads {
@@ -82,22 +95,46 @@ async fn device_boxes_are_checked_against_the_model_and_the_domain() {
     };
     // Straddling the cube's east face.
     refused(
-        submit(&c, &url, &model, json!([aspirator(5.0), fan([8.0, 2.0, 2.0], [12.0, 4.0, 4.0])])).await,
+        submit(
+            &c,
+            &url,
+            &model,
+            json!([aspirator(5.0), fan([8.0, 2.0, 2.0], [12.0, 4.0, 4.0])]),
+        )
+        .await,
         "devices[1].box_m",
     );
     // Inside the solid, touching no face.
     refused(
-        submit(&c, &url, &model, json!([fan([4.0, 4.0, 4.0], [6.0, 6.0, 6.0])])).await,
+        submit(
+            &c,
+            &url,
+            &model,
+            json!([fan([4.0, 4.0, 4.0], [6.0, 6.0, 6.0])]),
+        )
+        .await,
         "devices[0].box_m",
     );
     // Upstream of the inflow (the domain starts 5 H = 50 m west of the cube).
     refused(
-        submit(&c, &url, &model, json!([fan([-100.0, 0.0, 1.0], [-90.0, 2.0, 3.0])])).await,
+        submit(
+            &c,
+            &url,
+            &model,
+            json!([fan([-100.0, 0.0, 1.0], [-90.0, 2.0, 3.0])]),
+        )
+        .await,
         "devices[0].box_m",
     );
     // The api's own checks.
     refused(
-        submit(&c, &url, &model, json!([fan([0.0, 0.0, 12.0], [10.0, 10.0, 14.0]), aspirator(-1.0)])).await,
+        submit(
+            &c,
+            &url,
+            &model,
+            json!([fan([0.0, 0.0, 12.0], [10.0, 10.0, 14.0]), aspirator(-1.0)]),
+        )
+        .await,
         "devices[1].flow_m3_s",
     );
     // A fan over the roof and an aspirator beside the cube are accepted and kept.

@@ -54,6 +54,7 @@ mod support;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use aerosph_cuda::devices::{fans_arg, sink_box};
 use aerosph_cuda::launch::{BLOCK, HFC_BLOCK, WALL_BLOCK, cover, cover_by};
 use aerosph_cuda::params::{DIAG_WORDS, DiagWords, GridArg, PhysArg, RED_BLOCKS, RED_THREADS};
 use aerosph_cuda::state::{
@@ -62,7 +63,6 @@ use aerosph_cuda::state::{
 use aerosph_sph::backend::{Backend, UsReport};
 use aerosph_sph::cases::{self, CaseOptions};
 use aerosph_sph::compare::{Point, TOL_ONE_STEP, compare};
-use aerosph_cuda::devices::{fans_arg, sink_box};
 use aerosph_sph::config::{SimConfig, TunnelRegions};
 use aerosph_sph::devices::{Aspirator, Devices, Fan, Region, Removed};
 use aerosph_sph::grid::CellGrid;
@@ -384,7 +384,9 @@ fn compare_sink(
     let kinds = &dump[l.kind_at..l.kind_at + n];
     let differ = kinds.iter().zip(&cpu.kind).filter(|(a, b)| a != b).count();
     if differ > 0 {
-        out.push(format!("{name} after sink: {differ} particles differ in type"));
+        out.push(format!(
+            "{name} after sink: {differ} particles differ in type"
+        ));
     }
     for (k, t) in totals.iter().enumerate() {
         let at = padded + 16 * k;

@@ -446,6 +446,7 @@ impl Observer for Bridge {
             point: c.point,
             bridge: self.state(),
             products: self.products.state(),
+            devices: (!c.devices.devices.is_empty()).then_some(c.devices),
         };
         if self.stop.reason() == Some(StopReason::Shutdown) {
             self.stopped_with_checkpoint = true;

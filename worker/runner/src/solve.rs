@@ -294,6 +294,9 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         sim.step = run.step;
         sim.inflow = run.inflow;
         sim.resume = Some(run.point);
+        if let Some(d) = run.devices {
+            sim.devices = d;
+        }
         products.restore(run.products);
         (run.bridge, segments)
     });

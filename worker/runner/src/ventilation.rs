@@ -176,8 +176,7 @@ pub fn summary(
                 let (u, speed) = unit(v);
                 let (_, area) = along(dev.box_m.min, dev.box_m.max, u);
                 let mean = meter.mean(k).map(|m| frame.to_model(m));
-                let achieved =
-                    mean.map(|m| area * (m[0] * u[0] + m[1] * u[1] + m[2] * u[2]));
+                let achieved = mean.map(|m| area * (m[0] * u[0] + m[1] * u[1] + m[2] * u[2]));
                 serde_json::json!({
                     "name": dev.name, "kind": "fan",
                     "set_flow_m3_s": area * speed, "achieved_flow_m3_s": achieved,
@@ -208,8 +207,14 @@ mod tests {
         // Wind from the north: the wind frame's +x is the model's −y.
         let frame = WindFrame::from_direction(0.0).unwrap_or_else(|e| panic!("{e}"));
         let r = wind_region(&frame, [1.0, 2.0, 0.0], [3.0, 6.0, 1.0]);
-        assert!((r.min[0] + 6.0).abs() < 1e-5 && (r.max[0] + 2.0).abs() < 1e-5, "{r:?}");
-        assert!((r.min[1] - 1.0).abs() < 1e-5 && (r.max[1] - 3.0).abs() < 1e-5, "{r:?}");
+        assert!(
+            (r.min[0] + 6.0).abs() < 1e-5 && (r.max[0] + 2.0).abs() < 1e-5,
+            "{r:?}"
+        );
+        assert!(
+            (r.min[1] - 1.0).abs() < 1e-5 && (r.max[1] - 3.0).abs() < 1e-5,
+            "{r:?}"
+        );
         let list = vec![
             VentilationDevice {
                 name: "f".into(),
@@ -236,8 +241,12 @@ mod tests {
         let f = run.devices.fans[0];
         // Blowing south = downwind: +x of the wind frame.
         assert!((f.velocity[0] - 4.0).abs() < 1e-5 && f.velocity[1].abs() < 1e-5);
-        // 8 m along U at 4 m/s: τ = 0.05 · 2 s.
-        assert!((1.0 / f.inv_tau as f64 - 0.1).abs() < 1e-6, "{}", f.inv_tau);
+        // 8 m along U at 4 m/s: τ = 0.02 · 2 s.
+        assert!(
+            (1.0 / f.inv_tau as f64 - 0.04).abs() < 1e-6,
+            "{}",
+            f.inv_tau
+        );
         // 2 m³/s of 0.125 m³ particles.
         assert!((run.devices.aspirators[0].rate_per_s - 16.0).abs() < 1e-12);
         let meter = FanMeter::new(&run, AverageWindow::second_half(1.0));

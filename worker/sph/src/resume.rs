@@ -36,4 +36,8 @@ pub struct Checkpoint {
     pub inflow: Option<InflowBook>,
     /// The driver's own cursor and the integrator state.
     pub point: ResumePoint,
+    /// The devices and the aspirators' account as of this step (its
+    /// quotas decide what the next sinks take: a resumed run needs them
+    /// to remove what the uninterrupted run removes).
+    pub devices: crate::devices::DeviceRun,
 }

@@ -296,6 +296,7 @@ impl Simulation {
         let mut state = State::new();
         let t = Instant::now();
         backend.download(&mut state)?;
+        self.devices.collect(backend)?;
         stages.snapshot_download += t.elapsed().as_secs_f64();
         observer.on_checkpoint(Checkpoint {
             step: self.step,
@@ -303,6 +304,7 @@ impl Simulation {
             state,
             inflow: self.inflow.clone(),
             point,
+            devices: self.devices.clone(),
         });
         Ok(())
     }

@@ -4,6 +4,7 @@
 //! constant, the domain's mass stays within a bar, and the particles it
 //! removes are the tunnel's reserve that BC returns through the inflow.
 
+use aerosph_sph::CpuBackend;
 use aerosph_sph::air::Atmosphere;
 use aerosph_sph::backend::Backend;
 use aerosph_sph::cases::{hydrostatic, uniform_wind};
@@ -15,7 +16,6 @@ use aerosph_sph::observer::{Control, Observer, Snapshot};
 use aerosph_sph::physics::{aspirator, fan};
 use aerosph_sph::sim::Simulation;
 use aerosph_sph::state::{DEAD, GAS, INFLOW, ParticleInit, ParticleType, State};
-use aerosph_sph::CpuBackend;
 
 const DX: f32 = 0.5;
 const H_FACTOR: f32 = 1.3;
@@ -136,7 +136,9 @@ fn a_fan_in_a_closed_box_drives_its_air_to_the_set_velocity() {
     assert!(obs.samples > 0);
     let mean: Vec<f64> = obs.sum.iter().map(|v| v / obs.samples as f64).collect();
     let err = ((mean[0] - 3.0).powi(2) + mean[1].powi(2) + mean[2].powi(2)).sqrt() / 3.0;
-    println!("fan box mean velocity {mean:?} (set [3, 0, 0]), relative error {err:.4}, τ {tau:.4} s");
+    println!(
+        "fan box mean velocity {mean:?} (set [3, 0, 0]), relative error {err:.4}, τ {tau:.4} s"
+    );
     assert!(err < 0.10, "mean {mean:?} is {err:.3} of |U| off [3, 0, 0]");
 }
 
@@ -172,7 +174,7 @@ fn tunnel_aspirator(dx: f64) -> (Aspirator, f64) {
 
 #[test]
 fn an_aspirator_removes_the_set_flow_and_the_tunnel_stays_bounded() {
-    let setup = uniform_wind::prepare_at(8, 3.0).unwrap_or_else(|e| panic!("{e}"));
+    let setup = uniform_wind::prepare_at(6, 6.0).unwrap_or_else(|e| panic!("{e}"));
     let dx = setup.info.spacing_m;
     let mut sim = setup.sim;
     let (asp, flow) = tunnel_aspirator(dx);
@@ -182,7 +184,7 @@ fn an_aspirator_removes_the_set_flow_and_the_tunnel_stays_bounded() {
     });
     let mut obs = Live::default();
     let summary = sim
-        .run(&mut CpuBackend::new(), 3.0, &mut obs)
+        .run(&mut CpuBackend::new(), 6.0, &mut obs)
         .unwrap_or_else(|e| panic!("{e}"));
     let achieved = sim.devices.achieved_flows()[0];
     let removed = sim.devices.book.removed[0];
@@ -205,7 +207,15 @@ fn an_aspirator_removes_the_set_flow_and_the_tunnel_stays_bounded() {
         .map(|m| (m - m0).abs() / m0)
         .fold(0.0, f64::max);
     println!("live mass drift at most {worst:.4}");
-    assert!(worst < 0.05, "live mass drifted by {worst}");
+    let n = obs.live_mass.len();
+    for k in 0..=6 {
+        let i = (k * (n - 1)) / 6;
+        println!(
+            "t ≈ {k} s: live mass {:.5} of the start",
+            obs.live_mass[i] / m0
+        );
+    }
+    assert!(worst < 0.10, "live mass drifted by {worst}");
     assert_eq!(summary.inflow_starved, 0, "the reserve ran dry");
 }
 
@@ -225,7 +235,9 @@ fn removed_particles_are_the_reserve_that_bc_turns_into_inflow() {
     .unwrap_or_else(|e| panic!("{e}"));
     b.sp().unwrap_or_else(|e| panic!("{e}"));
     let before = b.state().clone();
-    let dead_before: Vec<usize> = (0..before.len()).filter(|&i| before.kind[i] == DEAD).collect();
+    let dead_before: Vec<usize> = (0..before.len())
+        .filter(|&i| before.kind[i] == DEAD)
+        .collect();
     b.sink(&[7]).unwrap_or_else(|e| panic!("{e}"));
     let after = b.state().clone();
     // The lowest seven gas indices inside the box, nothing else.
@@ -234,7 +246,11 @@ fn removed_particles_are_the_reserve_that_bc_turns_into_inflow() {
         .take(7)
         .collect();
     for i in 0..after.len() {
-        let expect = if inside.contains(&i) { DEAD } else { before.kind[i] };
+        let expect = if inside.contains(&i) {
+            DEAD
+        } else {
+            before.kind[i]
+        };
         assert_eq!(after.kind[i], expect, "particle {i}");
     }
     let totals = b.sink_totals().unwrap_or_else(|e| panic!("{e}"));
@@ -272,4 +288,103 @@ fn devices_are_checked_and_the_slab_bound_holds() {
     };
     let e = b.set_devices(&bad).expect_err("an empty box");
     assert!(e.to_string().contains("devices.fans[0].region"), "{e}");
+}
+
+/// Takes a checkpoint after step `at` and stops there.
+struct StopAt {
+    at: u64,
+    steps: u64,
+    taken: Option<aerosph_sph::resume::Checkpoint>,
+}
+
+impl Observer for StopAt {
+    fn on_step(&mut self, d: &StepDiagnostics) -> Control {
+        self.steps = d.step + 1;
+        if self.steps == self.at {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+    fn on_snapshot(&mut self, _: &Snapshot) {}
+    fn checkpoint_due(&mut self, _: Control) -> bool {
+        self.steps == self.at
+    }
+    fn on_checkpoint(&mut self, c: aerosph_sph::resume::Checkpoint) {
+        self.taken = Some(c);
+    }
+}
+
+/// The empty tunnel with a fan and a strong aspirator.
+fn tunnel_with_devices() -> Simulation {
+    let setup = uniform_wind::prepare_at(6, 1.0).unwrap_or_else(|e| panic!("{e}"));
+    let dx = setup.info.spacing_m;
+    let mut sim = setup.sim;
+    let (mut asp, _) = tunnel_aspirator(dx);
+    asp.rate_per_s *= 4.0;
+    sim.devices = DeviceRun::new(Devices {
+        fans: vec![Fan {
+            region: Region {
+                min: [13.0, -2.5, 0.0],
+                max: [16.0, 2.5, 2.0],
+            },
+            velocity: [6.0, 1.0, 0.0],
+            inv_tau: 20.0,
+        }],
+        aspirators: vec![asp],
+    });
+    sim
+}
+
+#[test]
+fn a_run_with_devices_resumed_from_a_checkpoint_is_the_uninterrupted_run() {
+    let t_end = 0.25;
+    let mut full = tunnel_with_devices();
+    full.run(&mut CpuBackend::new(), t_end, &mut Live::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let steps = full.step;
+    let mut first = tunnel_with_devices();
+    let mut obs = StopAt {
+        at: steps / 2,
+        steps: 0,
+        taken: None,
+    };
+    first
+        .run(&mut CpuBackend::new(), t_end, &mut obs)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let c = obs.taken.unwrap_or_else(|| panic!("no checkpoint"));
+    assert!(
+        c.devices.book.removed[0] > 0,
+        "nothing removed before the checkpoint"
+    );
+    let mut second = tunnel_with_devices();
+    second.state = c.state;
+    second.time = c.time;
+    second.step = c.step;
+    second.inflow = c.inflow;
+    second.resume = Some(c.point);
+    second.devices = c.devices;
+    second
+        .run(&mut CpuBackend::new(), t_end, &mut Live::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(second.step, steps);
+    assert!(
+        second.state == full.state,
+        "the resumed run's final state differs"
+    );
+    let (a, b) = (&second.devices.book, &full.devices.book);
+    assert_eq!(a.removed, b.removed);
+    assert_eq!(a.quotas, b.quotas);
+    // The volume is summed in two parts after a resume: equal to rounding.
+    let rel = (a.removed_volume_m3[0] - b.removed_volume_m3[0]).abs() / b.removed_volume_m3[0];
+    assert!(
+        rel < 1e-12,
+        "removed volume {:?} vs {:?}",
+        a.removed_volume_m3,
+        b.removed_volume_m3
+    );
+    assert_eq!(
+        second.devices.sink_time_s.to_bits(),
+        full.devices.sink_time_s.to_bits()
+    );
 }

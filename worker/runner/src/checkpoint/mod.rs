@@ -56,4 +56,8 @@ pub struct RunPart {
     pub point: ResumePoint,
     pub bridge: BridgeState,
     pub products: ProductsState,
+    /// The ventilation devices' account (`aerosph_sph::devices`); none in
+    /// a run without devices. Stored as a section of its own, `devices`.
+    #[serde(skip)]
+    pub devices: Option<aerosph_sph::devices::DeviceRun>,
 }

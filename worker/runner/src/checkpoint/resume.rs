@@ -25,7 +25,11 @@ pub fn decode(bytes: &[u8], solver_version: &str) -> Result<Loaded, CheckpointEr
     let header = parsed.header.clone();
     let n = usize::try_from(header.particles)
         .map_err(|_| CheckpointError::Malformed("particle count".into()))?;
-    let run: RunPart = serde_json::from_slice(&parsed.section("run")?.decompress("run")?)?;
+    let mut run: RunPart = serde_json::from_slice(&parsed.section("run")?.decompress("run")?)?;
+    if parsed.sections.iter().any(|(name, _)| name == "devices") {
+        let bytes = parsed.section("devices")?.decompress("devices")?;
+        run.devices = Some(serde_json::from_slice(&bytes)?);
+    }
     let state = arrays::state(&parsed, n)?;
     if state.len() != n {
         return Err(CheckpointError::Mismatch(format!(

@@ -19,10 +19,17 @@ use crate::artifact::Artifact;
 /// The encoded bytes of one checkpoint.
 pub fn encode(header: &Header, state: &State, run: &RunPart) -> Result<Vec<u8>, CheckpointError> {
     let run_json = serde_json::to_vec(run)?;
+    let devices_json = run.devices.as_ref().map(serde_json::to_vec).transpose()?;
     let mut sections = vec![format::Section {
         name: "run",
         bytes: &run_json,
     }];
+    if let Some(bytes) = &devices_json {
+        sections.push(format::Section {
+            name: "devices",
+            bytes,
+        });
+    }
     sections.extend(arrays::sections(state));
     // About half the raw bytes after compression; reserve that much.
     let raw: usize = sections.iter().map(|s| s.bytes.len()).sum();

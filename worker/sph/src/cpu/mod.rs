@@ -168,7 +168,11 @@ impl Backend for CpuBackend {
 
     fn sink(&mut self, counts: &[u32]) -> Result<(), SolverError> {
         for (k, a) in self.devices.aspirators.iter().enumerate() {
-            let got = devices::sink(&mut self.state, &a.region, counts.get(k).copied().unwrap_or(0));
+            let got = devices::sink(
+                &mut self.state,
+                &a.region,
+                counts.get(k).copied().unwrap_or(0),
+            );
             self.sink_totals[k].count += got.count;
             self.sink_totals[k].volume_m3 += got.volume_m3;
         }

@@ -34,9 +34,7 @@ impl Region {
     }
 
     pub fn volume(&self) -> f64 {
-        (0..3)
-            .map(|c| (self.max[c] - self.min[c]) as f64)
-            .product()
+        (0..3).map(|c| (self.max[c] - self.min[c]) as f64).product()
     }
 
     fn validate(&self, field: &str) -> Result<(), SolverError> {
@@ -110,7 +108,8 @@ impl Devices {
             }
         }
         for (k, a) in self.aspirators.iter().enumerate() {
-            a.region.validate(&format!("devices.aspirators[{k}].region"))?;
+            a.region
+                .validate(&format!("devices.aspirators[{k}].region"))?;
             if !(a.rate_per_s.is_finite() && a.rate_per_s >= 0.0) {
                 return Err(SolverError::invalid(
                     format!("devices.aspirators[{k}].rate_per_s"),

@@ -11,9 +11,12 @@
 //! resolved in time.
 
 /// τ as a fraction of the box's through-flow time L/|U| (L the box's
-/// extent along U): the air crossing the box reaches U within its first
-/// fifth, so the box's mean velocity is within a few per cent of U.
-pub const TAU_THROUGH_FRACTION: f64 = 0.05;
+/// extent along U): the air entering the box is within 5 % of U (three
+/// e-foldings) after 6 % of the box's length, so the box's mean velocity
+/// is within a few per cent of U even where the pressure of a
+/// recirculating flow pushes back (the closed-box test: 8 % short at a
+/// fraction of 0.05, hence 0.02).
+pub const TAU_THROUGH_FRACTION: f64 = 0.02;
 
 /// τ is at least this many time steps (dt/τ ≤ 0.1: explicit relaxation
 /// well inside its stability limit of 2).
@@ -52,8 +55,8 @@ mod tests {
     fn relaxes_toward_the_set_velocity_and_is_bounded_by_the_step() {
         let a = acceleration([4.0, 0.0, -1.0], [1.0, 2.0, -1.0], 0.5);
         assert_eq!(a, [1.5, -1.0, 0.0]);
-        // 10 m box at 4 m/s: 2.5 s through, τ = 0.125 s.
-        assert!((relaxation_time(10.0, 4.0, 1e-3) - 0.125).abs() < 1e-12);
+        // 10 m box at 4 m/s: 2.5 s through, τ = 0.05 s.
+        assert!((relaxation_time(10.0, 4.0, 1e-3) - 0.05).abs() < 1e-12);
         // A coarse step raises it to 10 steps.
         assert!((relaxation_time(10.0, 4.0, 0.05) - 0.5).abs() < 1e-12);
         assert!((relaxation_time(10.0, 0.0, 0.01) - 0.1).abs() < 1e-12);
