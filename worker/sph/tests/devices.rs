@@ -197,7 +197,7 @@ fn an_aspirator_removes_the_set_flow_and_the_tunnel_stays_bounded() {
         (achieved - flow).abs() < 0.05 * flow,
         "achieved {achieved} m³/s, set {flow}"
     );
-    // The count never changes; the live mass stays within 5 %.
+    // The count never changes; the live mass stays within 10 %.
     let n0 = obs.total[0];
     assert!(obs.total.iter().all(|&n| n == n0));
     let m0 = obs.live_mass[0];
@@ -216,6 +216,21 @@ fn an_aspirator_removes_the_set_flow_and_the_tunnel_stays_bounded() {
         );
     }
     assert!(worst < 0.10, "live mass drifted by {worst}");
+    // Bounded: the outflow adjusts within two flow-throughs. Uncompensated,
+    // the sink would take 3 % of the mass over each last quarter (1.5 s of
+    // 10 m³/s from 500 m³); the means of the last two quarters (which
+    // average out the one-layer swing of births and deaths) agree.
+    let mean = |a: usize, b: usize| obs.live_mass[a..b].iter().sum::<f64>() / (b - a) as f64;
+    let (q3, q4) = (mean(n / 2, 3 * n / 4), mean(3 * n / 4, n));
+    println!(
+        "live mass, third and last quarter: {:.5}, {:.5}",
+        q3 / m0,
+        q4 / m0
+    );
+    assert!(
+        (q4 - q3).abs() / m0 < 0.003,
+        "still drifting: {q3} then {q4} of {m0}"
+    );
     assert_eq!(summary.inflow_starved, 0, "the reserve ran dry");
 }
 
