@@ -212,7 +212,9 @@ mod tests {
         f["velocity_m_s"] = json!([0, 80, 0]);
         assert_eq!(first(json!([f])), "devices[0].velocity_m_s");
         let mut f = fan("a");
-        f.as_object_mut().map(|o| o.remove("velocity_m_s"));
+        if let Some(o) = f.as_object_mut() {
+            o.remove("velocity_m_s");
+        }
         assert_eq!(first(json!([f])), "devices[0].velocity_m_s");
         let mut a = asp("a", json!(3.0));
         a["velocity_m_s"] = json!([1, 0, 0]);

@@ -21,21 +21,11 @@ pub struct FanBoxArg {
 
 /// `struct Fans`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FansArg {
     pub f: [FanBoxArg; MAX_FANS],
     pub n: i32,
     pub pad: i32,
-}
-
-impl Default for FansArg {
-    fn default() -> Self {
-        FansArg {
-            f: [FanBoxArg::default(); MAX_FANS],
-            n: 0,
-            pad: 0,
-        }
-    }
 }
 
 // SAFETY: f32 and i32 only, the C layout of `struct Fans`.
