@@ -72,6 +72,9 @@ pub struct Scenario {
     pub outputs: Outputs,
     #[serde(default)]
     pub backend: Device,
+    /// Fans and aspirators (v1.1; default none), see `ventilation`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub devices: Vec<crate::ventilation::VentilationDevice>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -396,6 +399,7 @@ impl Scenario {
         self.outputs.check(&mut c);
         self.check_snapshot_count(&mut c);
         self.check_averaging_start(&mut c);
+        crate::ventilation::check(&self.devices, &mut c);
         errors.into_result()
     }
 

@@ -127,6 +127,7 @@ pub(crate) fn empty_run_part(
             last_grids: Vec::new(),
         },
         stats: None,
+        devices: None,
     })
 }
 

@@ -343,6 +343,15 @@ mod tests {
         fn stats_read(&mut self, s: &mut aerosph_sph::stats::StatsSums) -> Result<(), SolverError> {
             self.0.stats_read(s)
         }
+        fn set_devices(&mut self, d: &aerosph_sph::devices::Devices) -> Result<(), SolverError> {
+            self.0.set_devices(d)
+        }
+        fn sink(&mut self, counts: &[u32]) -> Result<(), SolverError> {
+            self.0.sink(counts)
+        }
+        fn sink_totals(&mut self) -> Result<Vec<aerosph_sph::devices::Removed>, SolverError> {
+            self.0.sink_totals()
+        }
     }
 
     fn tunnel() -> Simulation {

@@ -96,6 +96,9 @@ pub fn constants() -> Vec<(&'static str, Constant)> {
         ("STATS_SUM", Int(stats::SUM as i64)),
         ("STATS_SUM_SQ", Int(stats::SUM_SQ as i64)),
         ("STATS_SUM_UV", Int(stats::SUM_UV as i64)),
+        // Ventilation devices (kernels/devices.cu).
+        ("MAX_FANS", Int(aerosph_sph::devices::MAX_FANS as i64)),
+        ("SINK_THREADS", Int(crate::devices::SINK_THREADS.into())),
     ]
 }
 
@@ -170,6 +173,8 @@ mod tests {
             "STATS_SUM",
             "STATS_SUM_SQ",
             "STATS_SUM_UV",
+            "MAX_FANS",
+            "SINK_THREADS",
         ];
         let all = constants();
         assert_eq!(all.len(), names.len());

@@ -460,6 +460,7 @@ impl Observer for Bridge {
             bridge: self.state(),
             products: self.products.state(),
             stats: c.stats,
+            devices: (!c.devices.devices.is_empty()).then_some(c.devices),
         };
         if self.stop.reason() == Some(StopReason::Shutdown) {
             self.stopped_with_checkpoint = true;

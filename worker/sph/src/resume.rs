@@ -40,4 +40,8 @@ pub struct Checkpoint {
     /// The turbulence statistics' points and sums so far (None: the run
     /// keeps none).
     pub stats: Option<StatsSums>,
+    /// The devices and the aspirators' account as of this step (its
+    /// quotas decide what the next sinks take: a resumed run needs them
+    /// to remove what the uninterrupted run removes).
+    pub devices: crate::devices::DeviceRun,
 }

@@ -31,6 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::backend::{Backend, UsReport};
 use crate::config::SimConfig;
+use crate::devices::DeviceRun;
 use crate::diagnostics::{Diagnostics, StepDiagnostics};
 use crate::error::{BlowUpSite, SolverError, require_positive};
 use crate::observer::{Control, Observer, Snapshot};
@@ -174,6 +175,8 @@ pub struct Simulation {
     /// backend at the start of `run`, sampled between HFC and US of every
     /// due step, read back at checkpoints and at the end of `run`.
     pub stats: Option<Stats>,
+    /// Fans and aspirators (empty: none) and the aspirators' account.
+    pub devices: DeviceRun,
 }
 
 impl Simulation {
@@ -189,6 +192,7 @@ impl Simulation {
             snapshot_interval: None,
             resume: None,
             stats: None,
+            devices: DeviceRun::default(),
         })
     }
 
@@ -302,6 +306,7 @@ impl Simulation {
         let mut state = State::new();
         let t = Instant::now();
         backend.download(&mut state)?;
+        self.devices.collect(backend)?;
         stages.snapshot_download += t.elapsed().as_secs_f64();
         let stats = self.read_stats(backend)?.map(|s| s.sums.clone());
         observer.on_checkpoint(Checkpoint {
@@ -311,6 +316,7 @@ impl Simulation {
             inflow: self.inflow.clone(),
             point,
             stats,
+            devices: self.devices.clone(),
         });
         Ok(())
     }
@@ -374,6 +380,7 @@ impl Simulation {
         if let Some(st) = &self.stats {
             backend.stats_load(&st.sums)?;
         }
+        self.devices.start(backend)?;
         let start = Instant::now();
         let mut stages = StageTimings::default();
         let mut dead_available = match &resume {
@@ -389,6 +396,8 @@ impl Simulation {
         let eps = 1e-12 * t_end.max(1.0);
         let mut pending: Option<PendingSnapshot> = None;
         while self.time < t_end - eps {
+            let dt_prev = backend.previous_dt();
+            self.devices.sink(backend, dt_prev)?;
             if let Err(e) = self.stages_before_us(backend, dead_available, &mut stages) {
                 // The snapshot was due before this step: deliver it anyway
                 // if the backend still can; the stage's error wins.
@@ -456,6 +465,7 @@ impl Simulation {
         self.deliver(backend, observer, &mut pending, &mut stages)?;
         backend.download(&mut self.state)?;
         self.read_stats(backend)?;
+        self.devices.collect(backend)?;
         Ok(tally.summary(
             backend.name().to_string(),
             self.state.len(),
@@ -557,6 +567,15 @@ mod tests {
         }
         fn stats_read(&mut self, sums: &mut crate::stats::StatsSums) -> Result<(), SolverError> {
             self.inner.stats_read(sums)
+        }
+        fn set_devices(&mut self, d: &crate::devices::Devices) -> Result<(), SolverError> {
+            self.inner.set_devices(d)
+        }
+        fn sink(&mut self, counts: &[u32]) -> Result<(), SolverError> {
+            self.inner.sink(counts)
+        }
+        fn sink_totals(&mut self) -> Result<Vec<crate::devices::Removed>, SolverError> {
+            self.inner.sink_totals()
         }
     }
 

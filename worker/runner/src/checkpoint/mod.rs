@@ -61,4 +61,8 @@ pub struct RunPart {
     /// their own (`stats`), not part of the JSON.
     #[serde(skip)]
     pub stats: Option<aerosph_sph::stats::StatsSums>,
+    /// The ventilation devices' account (`aerosph_sph::devices`); none in
+    /// a run without devices. Stored as a section of its own, `devices`.
+    #[serde(skip)]
+    pub devices: Option<aerosph_sph::devices::DeviceRun>,
 }

@@ -27,6 +27,10 @@ pub fn decode(bytes: &[u8], solver_version: &str) -> Result<Loaded, CheckpointEr
         .map_err(|_| CheckpointError::Malformed("particle count".into()))?;
     let mut run: RunPart = serde_json::from_slice(&parsed.section("run")?.decompress("run")?)?;
     run.stats = super::stats::read(&parsed)?;
+    if parsed.sections.iter().any(|(name, _)| name == "devices") {
+        let bytes = parsed.section("devices")?.decompress("devices")?;
+        run.devices = Some(serde_json::from_slice(&bytes)?);
+    }
     let state = arrays::state(&parsed, n)?;
     if state.len() != n {
         return Err(CheckpointError::Mismatch(format!(

@@ -73,6 +73,8 @@ pub struct CaseSpec {
     pub map_speed_max_m_s: Option<f64>,
     /// Start of the averaging window, s (None: the second half of the run).
     pub averaging_start_s: Option<f64>,
+    /// Fans and aspirators, model frame (see `crate::ventilation`).
+    pub devices: Vec<aerosph_api::VentilationDevice>,
 }
 
 impl CaseSpec {
@@ -137,6 +139,7 @@ impl CaseSpec {
                 .collect(),
             map_speed_max_m_s: s.outputs.map_speed_max_m_s,
             averaging_start_s: s.outputs.averaging_start_s,
+            devices: s.devices.clone(),
         }
     }
 }

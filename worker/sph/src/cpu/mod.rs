@@ -5,6 +5,7 @@
 
 mod bc;
 mod dc;
+mod devices;
 mod hfc;
 mod us;
 
@@ -14,6 +15,7 @@ pub(crate) use us::REDUCE_CHUNK;
 
 use crate::backend::{Backend, InflowInsert, UsReport};
 use crate::config::SimConfig;
+use crate::devices::{Devices, Removed};
 use crate::error::SolverError;
 use crate::grid::CellGrid;
 use crate::state::State;
@@ -37,6 +39,9 @@ pub struct CpuBackend {
     factors: dc::PairFactors,
     /// The statistics' points and running sums (`stats_load`).
     stats: Option<StatsSums>,
+    /// The ventilation devices (`set_devices`) and what the aspirators took.
+    devices: Devices,
+    sink_totals: Vec<Removed>,
 }
 
 impl CpuBackend {
@@ -143,6 +148,7 @@ impl Backend for CpuBackend {
             });
         }
         hfc::run(&mut self.state, &self.grid, config, &self.factors);
+        devices::apply_fans(&mut self.state, &self.devices.fans);
         Ok(())
     }
 
@@ -178,6 +184,31 @@ impl Backend for CpuBackend {
         })?;
         sums.clone_from(stats);
         Ok(())
+    }
+
+    fn set_devices(&mut self, devices: &Devices) -> Result<(), SolverError> {
+        self.config()?;
+        devices.validate()?;
+        self.devices = devices.clone();
+        self.sink_totals = vec![Removed::default(); devices.aspirators.len()];
+        Ok(())
+    }
+
+    fn sink(&mut self, counts: &[u32]) -> Result<(), SolverError> {
+        for (k, a) in self.devices.aspirators.iter().enumerate() {
+            let got = devices::sink(
+                &mut self.state,
+                &a.region,
+                counts.get(k).copied().unwrap_or(0),
+            );
+            self.sink_totals[k].count += got.count;
+            self.sink_totals[k].volume_m3 += got.volume_m3;
+        }
+        Ok(())
+    }
+
+    fn sink_totals(&mut self) -> Result<Vec<Removed>, SolverError> {
+        Ok(self.sink_totals.clone())
     }
 }
 
