@@ -14,6 +14,7 @@ pub mod model;
 pub mod pedestrian_field;
 pub mod scenario;
 pub mod study;
+pub mod tracers;
 pub mod validate;
 pub mod warning;
 pub mod worker;

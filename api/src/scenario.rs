@@ -71,6 +71,9 @@ pub struct Scenario {
     pub outputs: Outputs,
     #[serde(default)]
     pub backend: Device,
+    /// Passive tracers and the zones they visit (API.md v1.1; default none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracers: Option<crate::tracers::Tracers>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -388,6 +391,9 @@ impl Scenario {
         c.in_open_closed("duration_s", self.duration_s, 0.0, MAX_DURATION_S, "s");
         self.outputs.check(&mut c);
         self.check_snapshot_count(&mut c);
+        if let Some(t) = &self.tracers {
+            t.check(&mut c, self.duration_s);
+        }
         errors.into_result()
     }
 

@@ -91,6 +91,7 @@ fn run_part(step: u64, time: f64, previous_dt: Option<f64>) -> anyhow::Result<Ru
             last_written_step: None,
             next_progress_t: 0.0,
             since_segment: Vec::new(),
+            tracers: None,
         },
         products: ProductsState {
             bounds: None,
@@ -99,6 +100,7 @@ fn run_part(step: u64, time: f64, previous_dt: Option<f64>) -> anyhow::Result<Ru
             snapshots: 0,
             last_grids: Vec::new(),
         },
+        tracers: None,
     })
 }
 

@@ -56,6 +56,7 @@ pub mod state;
 pub mod storage;
 pub mod sweep;
 pub mod temp_file;
+pub mod tracer_checks;
 pub mod worker_store;
 
 use std::net::SocketAddr;

@@ -83,7 +83,11 @@ pub async fn estimate(
 async fn estimate_for(st: &AppState, scenario: &Scenario, model: ModelRef) -> ApiResult<Estimate> {
     let mesh = model_mesh(st, model).await?;
     let sc = scenario.clone();
-    let planned = tokio::task::spawn_blocking(move || cost::plan(&sc, &mesh))
+    let planned = tokio::task::spawn_blocking(move || {
+        let p = cost::plan(&sc, &mesh)?;
+        crate::tracer_checks::check(&sc, &mesh, &p.domain)?;
+        Ok::<_, cost::EstimateError>(p)
+    })
         .await
         .map_err(|e| ApiError::internal("estimating a job", e))??;
     // Live as `/metrics` counts them: seen within two leases (at least 90 s).

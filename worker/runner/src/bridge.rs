@@ -11,7 +11,8 @@ use std::time::Instant;
 
 use aerosph_api::Progress;
 use aerosph_sph::diagnostics::StepDiagnostics;
-use aerosph_sph::observer::{Control, Observer, Snapshot};
+use aerosph_sph::observer::{Control, Observer, Snapshot, TracerSnapshot};
+use aerosph_sph::tracers::TracerSet;
 use aerosph_sph::resume::Checkpoint;
 use tokio::sync::{mpsc, watch};
 use tracing::warn;
@@ -23,7 +24,7 @@ use foxglove::messages::{PointCloud, SceneUpdate};
 use crate::artifact::{Artifact, segment_name};
 use crate::checkpoint::resume::replay_segments;
 use crate::checkpoint::writer::CheckpointWriter;
-use crate::checkpoint::{BridgeState, RunPart};
+use crate::checkpoint::{BridgeState, RunPart, TracerRun};
 use crate::cloud::point_cloud;
 use crate::error::JobError;
 use crate::mcap::{
@@ -31,6 +32,7 @@ use crate::mcap::{
 };
 use crate::products::{Products, SnapshotOutput, particles_from_snapshot};
 use crate::stop::{StopFlag, StopReason};
+use crate::tracers::{TracerFrame, TracerProducts};
 
 /// Progress goes to the heartbeat task at most this often (wall seconds).
 const PROGRESS_PUBLISH_S: f64 = 0.5;
@@ -71,6 +73,10 @@ pub struct Bridge {
     checkpoints: Option<CheckpointWriter>,
     /// A checkpoint was taken as the run stopped for a shutdown.
     pub stopped_with_checkpoint: bool,
+    /// The passive tracers' products (runs with tracers).
+    tracers: Option<TracerProducts>,
+    /// The tracers of the snapshot about to be written.
+    pending_tracers: Option<TracerFrame>,
 }
 
 pub struct BridgeSetup {
@@ -91,6 +97,8 @@ pub struct BridgeSetup {
     /// Resuming: the checkpoint's bridge state and the snapshot segments
     /// it counts (downloaded), from which `result.mcap` so far is rebuilt.
     pub resume: Option<(BridgeState, Vec<PathBuf>)>,
+    /// The passive tracers' products (None: the job has no tracers).
+    pub tracers: Option<TracerProducts>,
 }
 
 /// Why a bridge could not be set up.
@@ -148,6 +156,8 @@ impl Bridge {
             error: None,
             checkpoints: s.checkpoints,
             stopped_with_checkpoint: false,
+            tracers: s.tracers,
+            pending_tracers: None,
         };
         if let Some((state, _)) = s.resume {
             bridge.restore(state);
@@ -164,6 +174,7 @@ impl Bridge {
             last_written_step: self.last_written_step,
             next_progress_t: self.next_progress_t,
             since_segment: self.since_segment.clone(),
+            tracers: self.tracers.as_ref().map(TracerProducts::state),
         }
     }
 
@@ -174,6 +185,9 @@ impl Bridge {
         self.last_written_step = s.last_written_step;
         self.next_progress_t = s.next_progress_t;
         self.since_segment = s.since_segment;
+        if let (Some(t), Some(acc)) = (self.tracers.as_mut(), s.tracers) {
+            t.restore(acc);
+        }
         if let Some(r) = self.last_record.clone() {
             self.publish(&r, true);
         }
@@ -195,7 +209,8 @@ impl Bridge {
             Err(e) => return self.fail(format!("field products: {e}")),
         };
         let (cloud, points) = point_cloud(&particles, &self.frame, self.stride, snap.time);
-        if let Err(e) = self.write_snapshot(&cloud, &out) {
+        let tracers = self.pending_tracers.take();
+        if let Err(e) = self.write_snapshot(&cloud, &out, tracers.as_ref()) {
             return self.fail(format!("writing results: {e}"));
         }
         for name in &out.skipped_slices {
@@ -221,10 +236,12 @@ impl Bridge {
         &mut self,
         cloud: &PointCloud,
         out: &SnapshotOutput,
+        tracers: Option<&TracerFrame>,
     ) -> Result<(), WriteError> {
         if let Some(w) = self.result.as_mut() {
             w.write_point_cloud(cloud, out.sim_time_s)?;
             Products::write_mcap(out, w)?;
+            write_tracers(w, tracers, out.sim_time_s)?;
         }
         let name = segment_name(self.segments_written);
         let final_path = self.job_dir.join(&name);
@@ -241,6 +258,7 @@ impl Bridge {
         }
         seg.write_point_cloud(cloud, out.sim_time_s)?;
         Products::write_mcap(out, &mut seg)?;
+        write_tracers(&mut seg, tracers, out.sim_time_s)?;
         seg.finish()?;
         std::fs::rename(&part, &final_path).map_err(|source| McapWriteError::Create {
             path: final_path.display().to_string(),
@@ -355,6 +373,23 @@ impl Bridge {
     }
 }
 
+/// The passive tracers' side of the bridge.
+impl Bridge {
+    /// The tracers at `time`: their cloud and zone counts go with the
+    /// snapshot written next (the driver delivers them just before it).
+    pub fn tracers_at(&mut self, time: f64, set: &TracerSet) {
+        if let Some(t) = self.tracers.as_mut() {
+            self.pending_tracers = Some(t.observe(time, set));
+        }
+    }
+
+    /// `summary.json` `tracers[]` (None: the job has no tracers).
+    pub fn tracer_summary(&self, set: &TracerSet) -> Option<serde_json::Value> {
+        let rows = self.tracers.as_ref()?.summary(set);
+        serde_json::to_value(rows).ok()
+    }
+}
+
 /// The `/model` scene at `sim_time_s`, when there is a model.
 fn write_model<W: std::io::Write + std::io::Seek>(
     w: &mut RunWriter<W>,
@@ -366,6 +401,19 @@ fn write_model<W: std::io::Write + std::io::Seek>(
     };
     let scene: SceneUpdate = model_scene(m, MODEL_FRAME, sim_time_ns(sim_time_s));
     w.write_scene(&scene, sim_time_s)
+}
+
+/// The `/tracers` cloud and `/tracers/zones` counts of a snapshot, if any.
+fn write_tracers<W: std::io::Write + std::io::Seek>(
+    w: &mut RunWriter<W>,
+    tracers: Option<&TracerFrame>,
+    sim_time_s: f64,
+) -> Result<(), McapWriteError> {
+    if let Some(t) = tracers {
+        w.write_tracers(&t.cloud, sim_time_s)?;
+        w.write_tracer_zones(&t.zones, sim_time_s)?;
+    }
+    Ok(())
 }
 
 /// Either writer's error, for `?` in [`Bridge::write_snapshot`].
@@ -417,6 +465,10 @@ impl Observer for Bridge {
         self.snapshot(s);
     }
 
+    fn on_tracers(&mut self, t: &TracerSnapshot) {
+        self.tracers_at(t.time, t.tracers);
+    }
+
     /// Every interval while the run goes on, and when it stops for a
     /// shutdown (the job is handed back and resumes elsewhere); never
     /// after an error or at the end.
@@ -446,6 +498,7 @@ impl Observer for Bridge {
             point: c.point,
             bridge: self.state(),
             products: self.products.state(),
+            tracers: c.tracers.map(TracerRun::of),
         };
         if self.stop.reason() == Some(StopReason::Shutdown) {
             self.stopped_with_checkpoint = true;

@@ -25,6 +25,7 @@ pub mod products;
 pub mod setup;
 mod solve;
 mod stop;
+pub mod tracers;
 
 use std::path::PathBuf;
 

@@ -25,6 +25,7 @@ use crate::mcap::RunMetadata;
 use crate::products::{PEDESTRIAN_HEIGHT_M, Products, ProductsConfig};
 use crate::setup::{Prepared, wind};
 use crate::stop::StopFlag;
+use crate::tracers::{self, TracerProducts};
 
 pub struct SolveInput {
     pub prepared: Prepared,
@@ -80,6 +81,22 @@ fn job_backend(
         }
         Device::Cpu | Device::Auto => Ok(Box::new(aerosph_sph::CpuBackend::new())),
     }
+}
+
+/// The job's passive tracers, if its scenario has any: the solver's set
+/// on `sim` and the products that count their zones.
+fn job_tracers(
+    prepared: &Prepared,
+    sim: &mut Simulation,
+    frame: FrameTransform,
+) -> Result<Option<TracerProducts>, JobError> {
+    let Some(t) = &prepared.spec.tracers else {
+        return Ok(None);
+    };
+    sim.tracers = Some(tracers::tracer_set(t, &frame).map_err(solver_error)?);
+    let zones =
+        tracers::zones(t, &prepared.model, prepared.spacing_m()).map_err(JobError::permanent)?;
+    Ok(Some(TracerProducts::new(t, zones, frame)))
 }
 
 /// What the field products of this job are: its slices, probes and point
@@ -255,6 +272,7 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
     let mut be = job_backend(backend, &cache_dir)?;
 
     let frame = frame_transform(&prepared);
+    let tracer_products = job_tracers(&prepared, &mut sim, frame)?;
     let products_cfg = products_config(&prepared, job_dir.clone(), frame);
     let model = products_cfg.map.as_ref().map(|m| m.display.clone());
     let mut products = Products::new(products_cfg)
@@ -286,6 +304,10 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         sim.step = run.step;
         sim.inflow = run.inflow;
         sim.resume = Some(run.point);
+        if let (Some(set), Some(t)) = (sim.tracers.as_mut(), run.tracers) {
+            set.config = t.config;
+            set.state = t.state;
+        }
         products.restore(run.products);
         (run.bridge, segments)
     });
@@ -306,6 +328,7 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         snapshot_interval_s: spec.snapshot_interval_s,
         checkpoints,
         resume: bridge_resume,
+        tracers: tracer_products,
     })
     .map_err(|e| JobError::permanent(format!("creating result.mcap: {e}")))?;
 
@@ -325,6 +348,9 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         && !bridge.stopped_with_checkpoint
         && bridge.last_snapshot_t.is_none_or(|t| t < sim.time - eps)
     {
+        if let Some(set) = &sim.tracers {
+            bridge.tracers_at(sim.time, set);
+        }
         bridge.snapshot(&snapshot_of(&sim));
     }
     let fields = bridge.finish();
@@ -346,6 +372,7 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
             "stopped": stopped,
             "resumed_from": resumed_from,
             "fields": fields,
+            "tracers": sim.tracers.as_ref().and_then(|set| bridge.tracer_summary(set)),
         }),
     );
     let path = job_dir.join("summary.json");

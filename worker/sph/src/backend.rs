@@ -59,6 +59,7 @@ use crate::config::SimConfig;
 use crate::diagnostics::Diagnostics;
 use crate::error::SolverError;
 use crate::state::State;
+use crate::tracers::{TracerSet, TracerState};
 
 /// One inflow particle for BC to create out of a dead one.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -129,4 +130,32 @@ pub trait Backend {
     /// `dt_cap`: an upper bound for this step (to land on snapshot or end
     /// times exactly).
     fn us(&mut self, dt_cap: f64) -> Result<UsReport, SolverError>;
+
+    /// Passive tracers (`crate::tracers`): takes the run's tracer set,
+    /// kept on the backend and advanced by `tracers_sample` (between HFC
+    /// and US: release, Heun's corrector, deposition) and
+    /// `tracers_predict` (after US). A backend without tracers says so.
+    fn tracers_upload(&mut self, _set: &TracerSet) -> Result<(), SolverError> {
+        Err(no_tracers(self.name()))
+    }
+    /// The sample stage at the air's `time` and `step` (after this step's
+    /// HFC, so the grid matches the positions).
+    fn tracers_sample(&mut self, _time: f64, _step: u64) -> Result<(), SolverError> {
+        Err(no_tracers(self.name()))
+    }
+    /// The predictor for the step US just took.
+    fn tracers_predict(&mut self, _dt: f64) -> Result<(), SolverError> {
+        Err(no_tracers(self.name()))
+    }
+    /// Copies the tracers' state out (snapshots, checkpoints, the end).
+    fn tracers_download(&mut self, _state: &mut TracerState) -> Result<(), SolverError> {
+        Err(no_tracers(self.name()))
+    }
+}
+
+fn no_tracers(backend: &str) -> SolverError {
+    SolverError::Backend {
+        backend: backend.into(),
+        message: "this backend does not carry passive tracers".into(),
+    }
 }

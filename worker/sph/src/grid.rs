@@ -207,6 +207,43 @@ impl CellGrid {
             }
         }
     }
+
+    /// Calls `f(j)` for every live particle in the cells around an
+    /// arbitrary point (a tracer's): the block of the cell `p` falls in,
+    /// clamped or wrapped like a particle's.
+    #[inline(always)]
+    pub fn for_point(&self, p: &[f32; 3], mut f: impl FnMut(usize)) {
+        let home = self.cell_coord(p);
+        let mut ax = [[0usize; 3]; 3];
+        let mut cnt = [0usize; 3];
+        for a in 0..3 {
+            let n = self.dims[a] as i64;
+            for k in 0..self.offset_count[a] {
+                let t = home[a] as i64 + self.offsets[a][k] as i64;
+                let t = if self.periodic[a] {
+                    t.rem_euclid(n)
+                } else if t < 0 || t >= n {
+                    continue;
+                } else {
+                    t
+                };
+                ax[a][cnt[a]] = t as usize;
+                cnt[a] += 1;
+            }
+        }
+        for kz in 0..cnt[2] {
+            for ky in 0..cnt[1] {
+                let row = self.linear([0, ax[1][ky], ax[2][kz]]);
+                for &x in &ax[0][..cnt[0]] {
+                    let s = self.cell_start[row + x] as usize;
+                    let e = self.cell_start[row + x + 1] as usize;
+                    for j in s..e {
+                        f(j);
+                    }
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]

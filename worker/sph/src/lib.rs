@@ -28,6 +28,7 @@ pub mod resume;
 pub mod riemann;
 pub mod sim;
 pub mod state;
+pub mod tracers;
 pub mod tunnel;
 pub mod wendland;
 

@@ -9,6 +9,7 @@ use crate::config::SimConfig;
 use crate::diagnostics::StepDiagnostics;
 use crate::resume::Checkpoint;
 use crate::state::State;
+use crate::tracers::TracerSet;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Control {
@@ -35,6 +36,16 @@ pub trait Observer {
     }
     /// A checkpoint taken because `checkpoint_due` said so.
     fn on_checkpoint(&mut self, _checkpoint: Checkpoint) {}
+    /// The tracers at a snapshot (runs with tracers only; right before
+    /// that snapshot's `on_snapshot`, same step and time).
+    fn on_tracers(&mut self, _snapshot: &TracerSnapshot) {}
+}
+
+/// The tracers at one snapshot, on the host.
+pub struct TracerSnapshot<'a> {
+    pub step: u64,
+    pub time: f64,
+    pub tracers: &'a TracerSet,
 }
 
 /// Ignores everything.

@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::state::State;
+use crate::tracers::TracerSet;
 use crate::tunnel::inflow::InflowBook;
 
 /// The driver's cursor between two steps, beside the particle state: what
@@ -36,4 +37,6 @@ pub struct Checkpoint {
     pub inflow: Option<InflowBook>,
     /// The driver's own cursor and the integrator state.
     pub point: ResumePoint,
+    /// The passive tracers after that step's predictor (None: no tracers).
+    pub tracers: Option<TracerSet>,
 }

@@ -33,9 +33,10 @@ use crate::backend::{Backend, UsReport};
 use crate::config::SimConfig;
 use crate::diagnostics::{Diagnostics, StepDiagnostics};
 use crate::error::{BlowUpSite, SolverError, require_positive};
-use crate::observer::{Control, Observer, Snapshot};
+use crate::observer::{Control, Observer, Snapshot, TracerSnapshot};
 use crate::resume::{Checkpoint, ResumePoint};
 use crate::state::State;
+use crate::tracers::TracerSet;
 use crate::tunnel::inflow::InflowBook;
 
 /// Wall seconds spent in each stage.
@@ -52,6 +53,9 @@ pub struct StageTimings {
     /// stage above.
     #[serde(default)]
     pub snapshot_download: f64,
+    /// Wall seconds in the passive tracers' stages (sample and predict).
+    #[serde(default)]
+    pub tracers: f64,
 }
 
 /// A snapshot whose download was begun and not yet delivered.
@@ -165,6 +169,9 @@ pub struct Simulation {
     /// Set to resume from a checkpoint: the next `run` starts from it
     /// instead of a fresh kick-drift-kick sequence (taken by that run).
     pub resume: Option<ResumePoint>,
+    /// Passive tracers carried with the air (None: none); their state as
+    /// of the last snapshot, checkpoint or the end of a run.
+    pub tracers: Option<TracerSet>,
 }
 
 impl Simulation {
@@ -179,6 +186,7 @@ impl Simulation {
             step: 0,
             snapshot_interval: None,
             resume: None,
+            tracers: None,
         })
     }
 
@@ -206,6 +214,7 @@ impl Simulation {
             let t = Instant::now();
             backend.finish_download(&mut self.state)?;
             stages.snapshot_download += t.elapsed().as_secs_f64();
+            self.deliver_tracers(backend, observer, snap.step, snap.time)?;
             observer.on_snapshot(&Snapshot {
                 step: snap.step,
                 time: snap.time,
@@ -269,6 +278,13 @@ impl Simulation {
         let t = Instant::now();
         backend.download(&mut self.state)?;
         stages.snapshot_download += t.elapsed().as_secs_f64();
+        if self.tracers.is_some() {
+            // No next step will correct the tracers: sort the air to their
+            // final positions and run the sample stage now.
+            backend.sp()?;
+            backend.tracers_sample(self.time, self.step)?;
+        }
+        self.deliver_tracers(backend, observer, self.step, self.time)?;
         observer.on_snapshot(&Snapshot {
             step: self.step,
             time: self.time,
@@ -292,6 +308,9 @@ impl Simulation {
         let mut state = State::new();
         let t = Instant::now();
         backend.download(&mut state)?;
+        if let Some(set) = &mut self.tracers {
+            backend.tracers_download(&mut set.state)?;
+        }
         stages.snapshot_download += t.elapsed().as_secs_f64();
         observer.on_checkpoint(Checkpoint {
             step: self.step,
@@ -299,6 +318,7 @@ impl Simulation {
             state,
             inflow: self.inflow.clone(),
             point,
+            tracers: self.tracers.clone(),
         });
         Ok(())
     }
@@ -351,6 +371,9 @@ impl Simulation {
         if let Some(r) = &resume {
             backend.set_previous_dt(r.previous_dt)?;
         }
+        if let Some(set) = &self.tracers {
+            backend.tracers_upload(set)?;
+        }
         let start = Instant::now();
         let mut stages = StageTimings::default();
         let mut dead_available = match &resume {
@@ -366,7 +389,10 @@ impl Simulation {
         let eps = 1e-12 * t_end.max(1.0);
         let mut pending: Option<PendingSnapshot> = None;
         while self.time < t_end - eps {
-            if let Err(e) = self.stages_before_us(backend, dead_available, &mut stages) {
+            let before_us = self
+                .stages_before_us(backend, dead_available, &mut stages)
+                .and_then(|()| self.sample_tracers(backend, &mut stages));
+            if let Err(e) = before_us {
                 // The snapshot was due before this step: deliver it anyway
                 // if the backend still can; the stage's error wins.
                 let _ = self.deliver(backend, observer, &mut pending, &mut stages);
@@ -380,6 +406,11 @@ impl Simulation {
             let t4 = Instant::now();
             let rep = backend.us(cap)?;
             stages.us += t4.elapsed().as_secs_f64();
+            if self.tracers.is_some() {
+                let t5 = Instant::now();
+                backend.tracers_predict(rep.dt)?;
+                stages.tracers += t5.elapsed().as_secs_f64();
+            }
 
             self.check(backend, &rep, cap)?;
             tally.record(rep.diag, rep.dt, cap, t_end - self.time);
@@ -423,6 +454,9 @@ impl Simulation {
         // is also the final state below.
         self.deliver(backend, observer, &mut pending, &mut stages)?;
         backend.download(&mut self.state)?;
+        if let Some(set) = &mut self.tracers {
+            backend.tracers_download(&mut set.state)?;
+        }
         Ok(tally.summary(
             backend.name().to_string(),
             self.state.len(),
@@ -432,6 +466,45 @@ impl Simulation {
             stages,
             self.inflow.as_ref().map_or(0, |b| b.starved),
         ))
+    }
+}
+
+/// The tracers' part of the driver.
+impl Simulation {
+    /// The tracers' sample stage of this step (after HFC), timed.
+    fn sample_tracers(
+        &mut self,
+        backend: &mut dyn Backend,
+        stages: &mut StageTimings,
+    ) -> Result<(), SolverError> {
+        if self.tracers.is_some() {
+            let t = Instant::now();
+            backend.tracers_sample(self.time, self.step)?;
+            stages.tracers += t.elapsed().as_secs_f64();
+        }
+        Ok(())
+    }
+
+    /// Downloads the tracers and hands them to the observer, right before
+    /// the snapshot of `step`. A snapshot delivered before the
+    /// next step's sample stage (flushed by a checkpoint or a stop) shows
+    /// the predicted positions, first-order in that one step.
+    fn deliver_tracers(
+        &mut self,
+        backend: &mut dyn Backend,
+        observer: &mut dyn Observer,
+        step: u64,
+        time: f64,
+    ) -> Result<(), SolverError> {
+        if let Some(set) = &mut self.tracers {
+            backend.tracers_download(&mut set.state)?;
+            observer.on_tracers(&TracerSnapshot {
+                step,
+                time,
+                tracers: set,
+            });
+        }
+        Ok(())
     }
 }
 

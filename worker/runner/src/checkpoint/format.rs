@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 pub const MAGIC: &[u8; 8] = b"AEROCKPT";
 pub const END: &[u8; 8] = b"CKPTDONE";
 /// Bumped whenever the layout or a section's meaning changes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Raw bytes per compressed frame: the unit of parallel (de)compression.
 pub const FRAME_BYTES: usize = 4 << 20;
 /// zstd level: level 1 keeps a 4 M particle checkpoint within its budget.

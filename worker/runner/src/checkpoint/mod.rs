@@ -5,7 +5,9 @@
 //! particle array) and, as the JSON section `run` ([`RunPart`]): step, sim
 //! time, the inflow rows, the driver's cursor (previous dt, next snapshot,
 //! dead particles for BC), the bridge's position in `result.mcap` and the
-//! products' accumulators. There are no tracers yet.
+//! products' accumulators. A run with passive tracers adds their arrays
+//! as `tracer_*` sections (`tracer_arrays`) and their configuration,
+//! pending dt and zone accumulators to `run`.
 //!
 //! `result.mcap`'s position: a checkpoint records how many snapshot
 //! segments were written and the `/progress` records written since the
@@ -20,6 +22,7 @@
 pub mod arrays;
 pub mod format;
 pub mod resume;
+pub mod tracer_arrays;
 pub mod writer;
 
 use aerosph_sph::resume::ResumePoint;
@@ -45,6 +48,9 @@ pub struct BridgeState {
     pub next_progress_t: f64,
     /// `/progress` records in `result.mcap` after the last segment.
     pub since_segment: Vec<ProgressRecord>,
+    /// The tracers' zone accumulators (runs with tracers).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracers: Option<crate::tracers::TracerAccum>,
 }
 
 /// The `run` section: everything beside the particle arrays.
@@ -56,4 +62,29 @@ pub struct RunPart {
     pub point: ResumePoint,
     pub bridge: BridgeState,
     pub products: ProductsState,
+    /// The passive tracers (None: the run has none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracers: Option<TracerRun>,
+}
+
+/// The tracers of a checkpoint: configuration and integrator in `run`,
+/// the arrays (`state`, not in the JSON) in the `tracer_*` sections.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TracerRun {
+    pub config: aerosph_sph::tracers::TracerConfig,
+    pub count: u64,
+    pub pending_dt: f64,
+    #[serde(skip)]
+    pub state: aerosph_sph::tracers::TracerState,
+}
+
+impl TracerRun {
+    pub fn of(set: aerosph_sph::tracers::TracerSet) -> TracerRun {
+        TracerRun {
+            count: set.state.len() as u64,
+            pending_dt: set.state.pending_dt,
+            config: set.config,
+            state: set.state,
+        }
+    }
 }

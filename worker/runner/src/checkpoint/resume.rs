@@ -25,7 +25,14 @@ pub fn decode(bytes: &[u8], solver_version: &str) -> Result<Loaded, CheckpointEr
     let header = parsed.header.clone();
     let n = usize::try_from(header.particles)
         .map_err(|_| CheckpointError::Malformed("particle count".into()))?;
-    let run: RunPart = serde_json::from_slice(&parsed.section("run")?.decompress("run")?)?;
+    let mut run: RunPart = serde_json::from_slice(&parsed.section("run")?.decompress("run")?)?;
+    if let Some(t) = run.tracers.as_mut() {
+        let n = usize::try_from(t.count)
+            .ok()
+            .filter(|&n| n as u64 <= aerosph_sph::tracers::MAX_TRACERS)
+            .ok_or_else(|| CheckpointError::Malformed("tracer count".into()))?;
+        t.state = super::tracer_arrays::state(&parsed, n, t.pending_dt)?;
+    }
     let state = arrays::state(&parsed, n)?;
     if state.len() != n {
         return Err(CheckpointError::Mismatch(format!(

@@ -24,6 +24,9 @@ pub fn encode(header: &Header, state: &State, run: &RunPart) -> Result<Vec<u8>, 
         bytes: &run_json,
     }];
     sections.extend(arrays::sections(state));
+    if let Some(t) = &run.tracers {
+        sections.extend(super::tracer_arrays::sections(&t.state));
+    }
     // About half the raw bytes after compression; reserve that much.
     let raw: usize = sections.iter().map(|s| s.bytes.len()).sum();
     let mut out = Vec::with_capacity(raw / 2 + 4096);

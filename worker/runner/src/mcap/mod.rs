@@ -12,7 +12,7 @@ mod records;
 mod scene;
 mod writer;
 
-pub use pointcloud::{PointCloudBuilder, PointFields, decode_point_cloud};
+pub use pointcloud::{PointCloudBuilder, PointFields, decode_point_cloud, timestamp as foxglove_time};
 pub use records::{ProgressRecord, RunMetadata, TypeCounts};
 pub use scene::{MODEL_ENTITY, model_scene};
 pub use writer::{McapWriteError, RunWriter, SegmentWriter};
@@ -26,6 +26,10 @@ pub mod topics {
     pub const MODEL: &str = "/model";
     /// Prefix of the per-slice grid topics: `/slices/<name>`.
     pub const SLICES_PREFIX: &str = "/slices/";
+    /// Passive tracers: a `foxglove.PointCloud` per snapshot.
+    pub const TRACERS: &str = "/tracers";
+    /// Tracer counts inside each zone per snapshot (JSON).
+    pub const TRACER_ZONES: &str = "/tracers/zones";
 }
 
 /// Name of the metadata record that describes the run.

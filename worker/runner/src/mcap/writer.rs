@@ -169,6 +169,32 @@ impl<W: Write + Seek> RunWriter<W> {
         self.write_at(ch, m.log_time, m.publish_time, &m.data)
     }
 
+    /// Appends one `/tracers` cloud (fields x, y, z, release, age_s).
+    pub fn write_tracers(
+        &mut self,
+        cloud: &PointCloud,
+        sim_time_s: f64,
+    ) -> Result<(), McapWriteError> {
+        let data = encode(cloud)?;
+        let ch = self.protobuf_channel::<PointCloud>(topics::TRACERS)?;
+        self.write(ch, sim_time_s, &data)
+    }
+
+    /// Appends one `/tracers/zones` message (JSON: the zone counts).
+    pub fn write_tracer_zones<T: Serialize>(
+        &mut self,
+        record: &T,
+        sim_time_s: f64,
+    ) -> Result<(), McapWriteError> {
+        let data = serde_json::to_vec(record)?;
+        let ch = self.json_channel(
+            topics::TRACER_ZONES,
+            "aerosph.TracerZones",
+            crate::tracers::ZONES_SCHEMA,
+        )?;
+        self.write(ch, sim_time_s, &data)
+    }
+
     /// Writes the summary section and footer and hands back the sink.
     pub fn finish(mut self) -> Result<W, McapWriteError> {
         self.inner.finish()?;

@@ -71,6 +71,8 @@ pub struct CaseSpec {
     pub probes: Vec<ProbeSpec>,
     /// Top of the maps' speed colour scale, m/s, when the scenario fixes it.
     pub map_speed_max_m_s: Option<f64>,
+    /// Passive tracers and zones (model frame), as the scenario gives them.
+    pub tracers: Option<aerosph_api::tracers::Tracers>,
 }
 
 impl CaseSpec {
@@ -134,6 +136,7 @@ impl CaseSpec {
                 })
                 .collect(),
             map_speed_max_m_s: s.outputs.map_speed_max_m_s,
+            tracers: s.tracers.clone(),
         }
     }
 }

@@ -17,6 +17,7 @@ use crate::config::SimConfig;
 use crate::error::SolverError;
 use crate::grid::CellGrid;
 use crate::state::State;
+use crate::tracers::{TracerSet, TracerState, advance};
 use crate::wendland::SUPPORT;
 
 #[derive(Debug, Default)]
@@ -34,6 +35,8 @@ pub struct CpuBackend {
     pending: bool,
     /// DC's per-particle factors for HFC (Balsara, ν).
     factors: dc::PairFactors,
+    /// The passive tracers, if the run has any.
+    tracers: Option<TracerSet>,
 }
 
 impl CpuBackend {
@@ -150,6 +153,50 @@ impl Backend for CpuBackend {
         let report = us::run(&mut self.state, config, self.dt_prev, dt_cap);
         self.dt_prev = Some(report.dt);
         Ok(report)
+    }
+
+    fn tracers_upload(&mut self, set: &TracerSet) -> Result<(), SolverError> {
+        set.config.validate()?;
+        self.tracers = Some(set.clone());
+        Ok(())
+    }
+
+    fn tracers_sample(&mut self, time: f64, step: u64) -> Result<(), SolverError> {
+        let config = self.config.as_ref().ok_or_else(|| no_tracer_set("tracers_sample"))?;
+        let set = self.tracers.as_mut().ok_or_else(|| no_tracer_set("tracers_sample"))?;
+        let bounds = advance::Bounds::of(config);
+        let offsets = advance::offsets(&set.config);
+        let ctx = advance::SampleCtx {
+            config: &set.config,
+            offsets: &offsets,
+            bounds: &bounds,
+            state: &self.state,
+            grid: &self.grid,
+            time,
+            step,
+            dt: set.state.pending_dt,
+        };
+        advance::sample(&ctx, &mut set.state);
+        Ok(())
+    }
+
+    fn tracers_predict(&mut self, dt: f64) -> Result<(), SolverError> {
+        let set = self.tracers.as_mut().ok_or_else(|| no_tracer_set("tracers_predict"))?;
+        advance::predict(&set.config, &mut set.state, dt);
+        Ok(())
+    }
+
+    fn tracers_download(&mut self, state: &mut TracerState) -> Result<(), SolverError> {
+        let set = self.tracers.as_ref().ok_or_else(|| no_tracer_set("tracers_download"))?;
+        state.clone_from(&set.state);
+        Ok(())
+    }
+}
+
+fn no_tracer_set(stage: &str) -> SolverError {
+    SolverError::Backend {
+        backend: "cpu".into(),
+        message: format!("{stage} called before tracers_upload"),
     }
 }
 

@@ -1,0 +1,226 @@
+// Passive tracers on the device, kept there between snapshots; mirrors
+// aerosph-sph tracers/{rng,release,sample,advance}.rs line by line (Heun
+// split around US: tr_sample between HFC and US, tr_predict after US).
+// One thread per tracer; each walks the air's cells around its point in
+// CellGrid::for_point's order (the lane walk from the point), so the
+// Shepard sums round as on the CPU.
+
+#include "walk_lane.cuh"
+#include "params.cuh"
+#include "physics/wendland.cuh"
+
+#if !defined(TR_WAITING) || !defined(TR_ACTIVE) || !defined(TR_DEPOSITED) || !defined(TR_LEFT)
+#error "TR_* status codes come from aerosph_sph::tracers::status (src/defines.rs)"
+#endif
+#if !defined(TR_HEADING_PERIOD) || !defined(TR_STREAM_RELEASE) || !defined(TR_STREAM_WALK) || !defined(TR_STREAM_HEADING)
+#error "TR_HEADING_PERIOD and TR_STREAM_* come from aerosph_sph::tracers (src/defines.rs)"
+#endif
+
+typedef unsigned short u16;
+
+// One release (src/tracers.rs ReleaseArg).
+struct TrRelease {
+    double start_s, end_s;
+    float min[3], max[3];
+    float to_wind[2];
+    float settling, active;
+    u32 count, offset;
+    int diffusion;
+    int pad;
+};
+
+// The tracers' arrays: positions and slopes split per component.
+struct TrState {
+    float *x, *y, *z;
+    float *sx, *sy, *sz;      // start (xₙ)
+    float *kx, *ky, *kz;      // slope (k₁)
+    float *age;
+    u16 *release;
+    u8 *status;
+};
+
+// What every tracer of a stage shares (src/tracers.rs TrStepArg).
+struct TrStep {
+    double time;
+    double dt;                // the pending predictor's dt (0: none)
+    u64 step;
+    u32 seed;
+    float deposit_radius;
+};
+
+__device__ __forceinline__ u32 tr_mix(u32 x) {
+    x ^= x >> 16;
+    x *= 0x7feb352du;
+    x ^= x >> 15;
+    x *= 0x846ca68bu;
+    x ^= x >> 16;
+    return x;
+}
+
+__device__ __forceinline__ u32 tr_hash(u32 seed, u32 id, u64 step, u32 stream) {
+    u32 a = tr_mix(seed ^ 0x9e3779b9u);
+    u32 b = tr_mix(a ^ id);
+    u32 c = tr_mix(b ^ (u32)step);
+    return tr_mix(c ^ (stream * 0x85ebca6bu));
+}
+
+__device__ __forceinline__ float tr_uniform(u32 h) {
+    return (float)(h >> 8) * (1.0f / 16777216.0f);
+}
+
+__device__ __forceinline__ void tr_normal_pair(u32 h1, u32 h2, float& a, float& b) {
+    float u1 = (float)((h1 >> 8) + 1u) * (1.0f / 16777216.0f);
+    float r = sqrtf(-2.0f * logf(u1));
+    float th = 2.0f * PI_F * tr_uniform(h2);
+    a = r * cosf(th);
+    b = r * sinf(th);
+}
+
+// Settling plus the active flight of the tracer's current leg.
+__device__ __forceinline__ void tr_own_velocity(const TrRelease& r, u32 seed, u32 id, float age,
+                                                float& wx, float& wy, float& wz) {
+    wx = 0.0f; wy = 0.0f; wz = -r.settling;
+    if (r.active > 0.0f) {
+        u64 leg = (u64)floorf(age / TR_HEADING_PERIOD);
+        float cz = 2.0f * tr_uniform(tr_hash(seed, id, leg, TR_STREAM_HEADING)) - 1.0f;
+        float phi = 2.0f * PI_F * tr_uniform(tr_hash(seed, id, leg, TR_STREAM_HEADING + 1));
+        float sz = sqrtf(fmaxf(1.0f - cz * cz, 0.0f));
+        wx += r.active * sz * cosf(phi);
+        wy += r.active * sz * sinf(phi);
+        wz += r.active * cz;
+    }
+}
+
+// Shepard-normalised air velocity and eddy viscosity at a point, fluid
+// neighbours only (tracers/sample.rs air_at).
+__device__ __forceinline__ float tr_air_at(const P& p, const Grid& g, const Phys& ph,
+                                           const u32* __restrict__ cell_start,
+                                           float x, float y, float z,
+                                           float& vx, float& vy, float& vz, float& nu) {
+    float wsum = 0.0f, ax = 0.0f, ay = 0.0f, az = 0.0f, an = 0.0f;
+    for_neighbours(g, cell_start, x, y, z, [&](int j) {
+        u8 k = p.kind[j];
+        if (k != T_GAS && k != T_INFLOW && k != T_OUTFLOW) return;
+        float dx = min_image(g, 0, x - p.x[j]);
+        float dy = min_image(g, 1, y - p.y[j]);
+        float dz = min_image(g, 2, z - p.z[j]);
+        float r2 = dx * dx + dy * dy + dz * dz;
+        float h = h_of(p, ph, j);
+        if (!(r2 < 4.0f * h * h)) return;
+        float w = p.mass[j] / p.rho[j] * kernel_w(sqrtf(r2), h);
+        wsum += w;
+        ax += w * p.vx[j];
+        ay += w * p.vy[j];
+        az += w * p.vz[j];
+        an += w * ph.cs_delta2 * p.shear[j];
+    });
+    if (wsum <= 0.0f) { vx = 0.0f; vy = 0.0f; vz = 0.0f; nu = 0.0f; return 0.0f; }
+    float inv = 1.0f / wsum;
+    vx = ax * inv; vy = ay * inv; vz = az * inv; nu = an * inv;
+    return wsum;
+}
+
+__device__ __forceinline__ bool tr_near_solid(const P& p, const Grid& g,
+                                              const u32* __restrict__ cell_start,
+                                              float x, float y, float z, float radius) {
+    float r2max = radius * radius;
+    bool hit = false;
+    for_neighbours(g, cell_start, x, y, z, [&](int j) {
+        if (hit || p.kind[j] != T_FIXED) return;
+        float dx = min_image(g, 0, x - p.x[j]);
+        float dy = min_image(g, 1, y - p.y[j]);
+        float dz = min_image(g, 2, z - p.z[j]);
+        hit = dx * dx + dy * dy + dz * dz < r2max;
+    });
+    return hit;
+}
+
+// advance.rs classify: wraps periodic axes in place.
+__device__ __forceinline__ u8 tr_classify(const P& p, const Grid& g, const Phys& ph, const TrStep& s,
+                                          const u32* __restrict__ cell_start, float* c) {
+    for (int a = 0; a < 3; ++a) {
+        if (ph.periodic[a]) {
+            float l = ph.dmax[a] - ph.dmin[a];
+            float t = fmodf(c[a] - ph.dmin[a], l);
+            if (t < 0.0f) t += l;
+            c[a] = ph.dmin[a] + t;
+        } else if ((a < 2 && (c[a] < ph.dmin[a] || c[a] > ph.dmax[a])) || (a == 2 && c[a] > ph.dmax[a])) {
+            return TR_LEFT;
+        }
+    }
+    if (ph.tunnel && c[0] >= ph.outflow_start_x) return TR_LEFT;
+    if ((!ph.periodic[2] && c[2] < ph.dmin[2]) ||
+        tr_near_solid(p, g, cell_start, c[0], c[1], c[2], s.deposit_radius))
+        return TR_DEPOSITED;
+    return TR_ACTIVE;
+}
+
+__device__ __forceinline__ double tr_release_time(const TrRelease& r, u32 k) {
+    if (r.count == 0) return r.start_s;
+    return r.start_s + (r.end_s - r.start_s) * ((double)k + 0.5) / (double)r.count;
+}
+
+extern "C" __global__ void tr_sample(int n, TrState t, const TrRelease* __restrict__ rel, TrStep s,
+                                     P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
+    int i = blockIdx.x * blockDim.x + threadIdx.x;
+    if (i >= n) return;
+    const TrRelease r = rel[t.release[i]];
+    u8 st = t.status[i];
+    bool correct = st == TR_ACTIVE && s.dt > 0.0;
+    if (st == TR_WAITING) {
+        if (tr_release_time(r, (u32)i - r.offset) > s.time) return;
+        st = TR_ACTIVE;
+        t.age[i] = 0.0f;
+    } else if (st != TR_ACTIVE) {
+        return;
+    }
+    float vx, vy, vz, nu;
+    tr_air_at(p, g, ph, cell_start, t.x[i], t.y[i], t.z[i], vx, vy, vz, nu);
+    float c[3] = {t.x[i], t.y[i], t.z[i]};
+    if (correct) {
+        float dt = (float)s.dt;
+        float age = t.age[i];
+        float wx, wy, wz;
+        tr_own_velocity(r, s.seed, (u32)i, age, wx, wy, wz);
+        float kick[3] = {0.0f, 0.0f, 0.0f};
+        if (r.diffusion && nu > 0.0f) {
+            float sd = sqrtf(2.0f * nu * dt);
+            float a, b, cc, unused;
+            tr_normal_pair(tr_hash(s.seed, (u32)i, s.step, TR_STREAM_WALK),
+                           tr_hash(s.seed, (u32)i, s.step, TR_STREAM_WALK + 1), a, b);
+            tr_normal_pair(tr_hash(s.seed, (u32)i, s.step, TR_STREAM_WALK + 2),
+                           tr_hash(s.seed, (u32)i, s.step, TR_STREAM_WALK + 3), cc, unused);
+            kick[0] = sd * a; kick[1] = sd * b; kick[2] = sd * cc;
+        }
+        c[0] = t.sx[i] + 0.5f * dt * (t.kx[i] + vx) + dt * wx + kick[0];
+        c[1] = t.sy[i] + 0.5f * dt * (t.ky[i] + vy) + dt * wy + kick[1];
+        c[2] = t.sz[i] + 0.5f * dt * (t.kz[i] + vz) + dt * wz + kick[2];
+        t.age[i] = age + dt;
+    }
+    u8 next = tr_classify(p, g, ph, s, cell_start, c);
+    t.status[i] = next;
+    if (next == TR_ACTIVE) {
+        t.x[i] = c[0]; t.y[i] = c[1]; t.z[i] = c[2];
+        t.sx[i] = c[0]; t.sy[i] = c[1]; t.sz[i] = c[2];
+        t.kx[i] = vx; t.ky[i] = vy; t.kz[i] = vz;
+    } else if (next == TR_DEPOSITED) {
+        t.x[i] = t.sx[i]; t.y[i] = t.sy[i]; t.z[i] = t.sz[i];
+    } else {
+        t.x[i] = c[0]; t.y[i] = c[1]; t.z[i] = c[2];
+    }
+    if (!correct && next == TR_DEPOSITED) {
+        t.sx[i] = t.x[i]; t.sy[i] = t.y[i]; t.sz[i] = t.z[i];
+    }
+}
+
+extern "C" __global__ void tr_predict(int n, TrState t, const TrRelease* __restrict__ rel, u32 seed,
+                                      float dt) {
+    int i = blockIdx.x * blockDim.x + threadIdx.x;
+    if (i >= n || t.status[i] != TR_ACTIVE) return;
+    const TrRelease r = rel[t.release[i]];
+    float wx, wy, wz;
+    tr_own_velocity(r, seed, (u32)i, t.age[i], wx, wy, wz);
+    t.x[i] = t.sx[i] + dt * (t.kx[i] + wx);
+    t.y[i] = t.sy[i] + dt * (t.ky[i] + wy);
+    t.z[i] = t.sz[i] + dt * (t.kz[i] + wz);
+}

@@ -1,0 +1,77 @@
+//! The air at a point: velocity and eddy viscosity as Shepard-normalised
+//! SPH sums over the fluid neighbours (gas, inflow, outflow; never fixed
+//! particles, whose velocities are wall values, not the air's),
+//!
+//! f(x) = Σⱼ Vⱼ fⱼ W(|x − xⱼ|, hⱼ) / Σⱼ Vⱼ W(|x − xⱼ|, hⱼ),  Vⱼ = mⱼ/ρⱼ,
+//!
+//! which reproduces a constant field exactly and a linear one to first
+//! order (Shepard 1968; the zeroth-order SPH correction, e.g. Bonet & Lok
+//! 1999), also next to walls where the plain sum is truncated.
+
+use crate::grid::CellGrid;
+use crate::state::{FIXED, GAS, INFLOW, OUTFLOW, State};
+use crate::wendland;
+
+/// What a tracer sees of the air at a point.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AirSample {
+    pub vel: [f32; 3],
+    /// The SPS eddy viscosity (C_s Δ)²|S| (no laminar part), m²/s.
+    pub nu_t: f32,
+    /// Σ Vⱼ Wⱼ: near 1 inside the air, 0 where no fluid reaches.
+    pub weight: f32,
+}
+
+#[inline(always)]
+fn is_fluid(kind: u8) -> bool {
+    kind == GAS || kind == INFLOW || kind == OUTFLOW
+}
+
+/// The air at `x` (state cell-sorted by the last SP, `grid` its grid).
+/// `cs_delta2` = (C_s Δ)² of the SPS closure. Zero where no fluid
+/// neighbour reaches (the weight says so).
+pub fn air_at(x: &[f32; 3], state: &State, grid: &CellGrid, cs_delta2: f32) -> AirSample {
+    let mut wsum = 0.0f32;
+    let mut v = [0.0f32; 3];
+    let mut nu = 0.0f32;
+    grid.for_point(x, |j| {
+        if !is_fluid(state.kind[j]) {
+            return;
+        }
+        let d = grid.delta(x, &state.pos[j]);
+        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let h = state.h[j];
+        if !wendland::in_support(r2, h) {
+            return;
+        }
+        let w = state.mass[j] / state.rho[j] * wendland::w(r2.sqrt(), h);
+        wsum += w;
+        for a in 0..3 {
+            v[a] += w * state.vel[j][a];
+        }
+        nu += w * cs_delta2 * state.shear_rate[j];
+    });
+    if wsum <= 0.0 {
+        return AirSample::default();
+    }
+    let inv = 1.0 / wsum;
+    AirSample {
+        vel: [v[0] * inv, v[1] * inv, v[2] * inv],
+        nu_t: nu * inv,
+        weight: wsum,
+    }
+}
+
+/// Whether `x` lies within `radius` of a fixed (solid) particle.
+pub fn near_solid(x: &[f32; 3], state: &State, grid: &CellGrid, radius: f32) -> bool {
+    let r2max = radius * radius;
+    let mut hit = false;
+    grid.for_point(x, |j| {
+        if hit || state.kind[j] != FIXED {
+            return;
+        }
+        let d = grid.delta(x, &state.pos[j]);
+        hit = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < r2max;
+    });
+    hit
+}
