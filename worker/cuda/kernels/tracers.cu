@@ -123,14 +123,13 @@ __device__ __forceinline__ float tr_air_at(const P& p, const Grid& g, const Phys
 __device__ __forceinline__ bool tr_near_solid(const P& p, const Grid& g,
                                               const u32* __restrict__ cell_start,
                                               float x, float y, float z, float radius) {
-    float r2max = radius * radius;
     bool hit = false;
     for_neighbours(g, cell_start, x, y, z, [&](int j) {
         if (hit || p.kind[j] != T_FIXED) return;
         float dx = min_image(g, 0, x - p.x[j]);
         float dy = min_image(g, 1, y - p.y[j]);
         float dz = min_image(g, 2, z - p.z[j]);
-        hit = dx * dx + dy * dy + dz * dz < r2max;
+        hit = fabsf(dx) < radius && fabsf(dy) < radius && fabsf(dz) < radius;
     });
     return hit;
 }

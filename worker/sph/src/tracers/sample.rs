@@ -62,16 +62,17 @@ pub fn air_at(x: &[f32; 3], state: &State, grid: &CellGrid, cs_delta2: f32) -> A
     }
 }
 
-/// Whether `x` lies within `radius` of a fixed (solid) particle.
+/// Whether `x` lies within `radius` of a fixed (solid) particle in the
+/// max norm: with `radius` half a spacing, whether it is inside the
+/// lattice cell of one, the solid being the union of those cells.
 pub fn near_solid(x: &[f32; 3], state: &State, grid: &CellGrid, radius: f32) -> bool {
-    let r2max = radius * radius;
     let mut hit = false;
     grid.for_point(x, |j| {
         if hit || state.kind[j] != FIXED {
             return;
         }
         let d = grid.delta(x, &state.pos[j]);
-        hit = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < r2max;
+        hit = d[0].abs() < radius && d[1].abs() < radius && d[2].abs() < radius;
     });
     hit
 }

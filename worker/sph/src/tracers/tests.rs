@@ -54,15 +54,20 @@ fn with_tracers(sim: &mut Simulation, releases: Vec<Release>, interval: f64) {
 fn in_uniform_wind_tracers_travel_at_the_wind_speed() {
     let mut p = cases::prepare("uniform-wind", &CaseOptions::default()).unwrap();
     let sim = p.sim_mut();
-    let inflow_end = sim.config.tunnel.unwrap().inflow_end_x;
-    // Released upstream, away from the ground and the side walls.
-    let r = release([inflow_end + 1.0, -1.5, 1.5], [inflow_end + 2.0, 1.5, 3.5], 400);
-    with_tracers(sim, vec![r], 0.3);
+    let regions = sim.config.tunnel.unwrap();
+    // Released upstream, away from the ground and the side walls; run
+    // until the first of them is a metre short of the outflow region.
+    let x0 = regions.inflow_end_x + 1.0;
+    let r = release([x0, -1.5, 1.5], [x0 + 1.0, 1.5, 3.5], 400);
+    let travel = (regions.outflow_start_x - 1.0 - (x0 + 1.0)) as f64;
+    let t_end = (travel / cases::uniform_wind::SPEED_M_S * 10.0).floor() / 10.0;
+    assert!(travel > 9.0, "the tunnel leaves {travel} m to travel");
+    with_tracers(sim, vec![r], t_end / 4.0);
     let start = sim.tracers.as_ref().unwrap().state.pos.clone();
     let mut keep = Keep::default();
-    sim.run(&mut CpuBackend::new(), 1.2, &mut keep).unwrap();
+    sim.run(&mut CpuBackend::new(), t_end, &mut keep).unwrap();
     let (t, last) = keep.snaps.last().unwrap();
-    assert!((t - 1.2).abs() < 1e-9);
+    assert!((t - t_end).abs() < 1e-9);
     let mut sum = 0.0f64;
     let mut n = 0;
     for i in 0..last.len() {
@@ -74,7 +79,7 @@ fn in_uniform_wind_tracers_travel_at_the_wind_speed() {
     }
     let mean = sum / n as f64;
     let rel = (mean / cases::uniform_wind::SPEED_M_S - 1.0).abs();
-    // Over 12 m of the 20 m tunnel (most of its length).
+    // Over most of the tunnel between its regions (9.5 m of 20).
     assert!(rel < 1e-3, "mean tracer speed {mean} m/s, {rel:.2e} off U");
 }
 
@@ -279,5 +284,7 @@ fn the_same_seed_gives_the_same_tracers() {
     assert!(a.status.iter().all(|&s| s != status::WAITING), "all released by 6 s");
     // Released uniformly in time: ages spread over the release window.
     let (lo, hi) = a.age.iter().fold((f32::MAX, 0.0f32), |(l, h), &x| (l.min(x), h.max(x)));
-    assert!(lo < 2.1 && hi > 5.9, "ages {lo}..{hi}");
+    // The last released at 3.98 s, the first at 0.02 s (each at the first
+    // step past its time: steps here are about 0.1 s).
+    assert!(lo > 1.8 && lo < 2.05 && hi > 5.7, "ages {lo}..{hi}");
 }
