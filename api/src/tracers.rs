@@ -236,7 +236,7 @@ mod tests {
         let cases = [
             (release(serde_json::json!({"count": 0})), "tracers.releases[0].count"),
             (release(serde_json::json!({"end_s": -1})), "tracers.releases[0].end_s"),
-            (release(serde_json::json!({"start_s": 100})), "tracers.releases[0].start_s"),
+            (release(serde_json::json!({"start_s": 100, "end_s": 100})), "tracers.releases[0].start_s"),
             (release(serde_json::json!({"settling_speed_m_s": -1})), "tracers.releases[0].settling_speed_m_s"),
             (release(serde_json::json!({"active_speed_m_s": -0.5})), "tracers.releases[0].active_speed_m_s"),
             (release(serde_json::json!({"box_m": {"min": [0, 0, 2], "max": [1, 1, 1]}})), "tracers.releases[0].box_m"),

@@ -9,6 +9,7 @@
 
 use aerosph_sph::physics;
 use aerosph_sph::state;
+use aerosph_sph::tracers;
 
 pub use crate::tuning::{KernelTuning, TuningError};
 
@@ -88,6 +89,15 @@ pub fn constants() -> Vec<(&'static str, Constant)> {
         ("RADIX_THREADS", Int(crate::sort::RADIX_THREADS.into())),
         ("RADIX_CHUNKS", Int(crate::sort::RADIX_CHUNKS.into())),
         ("RADIX_ITEMS", Int(crate::sort::RADIX_ITEMS as i64)),
+        // Passive tracers (kernels/tracers.cu).
+        ("TR_WAITING", Int(tracers::status::WAITING.into())),
+        ("TR_ACTIVE", Int(tracers::status::ACTIVE.into())),
+        ("TR_DEPOSITED", Int(tracers::status::DEPOSITED.into())),
+        ("TR_LEFT", Int(tracers::status::LEFT.into())),
+        ("TR_HEADING_PERIOD", F32(tracers::HEADING_PERIOD_S)),
+        ("TR_STREAM_RELEASE", Int(tracers::rng::STREAM_RELEASE.into())),
+        ("TR_STREAM_WALK", Int(tracers::rng::STREAM_WALK.into())),
+        ("TR_STREAM_HEADING", Int(tracers::rng::STREAM_HEADING.into())),
     ]
 }
 

@@ -133,9 +133,11 @@ pub const DC: KernelSource = family!("dc");
 pub const HFC: KernelSource = family!("hfc");
 pub const US: KernelSource = family!("us");
 pub const DIAG: KernelSource = family!("diag");
+/// The passive tracers' sample and predict stages.
+pub const TRACERS: KernelSource = family!("tracers");
 
 /// Every family, in stage order.
-pub const ALL: &[KernelSource] = &[BC, SP, DC, HFC, US, DIAG];
+pub const ALL: &[KernelSource] = &[BC, SP, DC, HFC, US, DIAG, TRACERS];
 
 #[cfg(test)]
 mod tests {
