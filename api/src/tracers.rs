@@ -33,7 +33,8 @@ impl BoxM {
         if !finite {
             c.errors.push(field, "min and max must be finite numbers");
         } else if (0..3).any(|a| self.max[a] < self.min[a]) {
-            c.errors.push(field, "max must be at least min on every axis");
+            c.errors
+                .push(field, "max must be at least min on every axis");
         }
     }
 
@@ -120,11 +121,14 @@ impl Tracers {
 
     pub(crate) fn check(&self, c: &mut Checker<'_>, duration_s: f64) {
         if self.releases.is_empty() {
-            c.errors.push("tracers.releases", "must name at least one release");
+            c.errors
+                .push("tracers.releases", "must name at least one release");
         }
         if self.releases.len() > MAX_RELEASES {
-            c.errors
-                .push("tracers.releases", format!("at most {MAX_RELEASES} releases"));
+            c.errors.push(
+                "tracers.releases",
+                format!("at most {MAX_RELEASES} releases"),
+            );
         }
         if self.zones.len() > MAX_ZONES {
             c.errors
@@ -175,14 +179,32 @@ impl TracerRelease {
                 format!("must be between 1 and {MAX_TRACERS}, got {}", self.count),
             );
         }
-        c.in_closed(&format!("{at}.start_s"), self.start_s, 0.0, duration_s.max(0.0), "s");
+        c.in_closed(
+            &format!("{at}.start_s"),
+            self.start_s,
+            0.0,
+            duration_s.max(0.0),
+            "s",
+        );
         if c.finite(&format!("{at}.end_s"), self.end_s) && self.end_s < self.start_s {
             c.errors
                 .push(format!("{at}.end_s"), "must be at least start_s");
         }
         let top = MAX_TRACER_SPEED_M_S;
-        c.in_closed(&format!("{at}.settling_speed_m_s"), self.settling_speed_m_s, 0.0, top, "m/s");
-        c.in_closed(&format!("{at}.active_speed_m_s"), self.active_speed_m_s, 0.0, top, "m/s");
+        c.in_closed(
+            &format!("{at}.settling_speed_m_s"),
+            self.settling_speed_m_s,
+            0.0,
+            top,
+            "m/s",
+        );
+        c.in_closed(
+            &format!("{at}.active_speed_m_s"),
+            self.active_speed_m_s,
+            0.0,
+            top,
+            "m/s",
+        );
     }
 }
 
@@ -192,9 +214,10 @@ impl TracerZone {
         match (&self.box_m, self.inside_model) {
             (Some(b), false) => b.check(c, &format!("{at}.box_m")),
             (None, true) => {}
-            _ => c
-                .errors
-                .push(format!("{at}.box_m"), "give box_m or inside_model: true, one of them"),
+            _ => c.errors.push(
+                format!("{at}.box_m"),
+                "give box_m or inside_model: true, one of them",
+            ),
         }
     }
 }
@@ -207,7 +230,12 @@ mod tests {
     fn fields(t: serde_json::Value) -> Vec<String> {
         let t: Tracers = serde_json::from_value(t).unwrap();
         let mut errors = ValidationErrors::new();
-        t.check(&mut Checker { errors: &mut errors }, 60.0);
+        t.check(
+            &mut Checker {
+                errors: &mut errors,
+            },
+            60.0,
+        );
         errors.0.into_iter().map(|e| e.field).collect()
     }
 
@@ -234,13 +262,34 @@ mod tests {
     #[test]
     fn bad_tracers_name_their_fields() {
         let cases = [
-            (release(serde_json::json!({"count": 0})), "tracers.releases[0].count"),
-            (release(serde_json::json!({"end_s": -1})), "tracers.releases[0].end_s"),
-            (release(serde_json::json!({"start_s": 100, "end_s": 100})), "tracers.releases[0].start_s"),
-            (release(serde_json::json!({"settling_speed_m_s": -1})), "tracers.releases[0].settling_speed_m_s"),
-            (release(serde_json::json!({"active_speed_m_s": -0.5})), "tracers.releases[0].active_speed_m_s"),
-            (release(serde_json::json!({"box_m": {"min": [0, 0, 2], "max": [1, 1, 1]}})), "tracers.releases[0].box_m"),
-            (release(serde_json::json!({"name": ""})), "tracers.releases[0].name"),
+            (
+                release(serde_json::json!({"count": 0})),
+                "tracers.releases[0].count",
+            ),
+            (
+                release(serde_json::json!({"end_s": -1})),
+                "tracers.releases[0].end_s",
+            ),
+            (
+                release(serde_json::json!({"start_s": 100, "end_s": 100})),
+                "tracers.releases[0].start_s",
+            ),
+            (
+                release(serde_json::json!({"settling_speed_m_s": -1})),
+                "tracers.releases[0].settling_speed_m_s",
+            ),
+            (
+                release(serde_json::json!({"active_speed_m_s": -0.5})),
+                "tracers.releases[0].active_speed_m_s",
+            ),
+            (
+                release(serde_json::json!({"box_m": {"min": [0, 0, 2], "max": [1, 1, 1]}})),
+                "tracers.releases[0].box_m",
+            ),
+            (
+                release(serde_json::json!({"name": ""})),
+                "tracers.releases[0].name",
+            ),
         ];
         for (r, field) in cases {
             let got = fields(serde_json::json!({"releases": [r]}));
@@ -248,7 +297,10 @@ mod tests {
         }
         // More than 10 M in all, over two releases of valid counts.
         let big = |n: &str| release(serde_json::json!({"name": n, "count": 6_000_000}));
-        assert_eq!(fields(serde_json::json!({"releases": [big("a"), big("b")]})), vec!["tracers.releases"]);
+        assert_eq!(
+            fields(serde_json::json!({"releases": [big("a"), big("b")]})),
+            vec!["tracers.releases"]
+        );
         let twice = serde_json::json!({"releases": [release(serde_json::json!({})), release(serde_json::json!({}))]});
         assert_eq!(fields(twice), vec!["tracers.releases[1].name"]);
         let zone = serde_json::json!({"releases": [release(serde_json::json!({}))],

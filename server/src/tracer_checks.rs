@@ -55,9 +55,14 @@ impl Solid<'_> {
 
 /// A grid of points over the box, corners included.
 fn samples(b: &BoxM) -> impl Iterator<Item = [f64; 3]> + '_ {
-    let at = |a: usize, k: usize| b.min[a] + (b.max[a] - b.min[a]) * k as f64 / (SAMPLES - 1) as f64;
+    let at =
+        |a: usize, k: usize| b.min[a] + (b.max[a] - b.min[a]) * k as f64 / (SAMPLES - 1) as f64;
     (0..SAMPLES.pow(3)).map(move |n| {
-        let (i, j, k) = (n % SAMPLES, (n / SAMPLES) % SAMPLES, n / (SAMPLES * SAMPLES));
+        let (i, j, k) = (
+            n % SAMPLES,
+            (n / SAMPLES) % SAMPLES,
+            n / (SAMPLES * SAMPLES),
+        );
         [at(0, i), at(1, j), at(2, k)]
     })
 }
@@ -76,13 +81,19 @@ pub fn check(s: &Scenario, mesh: &Mesh, domain: &Domain) -> Result<(), EstimateE
     let Some(t) = &s.tracers else {
         return Ok(());
     };
-    let frame = WindFrame::from_direction(s.wind.direction_deg).map_err(|e| {
-        invalid("wind.direction_deg".into(), &e.to_string())
-    })?;
+    let frame = WindFrame::from_direction(s.wind.direction_deg)
+        .map_err(|e| invalid("wind.direction_deg".into(), &e.to_string()))?;
     let fill = mesh.bbox().and_then(|b| {
         let largest = (0..3).map(|a| b.size()[a]).fold(0.0, f64::max);
         let spacing = domain.spacing.max(largest / FILL_SITES_ALONG);
-        fill_mesh(mesh, &FillParams { spacing, depth: Some(f64::MAX) }).ok()
+        fill_mesh(
+            mesh,
+            &FillParams {
+                spacing,
+                depth: Some(f64::MAX),
+            },
+        )
+        .ok()
     });
     let solid = Solid {
         frame,
@@ -95,7 +106,10 @@ pub fn check(s: &Scenario, mesh: &Mesh, domain: &Domain) -> Result<(), EstimateE
             return Err(invalid(field, "reaches outside the domain"));
         }
         if samples(&r.box_m).all(|p| solid.solid(p)) {
-            return Err(invalid(field, "lies inside a solid (the model or the ground)"));
+            return Err(invalid(
+                field,
+                "lies inside a solid (the model or the ground)",
+            ));
         }
     }
     for (i, z) in t.zones.iter().enumerate() {

@@ -19,8 +19,21 @@ async fn start(dir: &std::path::Path) -> Server {
 
 /// A binary STL of the cube [0, e]³ (outward normals), written here.
 fn cube_stl(e: f32) -> Vec<u8> {
-    let p = |i: usize| [(i & 1) as f32 * e, ((i >> 1) & 1) as f32 * e, ((i >> 2) & 1) as f32 * e];
-    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let p = |i: usize| {
+        [
+            (i & 1) as f32 * e,
+            ((i >> 1) & 1) as f32 * e,
+            ((i >> 2) & 1) as f32 * e,
+        ]
+    };
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
     let mut b = vec![0u8; 80];
     b.extend_from_slice(&12u32.to_le_bytes());
     for q in quads {
@@ -70,8 +83,18 @@ async fn tracers_are_checked_against_the_domain_and_the_model() {
         "zones": [{"name": "lee", "box_m": {"min": [10.0, 0.0, 0.0], "max": [20.0, 10.0, 10.0]}},
                   {"name": "inside", "inside_model": true}]
     });
-    let r = c.post(format!("{url}/v1/jobs")).json(&scenario(&model, good.clone())).send().await.unwrap();
-    assert_eq!(r.status(), StatusCode::CREATED, "{}", r.text().await.unwrap());
+    let r = c
+        .post(format!("{url}/v1/jobs"))
+        .json(&scenario(&model, good.clone()))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(
+        r.status(),
+        StatusCode::CREATED,
+        "{}",
+        r.text().await.unwrap()
+    );
 
     let zone = |min: [f64; 3], max: [f64; 3]| {
         let mut t = good.clone();
@@ -85,31 +108,75 @@ async fn tracers_are_checked_against_the_domain_and_the_model() {
     };
     let bad = [
         // Outside the domain (it reaches 5 H = 50 m upwind).
-        (releases(vec![release([-400.0, 0.0, 1.0], [-390.0, 5.0, 5.0], 10)]), "tracers.releases[0].box_m"),
+        (
+            releases(vec![release([-400.0, 0.0, 1.0], [-390.0, 5.0, 5.0], 10)]),
+            "tracers.releases[0].box_m",
+        ),
         // Wholly inside the cube.
-        (releases(vec![release([2.0, 2.0, 2.0], [8.0, 8.0, 8.0], 10)]), "tracers.releases[0].box_m"),
-        (releases(vec![release([-20.0, 0.0, 1.0], [-15.0, 1.0, 2.0], 20_000_000)]), "tracers.releases[0].count"),
-        (releases(vec![release([-20.0, 0.0, 1.0], [-15.0, 1.0, 2.0], 6_000_000), {
-            let mut r = release([-20.0, 2.0, 1.0], [-15.0, 3.0, 2.0], 6_000_000);
-            r["name"] = json!("s");
-            r
-        }]), "tracers.releases"),
-        (zone([3.0, 3.0, 3.0], [7.0, 7.0, 7.0]), "tracers.zones[0].box_m"),
-        (zone([500.0, 0.0, 0.0], [510.0, 5.0, 5.0]), "tracers.zones[0].box_m"),
-        ({
-            let mut t = good.clone();
-            t["releases"][0]["settling_speed_m_s"] = json!(-0.1);
-            t
-        }, "tracers.releases[0].settling_speed_m_s"),
+        (
+            releases(vec![release([2.0, 2.0, 2.0], [8.0, 8.0, 8.0], 10)]),
+            "tracers.releases[0].box_m",
+        ),
+        (
+            releases(vec![release(
+                [-20.0, 0.0, 1.0],
+                [-15.0, 1.0, 2.0],
+                20_000_000,
+            )]),
+            "tracers.releases[0].count",
+        ),
+        (
+            releases(vec![
+                release([-20.0, 0.0, 1.0], [-15.0, 1.0, 2.0], 6_000_000),
+                {
+                    let mut r = release([-20.0, 2.0, 1.0], [-15.0, 3.0, 2.0], 6_000_000);
+                    r["name"] = json!("s");
+                    r
+                },
+            ]),
+            "tracers.releases",
+        ),
+        (
+            zone([3.0, 3.0, 3.0], [7.0, 7.0, 7.0]),
+            "tracers.zones[0].box_m",
+        ),
+        (
+            zone([500.0, 0.0, 0.0], [510.0, 5.0, 5.0]),
+            "tracers.zones[0].box_m",
+        ),
+        (
+            {
+                let mut t = good.clone();
+                t["releases"][0]["settling_speed_m_s"] = json!(-0.1);
+                t
+            },
+            "tracers.releases[0].settling_speed_m_s",
+        ),
     ];
     for (tracers, field) in bad {
         for route in ["/v1/jobs", "/v1/jobs/estimate"] {
-            let r = c.post(format!("{url}{route}")).json(&scenario(&model, tracers.clone())).send().await.unwrap();
-            assert_eq!(r.status(), StatusCode::UNPROCESSABLE_ENTITY, "{route} {field}");
+            let r = c
+                .post(format!("{url}{route}"))
+                .json(&scenario(&model, tracers.clone()))
+                .send()
+                .await
+                .unwrap();
+            assert_eq!(
+                r.status(),
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "{route} {field}"
+            );
             let e: Value = r.json().await.unwrap();
             assert_eq!(e["error"]["details"]["field"], field, "{route}: {e}");
         }
     }
-    let jobs: Value = c.get(format!("{url}/v1/jobs")).send().await.unwrap().json().await.unwrap();
+    let jobs: Value = c
+        .get(format!("{url}/v1/jobs"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
     assert_eq!(jobs["jobs"].as_array().map(Vec::len), Some(1), "{jobs}");
 }

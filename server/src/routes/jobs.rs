@@ -88,8 +88,8 @@ async fn estimate_for(st: &AppState, scenario: &Scenario, model: ModelRef) -> Ap
         crate::tracer_checks::check(&sc, &mesh, &p.domain)?;
         Ok::<_, cost::EstimateError>(p)
     })
-        .await
-        .map_err(|e| ApiError::internal("estimating a job", e))??;
+    .await
+    .map_err(|e| ApiError::internal("estimating a job", e))??;
     // Live as `/metrics` counts them: seen within two leases (at least 90 s).
     let window = (2 * st.config.lease.as_millis() as i64).max(90_000);
     let rows = worker_store::live_backends(&st.db, now_ms() - window).await?;

@@ -95,9 +95,15 @@ pub fn constants() -> Vec<(&'static str, Constant)> {
         ("TR_DEPOSITED", Int(tracers::status::DEPOSITED.into())),
         ("TR_LEFT", Int(tracers::status::LEFT.into())),
         ("TR_HEADING_PERIOD", F32(tracers::HEADING_PERIOD_S)),
-        ("TR_STREAM_RELEASE", Int(tracers::rng::STREAM_RELEASE.into())),
+        (
+            "TR_STREAM_RELEASE",
+            Int(tracers::rng::STREAM_RELEASE.into()),
+        ),
         ("TR_STREAM_WALK", Int(tracers::rng::STREAM_WALK.into())),
-        ("TR_STREAM_HEADING", Int(tracers::rng::STREAM_HEADING.into())),
+        (
+            "TR_STREAM_HEADING",
+            Int(tracers::rng::STREAM_HEADING.into()),
+        ),
     ]
 }
 

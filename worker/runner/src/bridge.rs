@@ -12,8 +12,8 @@ use std::time::Instant;
 use aerosph_api::Progress;
 use aerosph_sph::diagnostics::StepDiagnostics;
 use aerosph_sph::observer::{Control, Observer, Snapshot, TracerSnapshot};
-use aerosph_sph::tracers::TracerSet;
 use aerosph_sph::resume::Checkpoint;
+use aerosph_sph::tracers::TracerSet;
 use tokio::sync::{mpsc, watch};
 use tracing::warn;
 

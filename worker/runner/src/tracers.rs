@@ -208,7 +208,11 @@ impl TracerProducts {
     /// Takes a checkpoint's accumulators back (ignored if they do not fit).
     pub fn restore(&mut self, acc: TracerAccum) {
         let fits = acc.entered.len() == self.acc.entered.len()
-            && acc.entered.iter().zip(&self.acc.entered).all(|(a, b)| a.len() == b.len())
+            && acc
+                .entered
+                .iter()
+                .zip(&self.acc.entered)
+                .all(|(a, b)| a.len() == b.len())
             && acc.deposited.len() == self.names.len();
         if fits {
             self.acc = acc;

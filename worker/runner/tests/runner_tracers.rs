@@ -75,7 +75,11 @@ async fn zone_counts_are_the_clouds_counted_and_no_tracer_enters_the_model() {
         .await
         .expect("job succeeds");
     let rec = mock.rec();
-    assert!(rec.failed.is_empty(), "{:?}", rec.failed.first().map(|f| &f.error));
+    assert!(
+        rec.failed.is_empty(),
+        "{:?}",
+        rec.failed.first().map(|f| &f.error)
+    );
     let result = messages(&rec.artifacts["result.mcap"]);
     let clouds: BTreeMap<u64, PointCloud> = result
         .iter()
@@ -88,7 +92,10 @@ async fn zone_counts_are_the_clouds_counted_and_no_tracer_enters_the_model() {
         .map(|m| (m.log_time, serde_json::from_slice(&m.data).unwrap()))
         .collect();
     assert!(clouds.len() >= 4, "{} tracer clouds", clouds.len());
-    assert_eq!(clouds.keys().collect::<Vec<_>>(), zones.keys().collect::<Vec<_>>());
+    assert_eq!(
+        clouds.keys().collect::<Vec<_>>(),
+        zones.keys().collect::<Vec<_>>()
+    );
     let mut seen_in_front = 0u64;
     for (t, cloud) in &clouds {
         assert_eq!(cloud.frame_id, "model");
@@ -108,10 +115,16 @@ async fn zone_counts_are_the_clouds_counted_and_no_tracer_enters_the_model() {
         let bad: Vec<_> = in_model.collect();
         assert!(bad.is_empty(), "t = {t} ns: {bad:?}");
         assert_eq!(z.zones[1].count, 0);
-        assert!(pts.iter().all(|p| p.1 == 0 && p.2 >= 0.0 && p.2 <= 0.2 + 1e-6));
+        assert!(
+            pts.iter()
+                .all(|p| p.1 == 0 && p.2 >= 0.0 && p.2 <= 0.2 + 1e-6)
+        );
         seen_in_front = seen_in_front.max(front);
     }
-    assert!(seen_in_front > 0, "no tracer in the front zone at any snapshot");
+    assert!(
+        seen_in_front > 0,
+        "no tracer in the front zone at any snapshot"
+    );
 
     // The last segment carries its snapshot's tracers too.
     let last_seg = rec
@@ -122,7 +135,10 @@ async fn zone_counts_are_the_clouds_counted_and_no_tracer_enters_the_model() {
         .unwrap()
         .clone();
     let seg = messages(&rec.artifacts[&last_seg]);
-    assert!(seg.iter().any(|m| m.channel.topic == "/tracers"), "{last_seg}");
+    assert!(
+        seg.iter().any(|m| m.channel.topic == "/tracers"),
+        "{last_seg}"
+    );
 
     // summary.json: one row per zone, entered as the clouds show at least.
     let summary: serde_json::Value =
@@ -133,7 +149,10 @@ async fn zone_counts_are_the_clouds_counted_and_no_tracer_enters_the_model() {
     assert_eq!(front["release"], "midges");
     assert_eq!(front["zone"], "front");
     let entered = front["entered"].as_u64().unwrap();
-    assert!(entered >= seen_in_front && entered <= 500, "entered {entered}");
+    assert!(
+        entered >= seen_in_front && entered <= 500,
+        "entered {entered}"
+    );
     assert!((front["fraction_entered"].as_f64().unwrap() - entered as f64 / 500.0).abs() < 1e-12);
     assert!(front["first_arrival_s"].as_f64().is_some());
     assert!(front["mean_residence_s"].as_f64().unwrap() > 0.0);

@@ -12,8 +12,8 @@ mod records;
 mod scene;
 mod writer;
 
-pub use pointcloud::{PointCloudBuilder, PointFields, decode_point_cloud};
 pub(crate) use pointcloud::timestamp as foxglove_time;
+pub use pointcloud::{PointCloudBuilder, PointFields, decode_point_cloud};
 pub use records::{ProgressRecord, RunMetadata, TypeCounts};
 pub use scene::{MODEL_ENTITY, model_scene};
 pub use writer::{McapWriteError, RunWriter, SegmentWriter};

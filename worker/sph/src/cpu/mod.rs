@@ -162,8 +162,14 @@ impl Backend for CpuBackend {
     }
 
     fn tracers_sample(&mut self, time: f64, step: u64) -> Result<(), SolverError> {
-        let config = self.config.as_ref().ok_or_else(|| no_tracer_set("tracers_sample"))?;
-        let set = self.tracers.as_mut().ok_or_else(|| no_tracer_set("tracers_sample"))?;
+        let config = self
+            .config
+            .as_ref()
+            .ok_or_else(|| no_tracer_set("tracers_sample"))?;
+        let set = self
+            .tracers
+            .as_mut()
+            .ok_or_else(|| no_tracer_set("tracers_sample"))?;
         let bounds = advance::Bounds::of(config);
         let offsets = advance::offsets(&set.config);
         let ctx = advance::SampleCtx {
@@ -181,13 +187,19 @@ impl Backend for CpuBackend {
     }
 
     fn tracers_predict(&mut self, dt: f64) -> Result<(), SolverError> {
-        let set = self.tracers.as_mut().ok_or_else(|| no_tracer_set("tracers_predict"))?;
+        let set = self
+            .tracers
+            .as_mut()
+            .ok_or_else(|| no_tracer_set("tracers_predict"))?;
         advance::predict(&set.config, &mut set.state, dt);
         Ok(())
     }
 
     fn tracers_download(&mut self, state: &mut TracerState) -> Result<(), SolverError> {
-        let set = self.tracers.as_ref().ok_or_else(|| no_tracer_set("tracers_download"))?;
+        let set = self
+            .tracers
+            .as_ref()
+            .ok_or_else(|| no_tracer_set("tracers_download"))?;
         state.clone_from(&set.state);
         Ok(())
     }

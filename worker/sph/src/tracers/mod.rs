@@ -129,7 +129,10 @@ impl TracerState {
     pub fn new(config: &TracerConfig) -> Result<TracerState, SolverError> {
         config.validate()?;
         if config.releases.len() > u16::MAX as usize {
-            return Err(SolverError::invalid("tracers.releases", "too many releases"));
+            return Err(SolverError::invalid(
+                "tracers.releases",
+                "too many releases",
+            ));
         }
         let n = config.total() as usize;
         let mut s = TracerState {

@@ -86,7 +86,12 @@ mod tests {
     fn draws_depend_on_every_counter() {
         let base = hash(1, 2, 3, 4);
         assert_eq!(base, hash(1, 2, 3, 4));
-        for h in [hash(0, 2, 3, 4), hash(1, 3, 3, 4), hash(1, 2, 4, 4), hash(1, 2, 3, 5)] {
+        for h in [
+            hash(0, 2, 3, 4),
+            hash(1, 3, 3, 4),
+            hash(1, 2, 4, 4),
+            hash(1, 2, 3, 5),
+        ] {
             assert_ne!(h, base);
         }
         let u = uniform(u32::MAX);

@@ -73,7 +73,10 @@ fn in_uniform_wind_tracers_travel_at_the_wind_speed() {
     for i in 0..last.len() {
         assert_eq!(last.status[i], status::ACTIVE, "tracer {i} stopped");
         let u = (last.pos[i][0] - start[i][0]) as f64 / last.age[i] as f64;
-        assert!((u / cases::uniform_wind::SPEED_M_S - 1.0).abs() < 1e-2, "tracer {i}: {u} m/s");
+        assert!(
+            (u / cases::uniform_wind::SPEED_M_S - 1.0).abs() < 1e-2,
+            "tracer {i}: {u} m/s"
+        );
         sum += u;
         n += 1;
     }
@@ -164,7 +167,11 @@ fn still_lattice(nu_t: f32, cs_delta2: f32) -> (State, CellGrid, DomainBox) {
         for j in 0..20 {
             for i in 0..20 {
                 s.push(ParticleInit {
-                    pos: [(i as f32 + 0.5) * dx, (j as f32 + 0.5) * dx, (k as f32 + 0.5) * dx],
+                    pos: [
+                        (i as f32 + 0.5) * dx,
+                        (j as f32 + 0.5) * dx,
+                        (k as f32 + 0.5) * dx,
+                    ],
                     vel: [0.0; 3],
                     rho: 1.2,
                     u: 2.0e5,
@@ -228,9 +235,17 @@ fn the_random_walk_spreads_as_two_nu_t_t() {
     for a in 0..3 {
         let n = s.len() as f64;
         let mean: f64 = s.pos.iter().map(|p| p[a] as f64).sum::<f64>() / n;
-        let var: f64 = s.pos.iter().map(|p| (p[a] as f64 - mean).powi(2)).sum::<f64>() / n;
+        let var: f64 = s
+            .pos
+            .iter()
+            .map(|p| (p[a] as f64 - mean).powi(2))
+            .sum::<f64>()
+            / n;
         let expect = 2.0 * nu_t as f64 * t;
-        assert!((var / expect - 1.0).abs() < 0.1, "axis {a}: σ² {var} vs 2ν_t t {expect}");
+        assert!(
+            (var / expect - 1.0).abs() < 0.1,
+            "axis {a}: σ² {var} vs 2ν_t t {expect}"
+        );
     }
     assert!(s.status.iter().all(|&st| st == status::ACTIVE));
 }
@@ -256,7 +271,11 @@ fn tracers_never_end_inside_the_block_and_some_deposit_on_it() {
     for (t, s) in &keep.snaps {
         for i in 0..s.len() {
             if s.status[i] == status::ACTIVE || s.status[i] == status::DEPOSITED {
-                assert!(!inside(&s.pos[i]), "t {t}: tracer {i} inside a solid at {:?}", s.pos[i]);
+                assert!(
+                    !inside(&s.pos[i]),
+                    "t {t}: tracer {i} inside a solid at {:?}",
+                    s.pos[i]
+                );
             }
         }
         deposited = s.status_counts()[status::DEPOSITED as usize];
@@ -267,8 +286,14 @@ fn tracers_never_end_inside_the_block_and_some_deposit_on_it() {
 #[test]
 fn the_same_seed_gives_the_same_tracers() {
     let run = || {
-        let mut p = cases::prepare("hydrostatic", &CaseOptions { resolution: Some(8), t_end: None })
-            .unwrap();
+        let mut p = cases::prepare(
+            "hydrostatic",
+            &CaseOptions {
+                resolution: Some(8),
+                t_end: None,
+            },
+        )
+        .unwrap();
         let sim = p.sim_mut();
         let mut r = release([100.0, 100.0, 300.0], [500.0, 500.0, 700.0], 100);
         r.turbulent_diffusion = true;
@@ -281,9 +306,15 @@ fn the_same_seed_gives_the_same_tracers() {
     };
     let a = run();
     assert_eq!(a, run());
-    assert!(a.status.iter().all(|&s| s != status::WAITING), "all released by 6 s");
+    assert!(
+        a.status.iter().all(|&s| s != status::WAITING),
+        "all released by 6 s"
+    );
     // Released uniformly in time: ages spread over the release window.
-    let (lo, hi) = a.age.iter().fold((f32::MAX, 0.0f32), |(l, h), &x| (l.min(x), h.max(x)));
+    let (lo, hi) = a
+        .age
+        .iter()
+        .fold((f32::MAX, 0.0f32), |(l, h), &x| (l.min(x), h.max(x)));
     // The last released at 3.98 s, the first at 0.02 s (each at the first
     // step past its time: steps here are about 0.1 s).
     assert!(lo > 1.8 && lo < 2.05 && hi > 5.7, "ages {lo}..{hi}");
