@@ -75,6 +75,9 @@ pub struct Scenario {
     /// Fans and aspirators (v1.1; default none), see `ventilation`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub devices: Vec<crate::ventilation::VentilationDevice>,
+    /// Passive tracers and the zones they visit (API.md v1.1; default none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracers: Option<crate::tracers::Tracers>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -400,6 +403,9 @@ impl Scenario {
         self.check_snapshot_count(&mut c);
         self.check_averaging_start(&mut c);
         crate::ventilation::check(&self.devices, &mut c);
+        if let Some(t) = &self.tracers {
+            t.check(&mut c, self.duration_s);
+        }
         errors.into_result()
     }
 

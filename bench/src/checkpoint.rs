@@ -118,6 +118,7 @@ pub(crate) fn empty_run_part(
             last_written_step: None,
             next_progress_t: 0.0,
             since_segment: Vec::new(),
+            tracers: None,
         },
         products: ProductsState {
             bounds: None,
@@ -128,6 +129,7 @@ pub(crate) fn empty_run_part(
         },
         stats: None,
         devices: None,
+        tracers: None,
     })
 }
 

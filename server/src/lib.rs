@@ -66,6 +66,7 @@ pub mod study_request;
 pub mod study_store;
 pub mod sweep;
 pub mod temp_file;
+pub mod tracer_checks;
 pub mod worker_store;
 
 use std::net::SocketAddr;

@@ -93,9 +93,13 @@ pub(crate) async fn estimate_on(
     mesh: std::sync::Arc<Mesh>,
 ) -> ApiResult<Estimate> {
     let sc = scenario.clone();
-    let planned = tokio::task::spawn_blocking(move || cost::plan(&sc, &mesh))
-        .await
-        .map_err(|e| ApiError::internal("estimating a job", e))??;
+    let planned = tokio::task::spawn_blocking(move || {
+        let p = cost::plan(&sc, &mesh)?;
+        crate::tracer_checks::check(&sc, &mesh, &p.domain)?;
+        Ok::<_, cost::EstimateError>(p)
+    })
+    .await
+    .map_err(|e| ApiError::internal("estimating a job", e))??;
     // Live as `/metrics` counts them: seen within two leases (at least 90 s).
     let window = (2 * st.config.lease.as_millis() as i64).max(90_000);
     let rows = worker_store::live_backends(&st.db, now_ms() - window).await?;

@@ -10,6 +10,7 @@
 use aerosph_sph::physics;
 use aerosph_sph::state;
 use aerosph_sph::stats;
+use aerosph_sph::tracers;
 
 pub use crate::tuning::{KernelTuning, TuningError};
 
@@ -99,6 +100,21 @@ pub fn constants() -> Vec<(&'static str, Constant)> {
         // Ventilation devices (kernels/devices.cu).
         ("MAX_FANS", Int(aerosph_sph::devices::MAX_FANS as i64)),
         ("SINK_THREADS", Int(crate::devices::SINK_THREADS.into())),
+        // Passive tracers (kernels/tracers.cu).
+        ("TR_WAITING", Int(tracers::status::WAITING.into())),
+        ("TR_ACTIVE", Int(tracers::status::ACTIVE.into())),
+        ("TR_DEPOSITED", Int(tracers::status::DEPOSITED.into())),
+        ("TR_LEFT", Int(tracers::status::LEFT.into())),
+        ("TR_HEADING_PERIOD", F32(tracers::HEADING_PERIOD_S)),
+        (
+            "TR_STREAM_RELEASE",
+            Int(tracers::rng::STREAM_RELEASE.into()),
+        ),
+        ("TR_STREAM_WALK", Int(tracers::rng::STREAM_WALK.into())),
+        (
+            "TR_STREAM_HEADING",
+            Int(tracers::rng::STREAM_HEADING.into()),
+        ),
     ]
 }
 

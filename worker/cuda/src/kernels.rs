@@ -136,9 +136,11 @@ pub const US: KernelSource = family!("us");
 pub const DIAG: KernelSource = family!("diag");
 pub const STATS: KernelSource = family!("stats");
 pub const DEVICES: KernelSource = family!("devices");
+/// The passive tracers' sample and predict stages.
+pub const TRACERS: KernelSource = family!("tracers");
 
 /// Every family, in stage order.
-pub const ALL: &[KernelSource] = &[BC, SP, DC, HFC, US, DIAG, STATS, DEVICES];
+pub const ALL: &[KernelSource] = &[BC, SP, DC, HFC, US, DIAG, STATS, DEVICES, TRACERS];
 
 #[cfg(test)]
 mod tests {

@@ -26,6 +26,7 @@ pub mod setup;
 mod solve;
 mod stop;
 mod ventilation;
+pub mod tracers;
 
 use std::path::PathBuf;
 

@@ -168,55 +168,27 @@ impl CellGrid {
     /// Calls `f(j)` for every live particle in the 27 (or fewer, distinct)
     /// cells around sorted particle `i`.
     #[inline(always)]
-    pub fn for_neighbours(&self, i: usize, mut f: impl FnMut(usize)) {
+    pub fn for_neighbours(&self, i: usize, f: impl FnMut(usize)) {
         let c = self.cell_of[i] as usize;
-        let nx = self.dims[0];
-        let ny = self.dims[1];
-        let cx = c % nx;
-        let cy = (c / nx) % ny;
-        let cz = c / (nx * ny);
-        let home = [cx, cy, cz];
-        let mut ax = [[0usize; 3]; 3];
-        let mut cnt = [0usize; 3];
-        for a in 0..3 {
-            let n = self.dims[a] as i64;
-            for k in 0..self.offset_count[a] {
-                let t = home[a] as i64 + self.offsets[a][k] as i64;
-                let t = if self.periodic[a] {
-                    t.rem_euclid(n)
-                } else if t < 0 || t >= n {
-                    continue;
-                } else {
-                    t
-                };
-                ax[a][cnt[a]] = t as usize;
-                cnt[a] += 1;
-            }
-        }
-        for kz in 0..cnt[2] {
-            for ky in 0..cnt[1] {
-                let row = (ax[2][kz] * ny + ax[1][ky]) * nx;
-                for &x in &ax[0][..cnt[0]] {
-                    let cell = row + x;
-                    let s = self.cell_start[cell] as usize;
-                    let e = self.cell_start[cell + 1] as usize;
-                    for j in s..e {
-                        f(j);
-                    }
-                }
-            }
-        }
+        let (nx, ny) = (self.dims[0], self.dims[1]);
+        self.for_block([c % nx, (c / nx) % ny, c / (nx * ny)], f);
     }
 
-    /// Calls `f(j)` for every live particle in the cells around the point
-    /// `q` (its cell as SP would place a particle there), in
-    /// [`CellGrid::for_neighbours`]' order: the statistics' sampler.
-    pub fn for_point_neighbours(&self, q: &[f32; 3], mut f: impl FnMut(usize)) {
+    /// Calls `f(j)` for every live particle in the cells around an
+    /// arbitrary point (a tracer's, a statistics point): the block of the
+    /// cell `p` falls in, clamped or wrapped like a particle's, in
+    /// [`CellGrid::for_neighbours`]' order. Nothing before the first SP.
+    #[inline(always)]
+    pub fn for_point(&self, p: &[f32; 3], f: impl FnMut(usize)) {
         if self.cell_start.len() != self.n_cells() + 1 {
             return;
         }
-        let home = self.cell_coord(q);
-        let (nx, ny) = (self.dims[0], self.dims[1]);
+        self.for_block(self.cell_coord(p), f);
+    }
+
+    /// The particles of the cells around cell `home`, z, then y, then x.
+    #[inline(always)]
+    fn for_block(&self, home: [usize; 3], mut f: impl FnMut(usize)) {
         let mut ax = [[0usize; 3]; 3];
         let mut cnt = [0usize; 3];
         for a in 0..3 {
@@ -236,7 +208,7 @@ impl CellGrid {
         }
         for &z in &ax[2][..cnt[2]] {
             for &y in &ax[1][..cnt[1]] {
-                let row = (z * ny + y) * nx;
+                let row = self.linear([0, y, z]);
                 for &x in &ax[0][..cnt[0]] {
                     let cell = row + x;
                     let (s, e) = (self.cell_start[cell], self.cell_start[cell + 1]);

@@ -30,6 +30,7 @@ pub mod riemann;
 pub mod sim;
 pub mod state;
 pub mod stats;
+pub mod tracers;
 pub mod tunnel;
 pub mod wendland;
 

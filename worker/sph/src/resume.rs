@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::state::State;
 use crate::stats::StatsSums;
+use crate::tracers::TracerSet;
 use crate::tunnel::inflow::InflowBook;
 
 /// The driver's cursor between two steps, beside the particle state: what
@@ -44,4 +45,6 @@ pub struct Checkpoint {
     /// quotas decide what the next sinks take: a resumed run needs them
     /// to remove what the uninterrupted run removes).
     pub devices: crate::devices::DeviceRun,
+    /// The passive tracers after that step's predictor (None: no tracers).
+    pub tracers: Option<TracerSet>,
 }

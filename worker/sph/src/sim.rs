@@ -34,10 +34,11 @@ use crate::config::SimConfig;
 use crate::devices::DeviceRun;
 use crate::diagnostics::{Diagnostics, StepDiagnostics};
 use crate::error::{BlowUpSite, SolverError, require_positive};
-use crate::observer::{Control, Observer, Snapshot};
+use crate::observer::{Control, Observer, Snapshot, TracerSnapshot};
 use crate::resume::{Checkpoint, ResumePoint};
 use crate::state::State;
 use crate::stats::Stats;
+use crate::tracers::TracerSet;
 use crate::tunnel::inflow::InflowBook;
 
 /// Wall seconds spent in each stage.
@@ -58,6 +59,9 @@ pub struct StageTimings {
     /// (`Backend::stats_sample`).
     #[serde(default)]
     pub stats: f64,
+    /// Wall seconds in the passive tracers' stages (sample and predict).
+    #[serde(default)]
+    pub tracers: f64,
 }
 
 /// A snapshot whose download was begun and not yet delivered.
@@ -177,6 +181,9 @@ pub struct Simulation {
     pub stats: Option<Stats>,
     /// Fans and aspirators (empty: none) and the aspirators' account.
     pub devices: DeviceRun,
+    /// Passive tracers carried with the air (None: none); their state as
+    /// of the last snapshot, checkpoint or the end of a run.
+    pub tracers: Option<TracerSet>,
 }
 
 impl Simulation {
@@ -193,6 +200,7 @@ impl Simulation {
             resume: None,
             stats: None,
             devices: DeviceRun::default(),
+            tracers: None,
         })
     }
 
@@ -220,6 +228,7 @@ impl Simulation {
             let t = Instant::now();
             backend.finish_download(&mut self.state)?;
             stages.snapshot_download += t.elapsed().as_secs_f64();
+            self.deliver_tracers(backend, observer, snap.step, snap.time)?;
             observer.on_snapshot(&Snapshot {
                 step: snap.step,
                 time: snap.time,
@@ -283,6 +292,13 @@ impl Simulation {
         let t = Instant::now();
         backend.download(&mut self.state)?;
         stages.snapshot_download += t.elapsed().as_secs_f64();
+        if self.tracers.is_some() {
+            // No next step will correct the tracers: sort the air to their
+            // final positions and run the sample stage now.
+            backend.sp()?;
+            backend.tracers_sample(self.time, self.step)?;
+        }
+        self.deliver_tracers(backend, observer, self.step, self.time)?;
         observer.on_snapshot(&Snapshot {
             step: self.step,
             time: self.time,
@@ -307,6 +323,9 @@ impl Simulation {
         let t = Instant::now();
         backend.download(&mut state)?;
         self.devices.collect(backend)?;
+        if let Some(set) = &mut self.tracers {
+            backend.tracers_download(&mut set.state)?;
+        }
         stages.snapshot_download += t.elapsed().as_secs_f64();
         let stats = self.read_stats(backend)?.map(|s| s.sums.clone());
         observer.on_checkpoint(Checkpoint {
@@ -317,6 +336,7 @@ impl Simulation {
             point,
             stats,
             devices: self.devices.clone(),
+            tracers: self.tracers.clone(),
         });
         Ok(())
     }
@@ -381,6 +401,9 @@ impl Simulation {
             backend.stats_load(&st.sums)?;
         }
         self.devices.start(backend)?;
+        if let Some(set) = &self.tracers {
+            backend.tracers_upload(set)?;
+        }
         let start = Instant::now();
         let mut stages = StageTimings::default();
         let mut dead_available = match &resume {
@@ -398,7 +421,10 @@ impl Simulation {
         while self.time < t_end - eps {
             let dt_prev = backend.previous_dt();
             self.devices.sink(backend, dt_prev)?;
-            if let Err(e) = self.stages_before_us(backend, dead_available, &mut stages) {
+            let before_us = self
+                .stages_before_us(backend, dead_available, &mut stages)
+                .and_then(|()| self.sample_tracers(backend, &mut stages));
+            if let Err(e) = before_us {
                 // The snapshot was due before this step: deliver it anyway
                 // if the backend still can; the stage's error wins.
                 let _ = self.deliver(backend, observer, &mut pending, &mut stages);
@@ -421,6 +447,11 @@ impl Simulation {
             let t4 = Instant::now();
             let rep = backend.us(cap)?;
             stages.us += t4.elapsed().as_secs_f64();
+            if self.tracers.is_some() {
+                let t5 = Instant::now();
+                backend.tracers_predict(rep.dt)?;
+                stages.tracers += t5.elapsed().as_secs_f64();
+            }
 
             self.check(backend, &rep, cap)?;
             tally.record(rep.diag, rep.dt, cap, t_end - self.time);
@@ -466,6 +497,9 @@ impl Simulation {
         backend.download(&mut self.state)?;
         self.read_stats(backend)?;
         self.devices.collect(backend)?;
+        if let Some(set) = &mut self.tracers {
+            backend.tracers_download(&mut set.state)?;
+        }
         Ok(tally.summary(
             backend.name().to_string(),
             self.state.len(),
@@ -475,6 +509,45 @@ impl Simulation {
             stages,
             self.inflow.as_ref().map_or(0, |b| b.starved),
         ))
+    }
+}
+
+/// The tracers' part of the driver.
+impl Simulation {
+    /// The tracers' sample stage of this step (after HFC), timed.
+    fn sample_tracers(
+        &mut self,
+        backend: &mut dyn Backend,
+        stages: &mut StageTimings,
+    ) -> Result<(), SolverError> {
+        if self.tracers.is_some() {
+            let t = Instant::now();
+            backend.tracers_sample(self.time, self.step)?;
+            stages.tracers += t.elapsed().as_secs_f64();
+        }
+        Ok(())
+    }
+
+    /// Downloads the tracers and hands them to the observer, right before
+    /// the snapshot of `step`. A snapshot delivered before the
+    /// next step's sample stage (flushed by a checkpoint or a stop) shows
+    /// the predicted positions, first-order in that one step.
+    fn deliver_tracers(
+        &mut self,
+        backend: &mut dyn Backend,
+        observer: &mut dyn Observer,
+        step: u64,
+        time: f64,
+    ) -> Result<(), SolverError> {
+        if let Some(set) = &mut self.tracers {
+            backend.tracers_download(&mut set.state)?;
+            observer.on_tracers(&TracerSnapshot {
+                step,
+                time,
+                tracers: set,
+            });
+        }
+        Ok(())
     }
 }
 

@@ -75,6 +75,8 @@ pub struct CaseSpec {
     pub averaging_start_s: Option<f64>,
     /// Fans and aspirators, model frame (see `crate::ventilation`).
     pub devices: Vec<aerosph_api::VentilationDevice>,
+    /// Passive tracers and zones (model frame), as the scenario gives them.
+    pub tracers: Option<aerosph_api::tracers::Tracers>,
 }
 
 impl CaseSpec {
@@ -140,6 +142,7 @@ impl CaseSpec {
             map_speed_max_m_s: s.outputs.map_speed_max_m_s,
             averaging_start_s: s.outputs.averaging_start_s,
             devices: s.devices.clone(),
+            tracers: s.tracers.clone(),
         }
     }
 }

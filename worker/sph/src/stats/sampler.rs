@@ -27,7 +27,7 @@ pub fn is_fluid(kind: u8) -> bool {
 pub fn velocity_at(state: &State, grid: &CellGrid, q: &[f32; 3]) -> Option<[f64; 3]> {
     let mut w_sum = 0.0f64;
     let mut v_sum = [0.0f64; 3];
-    grid.for_point_neighbours(q, |j| {
+    grid.for_point(q, |j| {
         if !is_fluid(state.kind[j]) {
             return;
         }
