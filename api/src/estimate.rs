@@ -25,6 +25,46 @@ pub mod warning_codes {
     pub const COARSE_MODEL: &str = "coarse_model";
 }
 
+/// Fewer spacings than this across the model's smallest dimension resolve
+/// no shape.
+pub const MIN_SPACINGS_ACROSS_MODEL: f64 = 3.0;
+
+/// What a spacing cannot resolve: a first gas layer above the pedestrian
+/// height (gas sites sit at cell centres, half a spacing up), and fewer
+/// than [`MIN_SPACINGS_ACROSS_MODEL`] spacings across the model's smallest
+/// dimension (`model_dims_m`: width, depth, height). The estimate and the
+/// worker's job log and `summary.json` say the same.
+pub fn resolution_warnings(spacing_m: f64, model_dims_m: [f64; 3]) -> Vec<Warning> {
+    let pedestrian = crate::scenario::PEDESTRIAN_HEIGHT_M;
+    let mut out = Vec::new();
+    let first = 0.5 * spacing_m;
+    if first > pedestrian {
+        out.push(Warning {
+            code: warning_codes::FIRST_LAYER_ABOVE_PEDESTRIAN.into(),
+            message: format!(
+                "the first particle layer is {first:.2} m above the ground, above the \
+                 pedestrian height of {pedestrian} m: pedestrian-level results are \
+                 extrapolated; use particle_spacing_m ≤ {:.2} m",
+                2.0 * pedestrian
+            ),
+        });
+    }
+    let smallest = model_dims_m.into_iter().fold(f64::INFINITY, f64::min);
+    if smallest < MIN_SPACINGS_ACROSS_MODEL * spacing_m {
+        out.push(Warning {
+            code: warning_codes::COARSE_MODEL.into(),
+            message: format!(
+                "the model's smallest dimension ({smallest:.2} m) spans {:.1} particle \
+                 spacings of {spacing_m:.3} m, fewer than {MIN_SPACINGS_ACROSS_MODEL}: its \
+                 shape is not resolved; use particle_spacing_m ≤ {:.3} m",
+                smallest / spacing_m,
+                smallest / MIN_SPACINGS_ACROSS_MODEL
+            ),
+        });
+    }
+    out
+}
+
 /// Bytes per particle of the CUDA backend: 118.6 B/particle measured on an
 /// H100 80GB HBM3 (bench/results/gpu-2026-12-13-h100-rows/README.md, device
 /// memory used over particles, 1.16–34.9 M particles).

@@ -13,7 +13,6 @@
 use std::collections::BTreeMap;
 
 use aerosph_api::estimate::warning_codes;
-use aerosph_api::scenario::PEDESTRIAN_HEIGHT_M;
 use aerosph_api::{
     Device, Estimate, LevelEstimate, ParticleEstimate, ParticlesByType, Rate, RateSource, Scenario,
     Warning, WindProfile, codes,
@@ -40,9 +39,6 @@ pub const CPU_DEFAULT_RATE: f64 = 9.32e5;
 /// With no worker registered, a job needing more memory than this is
 /// refused: 80 GB, the largest device measured (an H100 80GB).
 pub const UNREGISTERED_LIMIT_BYTES: u64 = 80_000_000_000;
-/// Fewer spacings than this across the model's smallest dimension resolve
-/// no shape.
-pub const MIN_SPACINGS_ACROSS_MODEL: f64 = 3.0;
 /// Largest sub-lattice around the model the estimate fills (1 byte a site);
 /// beyond it the building is counted as gas.
 const MAX_FILL_SITES: f64 = 5.0e7;
@@ -366,35 +362,11 @@ fn warnings(s: &Scenario, p: &Planned) -> Vec<Warning> {
             ),
         ));
     }
-    // Gas sites sit at cell centres: the first layer is half a spacing up.
-    let first = 0.5 * dx;
-    if first > PEDESTRIAN_HEIGHT_M {
-        out.push(warning(
-            warning_codes::FIRST_LAYER_ABOVE_PEDESTRIAN,
-            format!(
-                "the first particle layer is {first:.2} m above the ground, above the \
-                 pedestrian height of {PEDESTRIAN_HEIGHT_M} m: pedestrian-level results are \
-                 extrapolated; use particle_spacing_m ≤ {:.2} m",
-                2.0 * PEDESTRIAN_HEIGHT_M
-            ),
-        ));
-    }
     let b = p.domain.model_bbox.size();
-    let smallest = [b[0], b[1], p.domain.model_height]
-        .into_iter()
-        .fold(f64::INFINITY, f64::min);
-    if smallest < MIN_SPACINGS_ACROSS_MODEL * dx {
-        out.push(warning(
-            warning_codes::COARSE_MODEL,
-            format!(
-                "the model's smallest dimension ({smallest:.2} m) spans {:.1} particle \
-                 spacings of {dx:.3} m, fewer than {MIN_SPACINGS_ACROSS_MODEL}: its shape is \
-                 not resolved; use particle_spacing_m ≤ {:.3} m",
-                smallest / dx,
-                smallest / MIN_SPACINGS_ACROSS_MODEL
-            ),
-        ));
-    }
+    out.extend(aerosph_api::estimate::resolution_warnings(
+        dx,
+        [b[0], b[1], p.domain.model_height],
+    ));
     out
 }
 

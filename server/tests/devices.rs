@@ -2,51 +2,14 @@
 //! overlaps the model or reaches outside the domain, and a bad device
 //! field, are 422 naming the field; good devices are stored with the job.
 
-mod common;
+mod support;
 
-use aerosph_server::{Config, Server};
+use aerosph_server::Server;
 use reqwest::{Client, StatusCode};
 use serde_json::{Value, json};
 
 async fn start(dir: &std::path::Path) -> Server {
-    let mut cfg = Config::local(dir);
-    cfg.listen = "127.0.0.1:0".parse().unwrap_or_else(|e| panic!("{e}"));
-    cfg.workers = 0;
-    cfg.database_url = common::database_url_for(dir).await;
-    aerosph_server::start(cfg).await.expect("server starts")
-}
-
-/// The cube [0, 10 m]³ as a binary STL (12 triangles, outward normals).
-fn cube_stl() -> Vec<u8> {
-    let p = |i: usize| {
-        [
-            (i & 1) as f32 * 10.0,
-            ((i >> 1) & 1) as f32 * 10.0,
-            ((i >> 2) & 1) as f32 * 10.0,
-        ]
-    };
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let mut b = vec![0u8; 80];
-    b.extend_from_slice(&12u32.to_le_bytes());
-    for q in quads {
-        for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
-            b.extend_from_slice(&[0u8; 12]);
-            for v in t {
-                for c in p(v) {
-                    b.extend_from_slice(&c.to_le_bytes());
-                }
-            }
-            b.extend_from_slice(&[0u8; 2]);
-        }
-    }
-    b
+    support::start(dir, |_| {}).await
 }
 
 fn fan(min: [f64; 3], max: [f64; 3]) -> Value {
@@ -81,7 +44,7 @@ async fn device_boxes_are_checked_against_the_model_and_the_domain() {
     let r = c
         .post(format!("{url}/v1/models?name=cube"))
         .header("content-type", "application/octet-stream")
-        .body(cube_stl())
+        .body(support::cube_stl())
         .send()
         .await
         .unwrap_or_else(|e| panic!("{e}"));

@@ -3,51 +3,14 @@
 //! than 10 M tracers, a zone with no fluid and the request-only errors
 //! answer 422 naming the field, and create no job.
 
-mod common;
+mod support;
 
-use aerosph_server::{Config, Server};
+use aerosph_server::Server;
 use reqwest::{Client, StatusCode};
 use serde_json::{Value, json};
 
 async fn start(dir: &std::path::Path) -> Server {
-    let mut cfg = Config::local(dir);
-    cfg.listen = "127.0.0.1:0".parse().unwrap();
-    cfg.workers = 0;
-    cfg.database_url = common::database_url_for(dir).await;
-    aerosph_server::start(cfg).await.expect("server starts")
-}
-
-/// A binary STL of the cube [0, e]³ (outward normals), written here.
-fn cube_stl(e: f32) -> Vec<u8> {
-    let p = |i: usize| {
-        [
-            (i & 1) as f32 * e,
-            ((i >> 1) & 1) as f32 * e,
-            ((i >> 2) & 1) as f32 * e,
-        ]
-    };
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let mut b = vec![0u8; 80];
-    b.extend_from_slice(&12u32.to_le_bytes());
-    for q in quads {
-        for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
-            b.extend_from_slice(&[0u8; 12]);
-            for v in t {
-                for c in p(v) {
-                    b.extend_from_slice(&c.to_le_bytes());
-                }
-            }
-            b.extend_from_slice(&[0u8; 2]);
-        }
-    }
-    b
+    support::start(dir, |_| {}).await
 }
 
 fn release(min: [f64; 3], max: [f64; 3], count: u64) -> Value {
@@ -69,7 +32,7 @@ async fn tracers_are_checked_against_the_domain_and_the_model() {
     let r = c
         .post(format!("{url}/v1/models?name=cube"))
         .header("content-type", "application/octet-stream")
-        .body(cube_stl(10.0))
+        .body(support::cube_stl())
         .send()
         .await
         .unwrap();

@@ -232,6 +232,14 @@ fn summary_json(
     json
 }
 
+/// What the layout's spacing cannot resolve, by the estimate's rules
+/// (issue 17: said in the job's log and `summary.json`, not silently).
+fn resolution_warnings(prepared: &Prepared) -> Vec<aerosph_api::estimate::Warning> {
+    let d = &prepared.layout.domain;
+    let b = d.model_bbox.size();
+    aerosph_api::estimate::resolution_warnings(prepared.spacing_m(), [b[0], b[1], d.model_height])
+}
+
 fn snapshot_of(sim: &Simulation) -> Snapshot<'_> {
     Snapshot {
         step: sim.step,
@@ -297,6 +305,10 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         "tunnel: {particles} particles, about {} steps of {:.2e} s expected",
         estimate.steps, estimate.dt_s
     ));
+    let warnings = resolution_warnings(&prepared);
+    for w in &warnings {
+        let _ = log.send(format!("warning ({}): {}", w.code, w.message));
+    }
     let mut be = job_backend(backend, &cache_dir)?;
 
     let frame = frame_transform(&prepared);
@@ -427,6 +439,7 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
             "estimate": estimate,
             "stopped": stopped,
             "resumed_from": resumed_from,
+            "warnings": warnings,
             "fields": fields,
             "tracers": sim.tracers.as_ref().and_then(|set| bridge.tracer_summary(set)),
         }),

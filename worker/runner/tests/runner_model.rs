@@ -5,7 +5,8 @@
 //! back both with the `mcap` crate and with the independent Python reader
 //! (`tests/e2e/read_mcap.py`); its triangles are the STL's and sit where
 //! the point cloud has its hole; `snapshots/model.vtp` parses; every speed
-//! map of the job records the same colour range as `summary.json`.
+//! map of the job records the same colour range as `summary.json`; the
+//! box, lower than three spacings, draws the coarse-model warning.
 
 mod common;
 
@@ -18,7 +19,8 @@ use tokio_util::sync::CancellationToken;
 
 const MIN: [f64; 3] = [-0.4, -0.6, 0.0];
 const MAX: [f64; 3] = [0.8, 0.0, 1.0];
-const SPACING: f64 = 0.25;
+/// 1 m of model height is 2.9 spacings: the coarse-model warning's case.
+const SPACING: f64 = 0.34;
 
 fn scenario() -> serde_json::Value {
     serde_json::json!({
@@ -221,8 +223,24 @@ async fn results_carry_the_model_in_place_and_maps_share_one_scale() {
     assert_eq!(piece.attribute("NumberOfPolys"), Some("12"));
     assert_eq!(piece.attribute("NumberOfPoints"), Some("8"));
 
-    // One colour scale for every speed map of the job, as summary.json says.
+    // The box's 1 m height spans 2.9 spacings of 0.34 m (its wind-frame
+    // width and depth, 1.34 and 1.12 m, more than 3): the run says it cannot
+    // resolve the shape, in summary.json and in the job's log.
     let summary = &rec.completed[0].summary;
+    let codes: Vec<&str> = summary["warnings"]
+        .as_array()
+        .expect("summary.json warnings")
+        .iter()
+        .filter_map(|w| w["code"].as_str())
+        .collect();
+    assert_eq!(codes, ["coarse_model"], "{}", summary["warnings"]);
+    let logged = rec.heartbeats.iter().flat_map(|h| &h.log);
+    assert!(
+        logged.filter(|l| l.starts_with("warning (coarse_model)")).count() == 1,
+        "the log says it once"
+    );
+
+    // One colour scale for every speed map of the job, as summary.json says.
     let scale = &summary["fields"]["colour_scale"];
     let top = scale["speed_m_s"][1].as_f64().unwrap();
     // Uniform 5 m/s inflow with 1.5× headroom, rounded up: 8 m/s.

@@ -32,6 +32,7 @@ pub mod state;
 pub mod stats;
 pub mod tracers;
 pub mod tunnel;
+pub mod validation;
 pub mod wendland;
 
 pub use backend::Backend;

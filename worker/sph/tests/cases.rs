@@ -1,52 +1,43 @@
 //! Cheaper versions of the validation cases, each compared with its
-//! analytic reference (never with stored output). Each bound says why it is
-//! looser than the bar where it is.
+//! analytic reference (never with stored output), at the CI size of the
+//! validation table (`aerosph_sph::validation`, which says why a bar is
+//! looser than the where it is; `aerosph-dev validate` reports the
+//! same table).
 
 use aerosph_sph::CpuBackend;
 use aerosph_sph::cases::{self, CaseOptions};
+use aerosph_sph::validation::{self, Size};
 
-fn metric(out: &cases::CaseOutput, name: &str) -> f64 {
-    out.metrics
-        .get(name)
-        .and_then(|v| v.as_f64())
-        .unwrap_or_else(|| panic!("metric {name} missing in {:?}", out.metrics))
+/// The case at its CI size on the CPU, every check of the table asserted.
+fn run_at_ci_size(case: &str) -> cases::CaseOutput {
+    let run = validation::run_of(case).unwrap();
+    let out = cases::run(case, &run.options(Size::Ci), &mut CpuBackend::new()).unwrap();
+    for c in validation::checks_of(case) {
+        let v = out.metrics.get(c.metric).and_then(|v| v.as_f64());
+        assert!(
+            c.ci.holds(v),
+            "{case}: {} = {v:?}, bar {} ({})",
+            c.metric,
+            c.ci.describe(),
+            c.reference
+        );
+    }
+    out
 }
 
 #[test]
 fn sod_shock_tube_matches_exact_riemann_solution() {
-    // 100 particles per unit length instead of the default 200: the L1
-    // errors fall as resolution^-0.9 between 100 and 200
-    // (bench/results/cpu-sod-convergence.md), so the bars (0.01,
-    // 0.03, 0.01) at 200 become twice as wide at 100.
-    let opts = CaseOptions {
-        resolution: Some(100),
-        t_end: Some(0.2),
-    };
-    let out = cases::run("sod", &opts, &mut CpuBackend::new()).unwrap();
-    let (r, v, p) = (
-        metric(&out, "l1_rho"),
-        metric(&out, "l1_vx"),
-        metric(&out, "l1_p"),
-    );
-    assert!(r <= 0.02, "L1 rho {r}");
-    assert!(v <= 0.06, "L1 vx {v}");
-    assert!(p <= 0.02, "L1 p {p}");
-    // Total energy is conserved by the compatible energy equation (only
-    // the frozen end buffers break it, and no wave reaches them).
-    assert!(metric(&out, "energy_drift_rel").abs() < 1e-3);
+    // L1 of ρ, vx and p against the exact solution; total energy is
+    // conserved by the compatible energy equation (only the frozen end
+    // buffers break it, and no wave reaches them).
+    let out = run_at_ci_size("sod");
     assert_eq!(out.profile.columns, ["x", "rho", "vx", "p", "u"]);
 }
 
 #[test]
 fn couette_start_up_matches_series_solution() {
     // 20 particles across (default 40) already meets the 2 % bar.
-    let opts = CaseOptions {
-        resolution: Some(20),
-        t_end: Some(0.5),
-    };
-    let out = cases::run("couette", &opts, &mut CpuBackend::new()).unwrap();
-    let err = metric(&out, "max_error_over_u0");
-    assert!(err <= 0.02, "max |u - exact| / U0 = {err}");
+    let out = run_at_ci_size("couette");
     let nu_t = out.params["viscous_time"].as_f64().unwrap();
     assert!(nu_t >= 0.05);
 }
@@ -55,15 +46,7 @@ fn couette_start_up_matches_series_solution() {
 fn hydrostatic_atmosphere_stays_at_rest() {
     // 16 levels of 62.5 m over 1 km (default 50), full 60 s: the issue's
     // own bars (0.05 m/s, 0.5 %) apply unchanged.
-    let opts = CaseOptions {
-        resolution: Some(16),
-        t_end: Some(60.0),
-    };
-    let out = cases::run("hydrostatic", &opts, &mut CpuBackend::new()).unwrap();
-    let v = metric(&out, "max_speed_m_s");
-    let d = metric(&out, "max_density_error_rel");
-    assert!(v <= 0.05, "max speed {v} m/s");
-    assert!(d <= 0.005, "density error {d}");
+    let out = run_at_ci_size("hydrostatic");
     // The profile carries the ~7 % density fall over 1 km of the analytic
     // atmosphere (lapse 6.5 K/km): ρ(1 km)/ρ(0) = 0.9075.
     let rows = &out.profile.rows;
@@ -75,21 +58,10 @@ fn hydrostatic_atmosphere_stays_at_rest() {
 
 #[test]
 fn orifice_flow_is_choked_and_below_the_isentropic_limit() {
-    // 10 spacings per vessel side: the hole is 4 spacings across, so the
-    // walls' kernel reach closes much of it; we check the physics bound
-    // (no more than the isentropic choked flow, within 10 % numerical
-    // error) and that a substantial fraction of it flows.
-    let opts = CaseOptions {
-        resolution: Some(10),
-        t_end: Some(2.0e-3),
-    };
-    let out = cases::run("orifice", &opts, &mut CpuBackend::new()).unwrap();
-    let cd = metric(&out, "discharge_coefficient");
-    assert!(cd > 0.2 && cd < 1.1, "C_d {cd}");
-    assert!(
-        metric(&out, "max_mach") > 1.0,
-        "flow into vacuum must go supersonic"
-    );
+    // 10 spacings per vessel side: the physics bound (no more than the
+    // isentropic choked flow, within 10 % numerical error), a substantial
+    // fraction of it flowing, and the flow into vacuum supersonic.
+    run_at_ci_size("orifice");
 }
 
 #[test]

@@ -138,7 +138,7 @@ mod tests {
         f.check().unwrap();
         assert_eq!(
             f.gem_m_s.unwrap(),
-            [Some(2.0), None, None, Some(5.0), None, None]
+            [Some(2.0), Some(2.5), None, Some(5.0), None, None]
         );
         let short = from_means(&[grid()], Some(&gem[..3]), meta, 5).unwrap();
         assert_eq!(short.gem_m_s, None);
