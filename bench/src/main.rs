@@ -5,6 +5,7 @@ mod bench;
 mod checkpoint;
 mod checkpoint_resume;
 mod memory;
+mod tracers_bench;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +27,8 @@ enum Command {
     Checkpoint(checkpoint::Args),
     /// The worker's memory check on this machine: free memory, and which sizes it refuses.
     Memory(memory::Args),
+    /// What passive tracers cost beside the air: ms/step without and with them.
+    TracersBench(tracers_bench::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -34,5 +37,6 @@ fn main() -> std::process::ExitCode {
         Command::Bench(a) => bench::run(a),
         Command::Checkpoint(a) => checkpoint::run(a),
         Command::Memory(a) => memory::run(a),
+        Command::TracersBench(a) => tracers_bench::run(a),
     })
 }

@@ -13,6 +13,9 @@
 //!    every step. Each backend's asynchronous download (begun at the end of
 //!    step 1, finished after step 2's stages) must be bit-identical to its
 //!    synchronous download at the end of step 1.
+//!    In the tunnel cases (`tracers::CASES`) the same steps run again with
+//!    passive tracers (`tracers`): status counts identical after step 1,
+//!    within noise after the last, positions within the tolerances.
 //! 2. **Metrics** (`metrics`). The full case runs on every backend at the
 //!    verify size (`sizes`, printed and in the JSON); each metric is checked
 //!    against its bar (issue 2) on every backend, and where a case's
@@ -26,6 +29,7 @@
 mod metrics;
 mod sizes;
 mod stages;
+mod tracers;
 
 use std::path::PathBuf;
 
@@ -156,7 +160,17 @@ fn verify_case(
         "case {name}: resolution {resolution}, t_end {t_end} ({} particles; {why})",
         prepared.sim().state.len()
     );
-    let stages = stages::stage_compare(name, prepared.into_sim(), backends, args.steps, failures)?;
+    let sim = prepared.into_sim();
+    let with_tracers = if tracers::CASES.contains(&name) {
+        Some(crate::tracers_bench::fresh(&sim)?)
+    } else {
+        None
+    };
+    let stages = stages::stage_compare(name, sim, backends, args.steps, failures)?;
+    let tracers = match with_tracers {
+        Some(sim) => tracers::tracer_compare(name, sim, backends, args.steps, failures)?,
+        None => Value::Null,
+    };
     let metrics = if args.no_metrics {
         Value::Null
     } else {
@@ -171,6 +185,7 @@ fn verify_case(
         "size_reason": why,
         "wall_s": wall,
         "stage_comparison": stages,
+        "tracer_comparison": tracers,
         "metric_runs": metrics,
     }))
 }

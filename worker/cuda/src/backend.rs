@@ -17,6 +17,7 @@ use crate::params::{
 use crate::sort::{CellSort, scan_in_place};
 use crate::state::DeviceState;
 use crate::stats::DeviceStats;
+use crate::tracers::DeviceTracers;
 use crate::tuning::KernelTuning;
 use aerosph_sph::backend::{Backend, InflowInsert, UsReport};
 use aerosph_sph::config::SimConfig;
@@ -25,6 +26,7 @@ use aerosph_sph::error::SolverError;
 use aerosph_sph::grid::CellGrid;
 use aerosph_sph::state::{State, TypeCounts};
 use aerosph_sph::stats::StatsSums;
+use aerosph_sph::tracers::{TracerSet, TracerState};
 use aerosph_sph::wendland::SUPPORT;
 use cudarc::driver::{CudaEvent, CudaSlice, LaunchConfig, PushKernelArg, sys};
 use std::path::Path;
@@ -76,6 +78,8 @@ struct Run {
     cpu_grid: CellGrid,
     /// The turbulence statistics' points and sums (`stats_load`).
     stats: Option<DeviceStats>,
+    /// The passive tracers (`tracers_upload`), advanced on the device.
+    tracers: Option<DeviceTracers>,
 }
 
 pub struct CudaBackend {
@@ -148,6 +152,7 @@ impl CudaBackend {
                 + r.partials.num_bytes()
                 + r.inserts.as_ref().map_or(0, |i| i.num_bytes())
                 + r.stats.as_ref().map_or(0, DeviceStats::bytes)
+                + r.tracers.as_ref().map_or(0, DeviceTracers::bytes)
         })
     }
 
@@ -277,6 +282,7 @@ impl Backend for CudaBackend {
             dt_prev: None,
             cpu_grid,
             stats: None,
+            tracers: None,
         });
         Ok(())
     }
@@ -795,5 +801,50 @@ impl Backend for CudaBackend {
             .clone_dtoh(t)
             .map_err(CudaError::driver("read back sink totals"))?;
         Ok(host.iter().map(crate::devices::removed).collect())
+    }
+
+    fn tracers_upload(&mut self, set: &TracerSet) -> Result<(), SolverError> {
+        let run = self
+            .run
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("tracers_upload before upload".into()))?;
+        run.tracers = Some(DeviceTracers::load(&self.gpu.stream, set, &run.config)?);
+        Ok(())
+    }
+
+    fn tracers_sample(&mut self, time: f64, step: u64) -> Result<(), SolverError> {
+        let gpu = &self.gpu;
+        let run = self
+            .run
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("tracers_sample before upload".into()))?;
+        let ptrs = run.st.ptrs(&gpu.stream);
+        let air = (&ptrs, &run.sort.grid, &run.phys, &run.sort.cell_start);
+        let tracers = run
+            .tracers
+            .as_mut()
+            .ok_or_else(|| CudaError::Invalid("tracers_sample before tracers_upload".into()))?;
+        tracers.sample(gpu, air, time, step)?;
+        Ok(())
+    }
+
+    fn tracers_predict(&mut self, dt: f64) -> Result<(), SolverError> {
+        let tracers = self
+            .run
+            .as_mut()
+            .and_then(|r| r.tracers.as_mut())
+            .ok_or_else(|| CudaError::Invalid("tracers_predict before tracers_upload".into()))?;
+        tracers.predict(&self.gpu, dt)?;
+        Ok(())
+    }
+
+    fn tracers_download(&mut self, state: &mut TracerState) -> Result<(), SolverError> {
+        let tracers = self
+            .run
+            .as_ref()
+            .and_then(|r| r.tracers.as_ref())
+            .ok_or_else(|| CudaError::Invalid("tracers_download before tracers_upload".into()))?;
+        tracers.read(&self.gpu.stream, state)?;
+        Ok(())
     }
 }

@@ -21,6 +21,7 @@ pub mod probe;
 pub mod sort;
 pub mod state;
 pub mod stats;
+pub mod tracers;
 pub mod tuning;
 
 pub use backend::{CudaBackend, StageMs};

@@ -58,6 +58,8 @@
 //! there is none, a failure where CI=true.
 
 mod support;
+#[path = "support/layout.rs"]
+mod layout;
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -65,10 +67,9 @@ use std::time::{Duration, Instant};
 use aerosph_cuda::devices::{fans_arg, sink_box};
 use aerosph_cuda::launch::{BLOCK, HFC_BLOCK, WALL_BLOCK, cover, cover_by};
 use aerosph_cuda::params::{DIAG_WORDS, DiagWords, GridArg, PhysArg, RED_BLOCKS, RED_THREADS};
-use aerosph_cuda::state::{
-    Col, HostArrays, HostH, NF, Packed, buffers_of, pack, staged, state_ptrs, unpack,
-};
+use aerosph_cuda::state::{Col, HostArrays, HostH, NF, staged, unpack};
 use aerosph_sph::backend::{Backend, UsReport};
+use layout::{Layout, layout, push_f32, raw};
 use aerosph_sph::cases::{self, CaseOptions};
 use aerosph_sph::compare::{Point, TOL_ONE_STEP, compare};
 use aerosph_sph::config::{SimConfig, TunnelRegions};
@@ -78,7 +79,7 @@ use aerosph_sph::state::{FIXED, ParticleInit, ParticleType, State, TypeCounts, f
 use aerosph_sph::stats::StatsSums;
 use aerosph_sph::wendland::SUPPORT;
 use aerosph_sph::{CpuBackend, Simulation};
-use cudarc::driver::{DeviceRepr, LaunchConfig};
+use cudarc::driver::LaunchConfig;
 
 /// What US is capped by in verify's stage comparison (no cap).
 const DT_CAP: f64 = 1.0e9;
@@ -251,74 +252,8 @@ fn compare_stats(name: &str, cpu: &StatsSums, dump: &[u8]) -> Vec<String> {
     out
 }
 
-/// The bytes of a by-value kernel argument.
-fn raw<T: DeviceRepr>(v: &T) -> &[u8] {
-    // SAFETY: the params.rs structs are repr(C) plain data without padding
-    // (their sizes are checked against the C structs by
-    // nvrtc_compile::struct_layouts_match_nvrtc and by stages.cpp).
-    unsafe { std::slice::from_raw_parts((v as *const T).cast::<u8>(), std::mem::size_of::<T>()) }
-}
-
-fn push_f32(out: &mut Vec<u8>, v: &[f32]) {
-    out.extend(v.iter().flat_map(|x| x.to_le_bytes()));
-}
-
 fn grid_of(l: LaunchConfig) -> [u32; 2] {
     [l.grid_dim.0, l.block_dim.0]
-}
-
-/// The device layout of `input` as CudaBackend's upload makes it (h
-/// materialised under adaptive h), with where each array starts.
-struct Layout {
-    packed: Packed,
-    h_at: Option<usize>,
-    kind_at: usize,
-    flags_at: usize,
-    bytes: usize,
-}
-
-fn layout(input: &State, config: &SimConfig) -> (Layout, Vec<u8>) {
-    let n = input.len();
-    let mut packed = pack(input);
-    if config.physics.adapt_h && packed.h.is_none() {
-        packed.h = Some(vec![packed.h_const; n]);
-        packed.h_const = 0.0;
-    }
-    let mut arrays = Vec::new();
-    let mut starts = Vec::new();
-    for b in buffers_of(&packed.f, n) {
-        starts.push(arrays.len() as u64);
-        push_f32(&mut arrays, &b);
-    }
-    let h_at = packed.h.as_ref().map(|h| {
-        let at = arrays.len();
-        push_f32(&mut arrays, h);
-        at
-    });
-    let kind_at = arrays.len();
-    arrays.extend(&input.kind);
-    let flags_at = arrays.len();
-    arrays.extend(&input.flags);
-    let bytes = arrays.len();
-    let buffers = starts.try_into().expect("one start per buffer");
-    let ptrs = state_ptrs(
-        &buffers,
-        h_at.unwrap_or(0) as u64,
-        kind_at as u64,
-        flags_at as u64,
-    );
-    let mut head = Vec::new();
-    head.extend(raw(&ptrs));
-    head.extend((bytes as u64).to_le_bytes());
-    head.extend(arrays);
-    let l = Layout {
-        packed,
-        h_at,
-        kind_at,
-        flags_at,
-        bytes,
-    };
-    (l, head)
 }
 
 /// The host program's input file for one step (see stages.cpp).

@@ -1,0 +1,205 @@
+//! `aerosph-dev tracers-bench [--backend cuda|cpu] [--case stadium|uniform-wind]
+//! [--particles N] [--tracers M] [--steps K]`: what passive tracers cost
+//! beside the air. The same case runs twice on one backend, the air alone
+//! and with M tracers (one release filling the lower half of the domain at
+//! t = 0, settling and turbulent diffusion on: the costlier path), each
+//! for `--warmup` steps and then K timed ones; ms/step is the wall time of
+//! the timed steps (the driver's own per-step clock, `StepDiagnostics`
+//! `wall_s`, taken after US's synchronising read) over K. Prints one row:
+//! both ms/step, the tracers' share of the air's step, and how many
+//! tracers were still carried at the end. The target: 1 M tracers
+//! cost at most 5 % of the air's step at 4 M particles on a GPU.
+
+use std::path::PathBuf;
+
+use aerosph_sph::Simulation;
+use aerosph_sph::backend::Backend;
+use aerosph_sph::observer::{Recorder, Snapshot};
+use aerosph_sph::tracers::{Release, TracerConfig, TracerSet, status};
+use anyhow::{Context, bail};
+use serde_json::{Value, json};
+
+use crate::bench::cases;
+use crate::checkpoint::backend;
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// cuda or cpu.
+    #[arg(long, default_value = "cuda")]
+    pub backend: String,
+    /// stadium or uniform-wind (as `aerosph-dev bench`).
+    #[arg(long, default_value = "stadium")]
+    pub case: String,
+    /// Target particle count of the air.
+    #[arg(long, default_value_t = 4_000_000)]
+    pub particles: u64,
+    /// Tracers of the run with tracers.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub tracers: u32,
+    /// Timed steps of each run.
+    #[arg(long, default_value_t = 50)]
+    pub steps: u64,
+    /// Steps of each run before the timed ones.
+    #[arg(long, default_value_t = 5)]
+    pub warmup: u64,
+    /// Write the result as JSON here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// One measurement: both runs' ms/step and what the tracers did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    pub particles: usize,
+    pub tracers: usize,
+    pub air_ms: f64,
+    pub with_tracers_ms: f64,
+    /// Tracers still moving with the air at the end.
+    pub active: u64,
+}
+
+impl Row {
+    /// The tracers' cost as a fraction of the air's step.
+    pub fn share(&self) -> f64 {
+        (self.with_tracers_ms - self.air_ms) / self.air_ms
+    }
+
+    fn json(&self, args: &Args) -> Value {
+        json!({
+            "backend": args.backend, "case": args.case, "particles": self.particles,
+            "tracers": self.tracers, "steps": args.steps, "warmup": args.warmup,
+            "air_ms_per_step": self.air_ms, "with_tracers_ms_per_step": self.with_tracers_ms,
+            "tracer_share": self.share(), "tracers_active_at_end": self.active,
+        })
+    }
+}
+
+/// The built case again, at its start (a `Simulation` is not `Clone`).
+pub(crate) fn fresh(sim: &Simulation) -> anyhow::Result<Simulation> {
+    let mut s = Simulation::new(sim.config.clone(), sim.state.clone())?;
+    s.inflow = sim.inflow.clone();
+    Ok(s)
+}
+
+/// `count` tracers released at t = 0 over the lower half of the domain,
+/// settling at 5 cm/s with turbulent diffusion.
+pub fn release(sim: &Simulation, count: u32) -> anyhow::Result<TracerSet> {
+    let d = &sim.config.domain;
+    let mut max = d.max;
+    max[2] = d.min[2] + 0.5 * (d.max[2] - d.min[2]);
+    let config = TracerConfig {
+        releases: vec![Release {
+            min: d.min,
+            max,
+            to_wind: [1.0, 0.0],
+            count,
+            start_s: 0.0,
+            end_s: 0.0,
+            settling_speed_m_s: 0.05,
+            active_speed_m_s: 0.0,
+            turbulent_diffusion: true,
+        }],
+        seed: 1,
+    };
+    Ok(TracerSet::new(config)?)
+}
+
+/// ms per timed step of one run of `sim` on `be`.
+fn timed(sim: &mut Simulation, be: &mut dyn Backend, args: &Args) -> anyhow::Result<f64> {
+    let mut rec = Recorder::new(|_: &Snapshot| {});
+    rec.stop_after = Some(args.warmup + args.steps);
+    sim.run(be, 1e9, &mut rec)?;
+    let steps = &rec.steps;
+    if steps.len() as u64 != args.warmup + args.steps {
+        bail!("the run stopped after {} steps", steps.len());
+    }
+    let at = |k: u64| if k == 0 { 0.0 } else { steps[k as usize - 1].wall_s };
+    let wall = at(args.warmup + args.steps) - at(args.warmup);
+    Ok(1e3 * wall / args.steps as f64)
+}
+
+/// Both runs of `args` on one backend.
+pub fn measure(args: &Args) -> anyhow::Result<Row> {
+    if args.steps == 0 {
+        bail!("--steps must be at least 1");
+    }
+    let built = cases::build(&args.case, args.particles)?;
+    let mut be = backend(&args.backend)?;
+    let mut air = fresh(&built)?;
+    let air_ms = timed(&mut air, be.as_mut(), args).context("the air alone")?;
+    let mut with = fresh(&built)?;
+    with.tracers = Some(release(&built, args.tracers)?);
+    let with_tracers_ms = timed(&mut with, be.as_mut(), args).context("the air with tracers")?;
+    let active = with
+        .tracers
+        .as_ref()
+        .map_or(0, |t| t.state.status_counts()[status::ACTIVE as usize]);
+    Ok(Row {
+        particles: built.state.len(),
+        tracers: args.tracers as usize,
+        air_ms,
+        with_tracers_ms,
+        active,
+    })
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let row = measure(&args)?;
+    println!(
+        "{:>10} {:>9} {:>8} {:>10} {:>14} {:>8} {:>10}",
+        "particles", "tracers", "backend", "air_ms", "with_tracers", "share", "active"
+    );
+    println!(
+        "{:>10} {:>9} {:>8} {:>10.3} {:>14.3} {:>7.2}% {:>10}",
+        row.particles,
+        row.tracers,
+        args.backend,
+        row.air_ms,
+        row.with_tracers_ms,
+        100.0 * row.share(),
+        row.active
+    );
+    if let Some(out) = &args.out {
+        std::fs::write(out, serde_json::to_vec_pretty(&row.json(&args))?)
+            .with_context(|| format!("writing {}", out.display()))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn it_runs_on_the_cpu_at_a_tiny_size() {
+        let args = Args {
+            backend: "cpu".into(),
+            case: "uniform-wind".into(),
+            particles: 3000,
+            tracers: 400,
+            steps: 3,
+            warmup: 1,
+            out: None,
+        };
+        let row = measure(&args).unwrap();
+        assert_eq!(row.tracers, 400);
+        assert!(row.particles > 1000, "{row:?}");
+        assert!(row.air_ms > 0.0 && row.with_tracers_ms > 0.0, "{row:?}");
+        // Released at t = 0 inside the tunnel: most still ride the air
+        // four steps later, none vanished from the count.
+        assert!(row.active > 200 && row.active <= 400, "{row:?}");
+    }
+
+    #[test]
+    fn the_release_fills_the_lower_half_of_the_domain() {
+        let sim = cases::build("uniform-wind", 3000).unwrap();
+        let set = release(&sim, 1000).unwrap();
+        let d = &sim.config.domain;
+        let mid = 0.5 * (d.min[2] + d.max[2]);
+        assert_eq!(set.state.len(), 1000);
+        assert!(set.state.pos.iter().all(|p| p[2] >= d.min[2] && p[2] <= mid));
+        let high = set.state.pos.iter().filter(|p| p[2] > 0.5 * (d.min[2] + mid)).count();
+        // Uniform in z: about half in the upper half of the box.
+        assert!((400..600).contains(&high), "{high}");
+    }
+}
