@@ -141,7 +141,9 @@ pub fn tracer_compare(
             let rep = b.us(1.0e9)?;
             b.tracers_predict(rep.dt)?;
             *time += rep.dt;
-            first.get_or_insert(rep);
+            if first.is_none() {
+                first = Some(rep);
+            }
         }
         let rep = first.context("no backend")?;
         dead = rep.diag.counts.dead as usize;

@@ -23,6 +23,8 @@
 //! there is none, a failure where CI=true.
 
 mod support;
+// host_parity.rs reads the layout's offsets that this test does not.
+#[allow(dead_code)]
 #[path = "support/layout.rs"]
 mod layout;
 
