@@ -191,6 +191,14 @@ mod tests {
             "STATS_SUM_UV",
             "MAX_FANS",
             "SINK_THREADS",
+            "TR_WAITING",
+            "TR_ACTIVE",
+            "TR_DEPOSITED",
+            "TR_LEFT",
+            "TR_HEADING_PERIOD",
+            "TR_STREAM_RELEASE",
+            "TR_STREAM_WALK",
+            "TR_STREAM_HEADING",
         ];
         let all = constants();
         assert_eq!(all.len(), names.len());

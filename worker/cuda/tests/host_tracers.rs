@@ -327,7 +327,8 @@ fn the_tracer_kernels_agree_with_the_cpu() {
         return;
     };
     let bin = host.dir.join("tracers");
-    support::build(&host.cxx, &host.src, &bin, &[]);
+    // The host has no MUFU approximations (see host_parity.rs).
+    support::build(&host.cxx, &host.src, &bin, &["HFC_FAST_MATH=0".into()]);
     let mut failures = Vec::new();
     failures.extend(check(&bin, &host.dir, "cube", air("cube", 3)));
     failures.extend(check(&bin, &host.dir, "couette", air("couette", 8)));
