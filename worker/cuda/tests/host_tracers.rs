@@ -19,6 +19,13 @@
 //! solid, inflow and outflow; non-periodic) and Couette flow (periodic
 //! axes: the wrap).
 //!
+//! It catches a change on one side only; each below was made, the test
+//! run and failed, and the change reverted (2026-12-22):
+//! - tracers.cu, the walk's x kick × 1.01: "cube after sample: pos
+//!   differs by 5.612e-5 of its scale 2.998e1 at tracer 1150";
+//! - tracers.cu, tr_predict's own z velocity with its sign flipped: "cube
+//!   after predict: pos differs by 1.495e-4", Couette's by 2.570e-3.
+//!
 //! No GPU needed, only a C++ compiler (`$CXX`, else `c++`): SKIPPED where
 //! there is none, a failure where CI=true.
 
