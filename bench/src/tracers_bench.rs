@@ -1,7 +1,7 @@
 //! `aerosph-dev tracers-bench [--backend cuda|cpu] [--case stadium|uniform-wind]
 //! [--particles N] [--tracers M] [--steps K]`: what passive tracers cost
 //! beside the air. The same case runs twice on one backend, the air alone
-//! and with M tracers (one release filling the lower half of the domain at
+//! and with M tracers (one release filling the lower half of the air at
 //! t = 0, settling and turbulent diffusion on: the costlier path), each
 //! for `--warmup` steps and then K timed ones; ms/step is the wall time of
 //! the timed steps (the driver's own per-step clock, `StepDiagnostics`
@@ -13,6 +13,7 @@
 use std::path::PathBuf;
 
 use aerosph_sph::Simulation;
+use aerosph_sph::state::GAS;
 use aerosph_sph::backend::Backend;
 use aerosph_sph::observer::{Recorder, Snapshot};
 use aerosph_sph::tracers::{Release, TracerConfig, TracerSet, status};
@@ -81,15 +82,31 @@ pub(crate) fn fresh(sim: &Simulation) -> anyhow::Result<Simulation> {
     Ok(s)
 }
 
-/// `count` tracers released at t = 0 over the lower half of the domain,
+/// The box the gas particles span (the air, without the walls and ground
+/// layers the domain also holds).
+fn air_box(sim: &Simulation) -> ([f32; 3], [f32; 3]) {
+    let st = &sim.state;
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for (p, _) in st.pos.iter().zip(&st.kind).filter(|(_, k)| **k == GAS) {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    (lo, hi)
+}
+
+/// `count` tracers released at t = 0 over the lower half of the air,
 /// settling at 5 cm/s with turbulent diffusion.
 pub fn release(sim: &Simulation, count: u32) -> anyhow::Result<TracerSet> {
-    let d = &sim.config.domain;
-    let mut max = d.max;
-    max[2] = d.min[2] + 0.5 * (d.max[2] - d.min[2]);
+    let (min, mut max) = air_box(sim);
+    if (0..3).any(|a| max[a] < min[a]) {
+        bail!("the case has no gas particles to release tracers in");
+    }
+    max[2] = min[2] + 0.5 * (max[2] - min[2]);
     let config = TracerConfig {
         releases: vec![Release {
-            min: d.min,
+            min,
             max,
             to_wind: [1.0, 0.0],
             count,
@@ -185,20 +202,21 @@ mod tests {
         assert_eq!(row.tracers, 400);
         assert!(row.particles > 1000, "{row:?}");
         assert!(row.air_ms > 0.0 && row.with_tracers_ms > 0.0, "{row:?}");
-        // Released at t = 0 inside the tunnel: most still ride the air
-        // four steps later, none vanished from the count.
-        assert!(row.active > 200 && row.active <= 400, "{row:?}");
+        // Released at t = 0 in the air: nearly all still ride it four
+        // steps later (those within half a spacing of the ground deposit).
+        assert!(row.active > 300 && row.active <= 400, "{row:?}");
     }
 
     #[test]
-    fn the_release_fills_the_lower_half_of_the_domain() {
+    fn the_release_fills_the_lower_half_of_the_air() {
         let sim = cases::build("uniform-wind", 3000).unwrap();
         let set = release(&sim, 1000).unwrap();
-        let d = &sim.config.domain;
-        let mid = 0.5 * (d.min[2] + d.max[2]);
+        let (lo, hi) = air_box(&sim);
+        assert!(lo[2] < hi[2] && lo[2] >= sim.config.domain.min[2]);
+        let mid = 0.5 * (lo[2] + hi[2]);
         assert_eq!(set.state.len(), 1000);
-        assert!(set.state.pos.iter().all(|p| p[2] >= d.min[2] && p[2] <= mid));
-        let high = set.state.pos.iter().filter(|p| p[2] > 0.5 * (d.min[2] + mid)).count();
+        assert!(set.state.pos.iter().all(|p| p[2] >= lo[2] && p[2] <= mid));
+        let high = set.state.pos.iter().filter(|p| p[2] > 0.5 * (lo[2] + mid)).count();
         // Uniform in z: about half in the upper half of the box.
         assert!((400..600).contains(&high), "{high}");
     }

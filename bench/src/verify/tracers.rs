@@ -1,5 +1,5 @@
 //! The passive tracers across backends: every backend gets the same air
-//! and the same tracer set (two releases in the middle of the domain at
+//! and the same tracer set (two releases in the middle of the air at
 //! t = 0: one settling with turbulent diffusion, one in active flight),
 //! then runs the driver's stage order — BC, SP, DC, HFC, `tracers_sample`,
 //! US, `tracers_predict` — with the same inflow inserts. After step 1 the
@@ -22,13 +22,17 @@ use super::{TOL_K_STEPS, TOL_ONE_STEP};
 /// (walls and a solid to deposit on, inflow and outflow).
 pub const CASES: [&str; 2] = ["uniform-wind", "cube"];
 
-/// Two releases in the middle third of `sim`'s domain at t = 0.
+/// Two releases at t = 0 in the middle third of `sim`'s domain along x
+/// and y, and at 45–60 % of its height: above a tunnel's ground layers
+/// (the domain reaches below the ground) and below its top wall.
 pub fn tracer_set(sim: &Simulation) -> anyhow::Result<TracerSet> {
     let d = &sim.config.domain;
-    let at = |t: f32| -> [f32; 3] { std::array::from_fn(|a| d.min[a] + t * (d.max[a] - d.min[a])) };
+    let at = |t: [f32; 3]| -> [f32; 3] {
+        std::array::from_fn(|a| d.min[a] + t[a] * (d.max[a] - d.min[a]))
+    };
     let release = |count, settling, active, diffusion| Release {
-        min: at(1.0 / 3.0),
-        max: at(2.0 / 3.0),
+        min: at([1.0 / 3.0, 1.0 / 3.0, 0.45]),
+        max: at([2.0 / 3.0, 2.0 / 3.0, 0.6]),
         to_wind: [1.0, 0.0],
         count,
         start_s: 0.0,
