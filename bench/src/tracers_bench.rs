@@ -13,9 +13,9 @@
 use std::path::PathBuf;
 
 use aerosph_sph::Simulation;
-use aerosph_sph::state::GAS;
 use aerosph_sph::backend::Backend;
 use aerosph_sph::observer::{Recorder, Snapshot};
+use aerosph_sph::state::GAS;
 use aerosph_sph::tracers::{Release, TracerConfig, TracerSet, status};
 use anyhow::{Context, bail};
 use serde_json::{Value, json};
@@ -130,7 +130,13 @@ fn timed(sim: &mut Simulation, be: &mut dyn Backend, args: &Args) -> anyhow::Res
     if steps.len() as u64 != args.warmup + args.steps {
         bail!("the run stopped after {} steps", steps.len());
     }
-    let at = |k: u64| if k == 0 { 0.0 } else { steps[k as usize - 1].wall_s };
+    let at = |k: u64| {
+        if k == 0 {
+            0.0
+        } else {
+            steps[k as usize - 1].wall_s
+        }
+    };
     let wall = at(args.warmup + args.steps) - at(args.warmup);
     Ok(1e3 * wall / args.steps as f64)
 }
@@ -216,7 +222,12 @@ mod tests {
         let mid = 0.5 * (lo[2] + hi[2]);
         assert_eq!(set.state.len(), 1000);
         assert!(set.state.pos.iter().all(|p| p[2] >= lo[2] && p[2] <= mid));
-        let high = set.state.pos.iter().filter(|p| p[2] > 0.5 * (lo[2] + mid)).count();
+        let high = set
+            .state
+            .pos
+            .iter()
+            .filter(|p| p[2] > 0.5 * (lo[2] + mid))
+            .count();
         // Uniform in z: about half in the upper half of the box.
         assert!((400..600).contains(&high), "{high}");
     }

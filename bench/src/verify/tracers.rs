@@ -42,7 +42,10 @@ pub fn tracer_set(sim: &Simulation) -> anyhow::Result<TracerSet> {
         turbulent_diffusion: diffusion,
     };
     let config = TracerConfig {
-        releases: vec![release(1500, 0.05, 0.0, true), release(500, 0.0, 1.0, false)],
+        releases: vec![
+            release(1500, 0.05, 0.0, true),
+            release(500, 0.0, 1.0, false),
+        ],
         seed: 7,
     };
     Ok(TracerSet::new(config)?)
@@ -66,7 +69,11 @@ pub fn compare(a: &TracerState, b: &TracerState, scale: f64, tol: f64, exact: bo
     let noise = |c: u64| (c / 100).max(2);
     let count_ok = (0..4).all(|k| {
         let (x, y) = (counts[0][k], counts[1][k]);
-        if exact { x == y } else { x.abs_diff(y) <= noise(x) }
+        if exact {
+            x == y
+        } else {
+            x.abs_diff(y) <= noise(x)
+        }
     });
     if a.len() != b.len() || !count_ok {
         failures.push(format!(
@@ -119,7 +126,9 @@ pub fn tracer_compare(
 ) -> anyhow::Result<Value> {
     let set = tracer_set(&sim)?;
     let d = &sim.config.domain;
-    let scale = (0..3).map(|a| (d.max[a] - d.min[a]) as f64).fold(0.0, f64::max);
+    let scale = (0..3)
+        .map(|a| (d.max[a] - d.min[a]) as f64)
+        .fold(0.0, f64::max);
     for b in backends.iter_mut() {
         b.upload(&sim.state, &sim.config)
             .with_context(|| format!("{name}: upload to {}", b.name()))?;
@@ -212,7 +221,9 @@ mod tests {
         let rows = v["comparisons"].as_array().unwrap();
         assert_eq!(rows.len(), 2);
         // Released at t = 0 in the middle of the tunnel: all active.
-        let active = rows[0]["counts"][0][status::ACTIVE as usize].as_u64().unwrap();
+        let active = rows[0]["counts"][0][status::ACTIVE as usize]
+            .as_u64()
+            .unwrap();
         assert_eq!(active, 2000, "{}", rows[0]);
     }
 
@@ -232,6 +243,10 @@ mod tests {
         deposited.status[0] = status::DEPOSITED;
         assert_eq!(compare(&a, &deposited, 10.0, 1.0, true).failures.len(), 1);
         // One tracer of 2000 is within the later comparison's noise.
-        assert!(compare(&a, &deposited, 10.0, 1.0, false).failures.is_empty());
+        assert!(
+            compare(&a, &deposited, 10.0, 1.0, false)
+                .failures
+                .is_empty()
+        );
     }
 }

@@ -121,7 +121,11 @@ pub fn float_arrays(s: &TracerState) -> [Vec<f32>; TRACER_FLOATS] {
 /// Writes `TrState`-ordered f32 arrays back into `out`'s vectors.
 pub fn set_floats(f: &[Vec<f32>; TRACER_FLOATS], out: &mut TracerState) {
     let n = f[0].len();
-    let join = |a: usize| (0..n).map(|i| [f[a][i], f[a + 1][i], f[a + 2][i]]).collect();
+    let join = |a: usize| {
+        (0..n)
+            .map(|i| [f[a][i], f[a + 1][i], f[a + 2][i]])
+            .collect()
+    };
     out.pos = join(0);
     out.start = join(3);
     out.slope = join(6);
@@ -192,11 +196,7 @@ impl DeviceTracers {
     ) -> Result<DeviceTracers, CudaError> {
         check(set)?;
         let n = set.state.len();
-        let bufs = if n == 0 {
-            None
-        } else {
-            Some(upload(s, set)?)
-        };
+        let bufs = if n == 0 { None } else { Some(upload(s, set)?) };
         Ok(DeviceTracers {
             n,
             config: set.config.clone(),

@@ -57,9 +57,9 @@
 //! No GPU needed, only a C++ compiler (`$CXX`, else `c++`): SKIPPED where
 //! there is none, a failure where CI=true.
 
-mod support;
 #[path = "support/layout.rs"]
 mod layout;
+mod support;
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -69,7 +69,6 @@ use aerosph_cuda::launch::{BLOCK, HFC_BLOCK, WALL_BLOCK, cover, cover_by};
 use aerosph_cuda::params::{DIAG_WORDS, DiagWords, GridArg, PhysArg, RED_BLOCKS, RED_THREADS};
 use aerosph_cuda::state::{Col, HostArrays, HostH, NF, staged, unpack};
 use aerosph_sph::backend::{Backend, UsReport};
-use layout::{Layout, layout, push_f32, raw};
 use aerosph_sph::cases::{self, CaseOptions};
 use aerosph_sph::compare::{Point, TOL_ONE_STEP, compare};
 use aerosph_sph::config::{SimConfig, TunnelRegions};
@@ -80,6 +79,7 @@ use aerosph_sph::stats::StatsSums;
 use aerosph_sph::wendland::SUPPORT;
 use aerosph_sph::{CpuBackend, Simulation};
 use cudarc::driver::LaunchConfig;
+use layout::{Layout, layout, push_f32, raw};
 
 /// What US is capped by in verify's stage comparison (no cap).
 const DT_CAP: f64 = 1.0e9;

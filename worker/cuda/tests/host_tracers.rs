@@ -275,11 +275,18 @@ fn compare(label: &str, cpu: &TracerState, host: &TracerState) -> Vec<String> {
     let ages = |s: &TracerState| s.age.iter().map(|&a| [a, 0.0, 0.0]).collect::<Vec<_>>();
     let (ca, ha) = (ages(cpu), ages(host));
     for (name, c, h) in fields.into_iter().chain([("age", &ca, &ha)]) {
-        let scale = c.iter().flatten().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-30);
+        let scale = c
+            .iter()
+            .flatten()
+            .fold(0.0f32, |m, v| m.max(v.abs()))
+            .max(1e-30);
         let (worst, at) = (0..n)
             .flat_map(|i| (0..3).map(move |a| (i, a)))
             .map(|(i, a)| ((c[i][a] - h[i][a]).abs(), i))
-            .fold((0.0f32, 0), |w, d| if d.0 > w.0 || d.0.is_nan() { d } else { w });
+            .fold(
+                (0.0f32, 0),
+                |w, d| if d.0 > w.0 || d.0.is_nan() { d } else { w },
+            );
         let rel = worst / scale;
         if rel.is_nan() || rel > 1e-5 {
             out.push(format!(

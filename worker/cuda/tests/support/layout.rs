@@ -74,4 +74,3 @@ pub fn layout(input: &State, config: &SimConfig) -> (Layout, Vec<u8>) {
     };
     (l, head)
 }
-
