@@ -253,6 +253,9 @@ fn host_tracers(dump: &[u8], m: usize) -> TracerState {
     s
 }
 
+/// One compared field: its name, the CPU's values and the kernel's.
+type Field<'a> = (&'a str, &'a [[f32; 3]], &'a [[f32; 3]]);
+
 /// What differs between the CPU's tracers and the kernel's (`label`).
 fn compare(label: &str, cpu: &TracerState, host: &TracerState) -> Vec<String> {
     let mut out = Vec::new();
@@ -267,14 +270,15 @@ fn compare(label: &str, cpu: &TracerState, host: &TracerState) -> Vec<String> {
     if cpu.release != host.release {
         out.push(format!("{label}: release indices differ"));
     }
-    let fields: [(&str, &Vec<[f32; 3]>, &Vec<[f32; 3]>); 3] = [
+    let ages = |s: &TracerState| s.age.iter().map(|&a| [a, 0.0, 0.0]).collect::<Vec<_>>();
+    let (ca, ha) = (ages(cpu), ages(host));
+    let fields: [Field; 4] = [
         ("pos", &cpu.pos, &host.pos),
         ("start", &cpu.start, &host.start),
         ("slope", &cpu.slope, &host.slope),
+        ("age", &ca, &ha),
     ];
-    let ages = |s: &TracerState| s.age.iter().map(|&a| [a, 0.0, 0.0]).collect::<Vec<_>>();
-    let (ca, ha) = (ages(cpu), ages(host));
-    for (name, c, h) in fields.into_iter().chain([("age", &ca, &ha)]) {
+    for (name, c, h) in fields {
         let scale = c
             .iter()
             .flatten()

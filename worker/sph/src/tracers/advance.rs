@@ -91,11 +91,11 @@ struct One<'a> {
 /// Where a corrected position lands: gone, stopped, or on (wrapped).
 fn classify(x: &mut [f32; 3], b: &Bounds, state: &State, grid: &CellGrid) -> u8 {
     let d = &b.domain;
-    for a in 0..3 {
+    for (a, xa) in x.iter_mut().enumerate() {
         if d.periodic[a] {
             let l = d.max[a] - d.min[a];
-            x[a] = d.min[a] + (x[a] - d.min[a]).rem_euclid(l);
-        } else if a < 2 && (x[a] < d.min[a] || x[a] > d.max[a]) || a == 2 && x[a] > d.max[a] {
+            *xa = d.min[a] + (*xa - d.min[a]).rem_euclid(l);
+        } else if a < 2 && (*xa < d.min[a] || *xa > d.max[a]) || a == 2 && *xa > d.max[a] {
             return status::LEFT;
         }
     }

@@ -7,11 +7,10 @@ use super::rng::{STREAM_RELEASE, hash, uniform};
 
 /// The release position of tracer `id` (global id) of `r`.
 pub fn position(r: &Release, seed: u32, id: u32) -> [f32; 3] {
-    let mut p = [0.0f32; 3];
-    for a in 0..3 {
+    let p: [f32; 3] = std::array::from_fn(|a| {
         let u = uniform(hash(seed, id, 0, STREAM_RELEASE + a as u32));
-        p[a] = r.min[a] + u * (r.max[a] - r.min[a]);
-    }
+        r.min[a] + u * (r.max[a] - r.min[a])
+    });
     let [c, s] = r.to_wind;
     [c * p[0] + s * p[1], -s * p[0] + c * p[1], p[2]]
 }

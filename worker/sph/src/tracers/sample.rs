@@ -46,8 +46,8 @@ pub fn air_at(x: &[f32; 3], state: &State, grid: &CellGrid, cs_delta2: f32) -> A
         }
         let w = state.mass[j] / state.rho[j] * wendland::w(r2.sqrt(), h);
         wsum += w;
-        for a in 0..3 {
-            v[a] += w * state.vel[j][a];
+        for (va, &u) in v.iter_mut().zip(&state.vel[j]) {
+            *va += w * u;
         }
         nu += w * cs_delta2 * state.shear_rate[j];
     });
