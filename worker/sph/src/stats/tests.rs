@@ -199,6 +199,15 @@ impl Backend for Direct {
     fn stats_read(&mut self, s: &mut StatsSums) -> Result<(), SolverError> {
         self.inner.stats_read(s)
     }
+    fn set_devices(&mut self, d: &crate::devices::Devices) -> Result<(), SolverError> {
+        self.inner.set_devices(d)
+    }
+    fn sink(&mut self, counts: &[u32]) -> Result<(), SolverError> {
+        self.inner.sink(counts)
+    }
+    fn sink_totals(&mut self) -> Result<Vec<crate::devices::Removed>, SolverError> {
+        self.inner.sink_totals()
+    }
 }
 
 /// The uniform-wind tunnel (10 m/s, 20 × 5 × 5 m) at 6 cells across.
