@@ -4,7 +4,7 @@
 # particles on the sample stadium, with the CPU backend's rate in the same
 # run. Run from the repository root on the GPU machine:
 #   OUT=/some/dir bench/gpu/run.sh [path/to/aerosph-dev]
-# Writes gpu.txt, verify.json/.log, bench.json/.log under $OUT and prints
+# Writes gpu.txt, verify.json/.log, bench.json/.log, tracers.json/.log under $OUT and prints
 # the tables last.
 set -uo pipefail
 BIN=${1:-target-carry/aerosph-dev}
@@ -29,7 +29,16 @@ timeout "${BENCH_TIMEOUT:-300}" "$BIN" bench --backend cuda --case "${CASE:-stad
   --cpu-particles "${CPU_PARTICLES:-1000000}" --cpu-steps "${CPU_STEPS:-5}" \
   --out "$OUT/bench.json" > "$OUT/bench.log" 2>&1
 echo "bench exit $?" >> "$OUT/bench.log"
+# The passive tracers' cost beside the air (issue 19: <= 5 % at 1 M tracers, 4 M particles).
+if [ "${SKIP_TRACERS:-0}" != 1 ]; then
+  timeout "${TRACERS_TIMEOUT:-150}" "$BIN" tracers-bench --backend cuda --case "${CASE:-stadium}" \
+    --particles "${TRACER_PARTICLES:-4000000}" --tracers "${TRACERS:-1000000}" --steps "$STEPS" \
+    --out "$OUT/tracers.json" > "$OUT/tracers.log" 2>&1
+  echo "tracers-bench exit $?" >> "$OUT/tracers.log"
+fi
 echo "=== verify (tail) ==="
 grep -v "^\s*$" "$OUT/verify.log" 2>/dev/null | grep -v " INFO " | tail -n 60
 echo "=== bench ==="
 grep -v " INFO " "$OUT/bench.log" | tail -n 40
+echo "=== tracers ==="
+grep -v " INFO " "$OUT/tracers.log" 2>/dev/null | tail -n 5
