@@ -6,6 +6,7 @@ mod checkpoint;
 mod checkpoint_resume;
 mod memory;
 mod validate;
+mod tracers_bench;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -29,6 +30,8 @@ enum Command {
     Memory(memory::Args),
     /// Run the validation table's cases and write bench/results/validation.md.
     Validate(validate::Args),
+    /// What passive tracers cost beside the air: ms/step without and with them.
+    TracersBench(tracers_bench::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -38,5 +41,6 @@ fn main() -> std::process::ExitCode {
         Command::Checkpoint(a) => checkpoint::run(a),
         Command::Memory(a) => memory::run(a),
         Command::Validate(a) => validate::run(a),
+        Command::TracersBench(a) => tracers_bench::run(a),
     })
 }
