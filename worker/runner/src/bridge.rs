@@ -30,9 +30,11 @@ use crate::error::JobError;
 use crate::mcap::{
     MODEL_FRAME, McapWriteError, ProgressRecord, RunMetadata, RunWriter, model_scene, sim_time_ns,
 };
-use crate::products::{Products, SnapshotOutput, particles_from_snapshot};
+use crate::products::{
+    Products, SnapshotOutput, particles_from_snapshot, tracer_density as density,
+};
 use crate::stop::{StopFlag, StopReason};
-use crate::tracers::{TracerFrame, TracerProducts};
+use crate::tracers::{TracerFrame, TracerProducts, ZONES_JSON, active_positions};
 
 /// Progress goes to the heartbeat task at most this often (wall seconds).
 const PROGRESS_PUBLISH_S: f64 = 0.5;
@@ -77,6 +79,9 @@ pub struct Bridge {
     tracers: Option<TracerProducts>,
     /// The tracers of the snapshot about to be written.
     pending_tracers: Option<TracerFrame>,
+    /// The last snapshot's `/tracers` cloud and its time: the density maps'
+    /// points (its bytes are shared with the written message, not copied).
+    last_tracer_cloud: Option<(f64, PointCloud)>,
 }
 
 pub struct BridgeSetup {
@@ -158,6 +163,7 @@ impl Bridge {
             stopped_with_checkpoint: false,
             tracers: s.tracers,
             pending_tracers: None,
+            last_tracer_cloud: None,
         };
         if let Some((state, _)) = s.resume {
             bridge.restore(state);
@@ -212,6 +218,9 @@ impl Bridge {
         let tracers = self.pending_tracers.take();
         if let Err(e) = self.write_snapshot(&cloud, &out, tracers.as_ref()) {
             return self.fail(format!("writing results: {e}"));
+        }
+        if let Some(t) = tracers {
+            self.last_tracer_cloud = Some((snap.time, t.cloud));
         }
         for name in &out.skipped_slices {
             let _ = self
@@ -359,6 +368,9 @@ impl Bridge {
                     .map_err(|e| JobError::permanent(format!("writing results: {e}")))?;
             }
             fields = out.summary;
+            if let Some(d) = self.finish_tracers()? {
+                fields["tracer_density"] = d;
+            }
         }
         let Some(w) = self.result.take() else {
             return Ok(fields);
@@ -394,6 +406,46 @@ impl Bridge {
         if let Some(t) = self.tracers.as_mut() {
             self.pending_tracers = Some(t.observe(time, set));
         }
+    }
+
+    /// At the end: the density maps of the last snapshot's airborne
+    /// tracers (their grids into `result.mcap`) and `tracers/zones.json`;
+    /// the density's part of the summary (None: the job has no tracers).
+    fn finish_tracers(&mut self) -> Result<Option<serde_json::Value>, JobError> {
+        let (Some(t), Some((time, cloud))) = (&self.tracers, &self.last_tracer_cloud) else {
+            return Ok(None);
+        };
+        let series = serde_json::to_vec(&t.series())
+            .map_err(|e| JobError::permanent(format!("encoding {ZONES_JSON}: {e}")))?;
+        let path = self.job_dir.join(ZONES_JSON);
+        let written = path
+            .parent()
+            .map_or(Ok(()), std::fs::create_dir_all)
+            .and_then(|()| std::fs::write(&path, series));
+        written.map_err(|e| JobError::permanent(format!("writing {}: {e}", path.display())))?;
+        let points = active_positions(cloud);
+        let (grids, _files) = self
+            .products
+            .tracer_density(&points, *time)
+            .map_err(|e| JobError::permanent(format!("tracer density: {e}")))?;
+        if let Some(w) = self.result.as_mut() {
+            Products::write_density_mcap(&grids, w)
+                .map_err(|e| JobError::permanent(format!("writing results: {e}")))?;
+        }
+        let slices: Vec<serde_json::Value> = grids
+            .iter()
+            .map(|g| {
+                let (max, total) = density::max_and_total(g);
+                serde_json::json!({"name": g.name, "png": format!("slices/{}.png", g.name),
+                                   "max_per_cell": max, "tracers": total})
+            })
+            .collect();
+        Ok(Some(serde_json::json!({
+            "sim_time_s": time,
+            "airborne_tracers": points.len(),
+            "cell": "the slice grid's cell, one cell size thick across the plane",
+            "slices": slices,
+        })))
     }
 
     /// `summary.json` `tracers[]` (None: the job has no tracers).

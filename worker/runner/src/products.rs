@@ -34,6 +34,7 @@ mod pedestrian_field;
 mod state;
 pub use pedestrian_field::PedestrianMeta;
 pub use state::{ProductsState, StoredGrid};
+pub mod tracer_density;
 mod turbulence;
 pub use turbulence::{RMS_FIELDS, SAMPLE_EVERY_STEPS, StatsLayout, pedestrian_gem};
 
@@ -650,6 +651,51 @@ impl Products {
         Ok(vec![
             self.write_file(&format!("slices/{name}_ti.png"), &img.png)?,
         ])
+    }
+
+    /// `slices/tracers_<slice>.png` for every slice of the last snapshot:
+    /// the airborne tracers at `points` (model frame, the final snapshot's)
+    /// counted per map cell (`tracer_density`). The grids go into
+    /// `result.mcap` as `/slices/tracers_<slice>`.
+    pub fn tracer_density(
+        &mut self,
+        points: &[[f64; 3]],
+        sim_time_s: f64,
+    ) -> Result<(Vec<Grid>, Vec<ProductFile>), ProductsError> {
+        let templates = self.last_grids.clone();
+        let (mut grids, mut files) = (Vec::new(), Vec::new());
+        for g in &templates {
+            let d = tracer_density::density_grid(g, points, sim_time_s);
+            let (max, _) = tracer_density::max_and_total(&d);
+            let title = format!(
+                "airborne tracers per cell  {}  t = {sim_time_s:.1} s",
+                g.plane_label
+            );
+            let mut opts = RenderOptions::new(
+                tracer_density::FIELD,
+                title,
+                ColourRange::Fixed(0.0, f64::from(max.max(1.0))),
+            );
+            opts.bar_label = Some(format!(
+                "tracers per {0} m cell, {0} m thick",
+                g.cell_size
+            ));
+            if let Some(map) = &self.cfg.map {
+                opts.overlay = self.overlays.get(g, map);
+            }
+            let img = render_png(&d, &opts)?;
+            files.push(self.write_file(&format!("slices/{}.png", d.name), &img.png)?);
+            grids.push(d);
+        }
+        Ok((grids, files))
+    }
+
+    /// Writes the tracer density grids (`/slices/tracers_<slice>`).
+    pub fn write_density_mcap<W: Write + Seek>(
+        grids: &[Grid],
+        w: &mut RunWriter<W>,
+    ) -> Result<(), ProductsError> {
+        write_grids(grids, w, |g| g.sim_time_s)
     }
 
     /// The statistics' part of the summary: where the means came from,

@@ -2,8 +2,10 @@
 //! devices"): the scenario's releases as the solver's [`TracerSet`] (boxes
 //! given in the model frame, turned into the wind frame), the zones, and
 //! the products of every snapshot: the `/tracers` point cloud (x, y, z,
-//! release, age_s; model frame), the `/tracers/zones` counts, and the
-//! `summary.json` `tracers[]` rows.
+//! release, age_s, status; model frame), the `/tracers/zones` counts, and
+//! the `summary.json` `tracers[]` rows. The zone series of the whole run
+//! is also `tracers/zones.json` ([`ZONES_JSON`]), for the dashboard, which
+//! reads no MCAP.
 //!
 //! Zones are evaluated on the host from the downloaded positions at each
 //! snapshot, over exactly the points the cloud holds (active and deposited
@@ -26,8 +28,12 @@ use crate::mcap::{MODEL_FRAME, sim_time_ns};
 
 /// The tracers' seed: fixed, so a scenario's tracers are reproducible.
 pub const TRACER_SEED: u32 = 0x7ac3_0001;
-/// Bytes per `/tracers` point: x, y, z f32, release u32, age_s f32.
-pub const TRACER_STRIDE: u32 = 20;
+/// Bytes per `/tracers` point: x, y, z f32, release u32, age_s f32,
+/// status u8 (`status::ACTIVE` in the air, `status::DEPOSITED` on a
+/// surface: what the density maps tell apart).
+pub const TRACER_STRIDE: u32 = 21;
+/// Artifact name of the run's `/tracers/zones` series as JSON.
+pub const ZONES_JSON: &str = "tracers/zones.json";
 
 /// JSON schema of `/tracers/zones`.
 pub const ZONES_SCHEMA: &str = r#"{
@@ -150,6 +156,19 @@ pub struct TracerAccum {
     /// Per release: deposited and left at the last snapshot.
     pub deposited: Vec<u64>,
     pub left: Vec<u64>,
+    /// Every snapshot's zone counts so far (`tracers/zones.json`); bounded
+    /// by the snapshot count. Older checkpoints have none.
+    #[serde(default)]
+    pub series: Vec<ZoneRecord>,
+}
+
+/// `tracers/zones.json`: the releases' names (the order of `by_release`)
+/// and the zone counts of every snapshot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ZoneSeries {
+    pub releases: Vec<String>,
+    pub zones: Vec<String>,
+    pub records: Vec<ZoneRecord>,
 }
 
 /// One `/tracers/zones` message.
@@ -197,6 +216,7 @@ impl TracerProducts {
                 last_t: None,
                 deposited: vec![0; nr],
                 left: vec![0; nr],
+                series: Vec::new(),
             },
         }
     }
@@ -245,6 +265,7 @@ impl TracerProducts {
             }
             data.extend_from_slice(&(r as u32).to_le_bytes());
             data.extend_from_slice(&s.age[i].to_le_bytes());
+            data.push(s.status[i]);
             for (z, zone) in self.zones.iter().enumerate() {
                 if !zone.shape.contains(m) {
                     continue;
@@ -268,12 +289,25 @@ impl TracerProducts {
                 by_release,
             })
             .collect();
+        let record = ZoneRecord {
+            sim_time_s: time,
+            zones,
+        };
+        // A snapshot observed again (a resumed run's first) replaces its record.
+        self.acc.series.retain(|r| r.sim_time_s < time);
+        self.acc.series.push(record.clone());
         TracerFrame {
             cloud: tracer_cloud(data, time),
-            zones: ZoneRecord {
-                sim_time_s: time,
-                zones,
-            },
+            zones: record,
+        }
+    }
+
+    /// The zone counts of every snapshot so far (`tracers/zones.json`).
+    pub fn series(&self) -> ZoneSeries {
+        ZoneSeries {
+            releases: self.names.clone(),
+            zones: self.zones.iter().map(|z| z.name.clone()).collect(),
+            records: self.acc.series.clone(),
         }
     }
 
@@ -337,21 +371,34 @@ fn tracer_cloud(data: Vec<u8>, time: f64) -> PointCloud {
             field("z", 8, NumericType::Float32),
             field("release", 12, NumericType::Uint32),
             field("age_s", 16, NumericType::Float32),
+            field("status", 20, NumericType::Uint8),
         ],
         data: data.into(),
     }
 }
 
-/// The points of a `/tracers` cloud: (x, y, z, release, age_s), read by
-/// the declared stride (tests and tools).
-pub fn decode_tracer_cloud(cloud: &PointCloud) -> Vec<([f32; 3], u32, f32)> {
+/// The points of a `/tracers` cloud: (x, y, z, release, age_s, status),
+/// read by the declared stride (tests, tools and the density maps).
+pub fn decode_tracer_cloud(cloud: &PointCloud) -> Vec<([f32; 3], u32, f32, u8)> {
     let f = |b: &[u8], o: usize| f32::from_le_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]);
+    if (cloud.point_stride as usize) < TRACER_STRIDE as usize {
+        return Vec::new();
+    }
     cloud
         .data
         .chunks_exact(cloud.point_stride as usize)
         .map(|b| {
             let r = u32::from_le_bytes([b[12], b[13], b[14], b[15]]);
-            ([f(b, 0), f(b, 4), f(b, 8)], r, f(b, 16))
+            ([f(b, 0), f(b, 4), f(b, 8)], r, f(b, 16), b[20])
         })
+        .collect()
+}
+
+/// Where the cloud's airborne tracers are (model frame).
+pub fn active_positions(cloud: &PointCloud) -> Vec<[f64; 3]> {
+    decode_tracer_cloud(cloud)
+        .into_iter()
+        .filter(|p| p.3 == status::ACTIVE)
+        .map(|p| p.0.map(f64::from))
         .collect()
 }

@@ -4,17 +4,21 @@
 //! equals a direct count of that snapshot's `/tracers` points in the zone,
 //! no tracer lies inside the model, the segments carry the same messages,
 //! and `summary.json` has one `tracers[]` row per release and zone with
-//! the entered count the clouds show.
+//! the entered count the clouds show. The products on top: every
+//! `/slices/tracers_<slice>` density grid holds, cell by cell, the final
+//! cloud's airborne points counted here in that cell's layer, its map
+//! `slices/tracers_<slice>.png` is uploaded with the colour range of those
+//! counts, and `tracers/zones.json` is the `/tracers/zones` series.
 
 mod common;
 
 use std::collections::{BTreeMap, BTreeSet};
 
 use aerosph_geometry::samples::cuboid;
-use aerosph_runner::tracers::{ZoneRecord, decode_tracer_cloud};
+use aerosph_runner::tracers::{ZoneRecord, ZoneSeries, decode_tracer_cloud};
 use aerosph_runner::{DeviceOffer, WorkerConfig, run_worker};
 use common::{Mock, WORKER_TOKEN};
-use foxglove::messages::PointCloud;
+use foxglove::messages::{Grid, PointCloud};
 use prost::Message as _;
 use tokio_util::sync::CancellationToken;
 
@@ -49,6 +53,55 @@ fn messages(bytes: &[u8]) -> Vec<mcap::Message<'static>> {
         .expect("mcap stream")
         .map(|m| m.expect("message"))
         .collect()
+}
+
+/// The `tEXt` chunk `key` of a PNG, walked chunk by chunk.
+fn png_text(png: &[u8], key: &str) -> Option<String> {
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let mut at = 8;
+    while at + 8 <= png.len() {
+        let len = u32::from_be_bytes(png[at..at + 4].try_into().unwrap()) as usize;
+        let data = &png[at + 8..at + 8 + len];
+        if &png[at + 4..at + 8] == b"tEXt" {
+            let nul = data.iter().position(|&b| b == 0)?;
+            if &data[..nul] == key.as_bytes() {
+                return Some(String::from_utf8_lossy(&data[nul + 1..]).into_owned());
+            }
+        }
+        at += 12 + len;
+    }
+    None
+}
+
+/// A horizontal density grid against the airborne points counted here:
+/// a point is in cell (a, b) when it lies in the cell's square and within
+/// half a cell of the plane (the lower face in, the upper out). Returns
+/// the points counted.
+fn check_density(g: &Grid, airborne: &[[f32; 3]]) -> u64 {
+    let q = g.pose.as_ref().unwrap().orientation.as_ref().unwrap();
+    assert!((q.w.abs() - 1.0).abs() < 1e-12, "a plan: {q:?}");
+    let o = g.pose.as_ref().unwrap().position.as_ref().unwrap();
+    let cs = g.cell_size.as_ref().unwrap().x;
+    let cols = g.column_count as usize;
+    let rows = g.data.len() / g.row_stride as usize;
+    let off = g.fields.iter().find(|f| f.name == "tracers").unwrap().offset as usize;
+    let mut want = vec![0u64; cols * rows];
+    for p in airborne {
+        let (dx, dy, dz) = (p[0] as f64 - o.x, p[1] as f64 - o.y, p[2] as f64 - o.z);
+        let (a, b) = ((dx / cs).floor(), (dy / cs).floor());
+        if dz >= -0.5 * cs && dz < 0.5 * cs && a >= 0.0 && b >= 0.0 {
+            let (a, b) = (a as usize, b as usize);
+            if a < cols && b < rows {
+                want[b * cols + a] += 1;
+            }
+        }
+    }
+    for (i, w) in want.iter().enumerate() {
+        let at = i * g.cell_stride as usize + off;
+        let have = f32::from_le_bytes(g.data[at..at + 4].try_into().unwrap());
+        assert_eq!(have, *w as f32, "cell {i} ({} of {cols} columns)", i % cols);
+    }
+    want.iter().sum()
 }
 
 fn inside(p: [f32; 3], lo: [f64; 3], hi: [f64; 3]) -> bool {
@@ -125,6 +178,47 @@ async fn zone_counts_are_the_clouds_counted_and_no_tracer_enters_the_model() {
         seen_in_front > 0,
         "no tracer in the front zone at any snapshot"
     );
+
+    // The density maps: the final cloud's airborne tracers per cell.
+    let (last_t, last_cloud) = clouds.iter().next_back().unwrap();
+    let airborne: Vec<[f32; 3]> = decode_tracer_cloud(last_cloud)
+        .into_iter()
+        .filter(|p| p.3 == 1)
+        .map(|p| p.0)
+        .collect();
+    let density: BTreeMap<&str, (u64, Grid)> = result
+        .iter()
+        .filter_map(|m| {
+            let name = m.channel.topic.strip_prefix("/slices/tracers_")?;
+            Some((name, (m.log_time, Grid::decode(&*m.data).unwrap())))
+        })
+        .collect();
+    assert_eq!(
+        density.keys().copied().collect::<Vec<_>>(),
+        ["pedestrian", "z000p5m"]
+    );
+    let mut counted = 0;
+    for (name, (t, g)) in &density {
+        assert_eq!(t, last_t, "{name}: the final snapshot's");
+        let n = check_density(g, &airborne);
+        counted += n;
+        let png = &rec.artifacts[&format!("slices/tracers_{name}.png")];
+        let top = (0..g.data.len() / 4)
+            .map(|k| f32::from_le_bytes(g.data[4 * k..4 * k + 4].try_into().unwrap()))
+            .fold(1f32, f32::max);
+        assert_eq!(
+            png_text(png, "aerosph:colour_range").as_deref(),
+            Some(format!("0 {top}").as_str()),
+            "{name}"
+        );
+    }
+    assert!(counted > 0, "no airborne tracer in any slice's layer");
+
+    // tracers/zones.json: the /tracers/zones series, message for message.
+    let series: ZoneSeries = serde_json::from_slice(&rec.artifacts["tracers/zones.json"]).unwrap();
+    assert_eq!(series.releases, ["midges"]);
+    assert_eq!(series.zones, ["front", "inside"]);
+    assert_eq!(series.records, zones.values().cloned().collect::<Vec<_>>());
 
     // The last segment carries its snapshot's tracers too.
     let last_seg = rec
