@@ -6,6 +6,7 @@
 //! `/v1/openapi.json` is generated from these same definitions.
 
 pub mod artifact;
+pub mod comparison;
 pub mod error;
 pub mod estimate;
 pub mod event;
@@ -21,6 +22,9 @@ pub mod warning;
 pub mod worker;
 
 pub use artifact::{ArtifactInfo, ArtifactNameError, content_type_for, validate_artifact_name};
+pub use comparison::{
+    Comparison, ComparisonDevice, ComparisonJob, ComparisonList, ComparisonRow,
+};
 pub use error::{ErrorBody, ErrorDetail, codes};
 pub use estimate::{
     Estimate, LevelEstimate, ModelRef, ParticleEstimate, ParticlesByType, Rate, RateSource,

@@ -24,7 +24,7 @@ use crate::config::Config;
 use crate::error::{ApiError, for_status};
 use crate::metrics::UNMATCHED;
 use crate::origin_guard::{self, OriginGuard};
-use crate::routes::{artifacts, jobs, models, ops, studies, worker};
+use crate::routes::{artifacts, comparisons, jobs, models, ops, studies, worker};
 use crate::state::AppState;
 use crate::{auth, openapi};
 
@@ -45,6 +45,12 @@ pub fn router(st: AppState) -> Router {
         .route("/v1/studies/{id}/cancel", post(studies::cancel))
         .route("/v1/studies/{id}/artifacts", get(studies::artifacts))
         .route("/v1/climates/{id}", get(studies::get_climate))
+        .route(
+            "/v1/comparisons",
+            post(comparisons::submit).get(comparisons::list),
+        )
+        .route("/v1/comparisons/{id}", get(comparisons::get))
+        .route("/v1/comparisons/{id}/cancel", post(comparisons::cancel))
         .layer(timeout);
     let client_streaming = Router::new()
         .route(

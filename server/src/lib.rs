@@ -35,6 +35,8 @@ pub mod artifact_store;
 pub mod auth;
 pub mod blob_store;
 pub mod checkpoint_store;
+pub mod comparison_answer;
+pub mod comparison_store;
 pub mod config;
 pub mod dashboard;
 pub mod db;

@@ -59,6 +59,10 @@ use crate::routes;
         routes::studies::download,
         routes::studies::fit_climate,
         routes::studies::get_climate,
+        routes::comparisons::submit,
+        routes::comparisons::list,
+        routes::comparisons::get,
+        routes::comparisons::cancel,
     ),
     components(schemas(
         aerosph_api::StateEvent,
@@ -73,6 +77,7 @@ use crate::routes;
         (name = "models", description = "STL geometry"),
         (name = "jobs", description = "Simulations, their events and artifacts"),
         (name = "studies", description = "Comfort studies: many directions, one comfort map; fitted climates"),
+        (name = "comparisons", description = "One scenario with and without its ventilation devices: two jobs and the answer"),
         (name = "worker", description = "The protocol remote GPU/CPU workers speak"),
         (name = "operations", description = "Health, metrics, this document"),
     )
@@ -97,7 +102,13 @@ impl Modify for BearerAuth {
 fn token_for(path: &str) -> Option<&'static str> {
     if path.starts_with("/v1/worker/") {
         Some("worker_token")
-    } else if ["/v1/models", "/v1/jobs", "/v1/studies", "/v1/climates"]
+    } else if [
+        "/v1/models",
+        "/v1/jobs",
+        "/v1/studies",
+        "/v1/climates",
+        "/v1/comparisons",
+    ]
         .iter()
         .any(|p| path.starts_with(p))
     {

@@ -30,6 +30,26 @@ pub fn scenario() -> Value {
     })
 }
 
+/// A Scenario for `POST /v1/comparisons`: the stadium's scenario with an
+/// aspirator and a fan, midges released south of it and two zones.
+pub fn comparison() -> Value {
+    let mut s = scenario();
+    s["name"] = json!("SW 10 m/s, aspirators");
+    s["devices"] = json!([
+        {"name": "fan_n1", "kind": "fan", "box_m": {"min": [-20.0, 60.0, 2.0], "max": [-10.0, 64.0, 6.0]},
+         "velocity_m_s": [0.0, -4.0, 0.0]},
+        {"name": "asp_1", "kind": "aspirator", "box_m": {"min": [90.0, -10.0, 1.0], "max": [96.0, 10.0, 5.0]},
+         "flow_m3_s": 25.0}
+    ]);
+    s["tracers"] = json!({
+        "releases": [{"name": "midges_south", "box_m": {"min": [-300.0, -250.0, 0.5], "max": [-200.0, 250.0, 6.0]},
+                      "count": 20000, "start_s": 0.0, "end_s": 3.0}],
+        "zones": [{"name": "bowl", "box_m": {"min": [-80.0, -55.0, 0.0], "max": [80.0, 55.0, 25.0]}},
+                  {"name": "inside", "inside_model": true}]
+    });
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -38,5 +58,13 @@ mod tests {
     fn the_scenario_example_is_a_valid_scenario() {
         let parsed = aerosph_api::Scenario::parse(scenario());
         assert!(parsed.is_ok(), "{parsed:?}");
+    }
+
+    #[test]
+    fn the_comparison_example_has_devices_tracers_and_zones() {
+        let parsed = aerosph_api::Scenario::parse(comparison());
+        let s = parsed.unwrap_or_else(|e| panic!("{e:?}"));
+        assert_eq!(s.devices.len(), 2);
+        assert_eq!(s.tracers.map(|t| t.zones.len()), Some(2));
     }
 }

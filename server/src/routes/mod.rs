@@ -1,6 +1,7 @@
 //! HTTP handlers, one module per area of API.md.
 
 pub mod artifacts;
+pub mod comparisons;
 pub mod examples;
 pub mod jobs;
 pub mod models;
