@@ -393,12 +393,12 @@
   }
 
   // ---------- job page ----------
-  const page = { id: null, job: null, sub: null, summary: null, history: [], artifacts: new Map(), shownSlices: new Map(), blobUrls: [] };
+  const page = { id: null, job: null, sub: null, summary: null, zones: null, history: [], artifacts: new Map(), shownSlices: new Map(), blobUrls: [] };
 
   function closeJobPage() {
     if (page.sub) page.sub.close();
     for (const u of page.blobUrls) URL.revokeObjectURL(u);
-    Object.assign(page, { id: null, job: null, sub: null, summary: null, history: [], artifacts: new Map(), shownSlices: new Map(), blobUrls: [] });
+    Object.assign(page, { id: null, job: null, sub: null, summary: null, zones: null, history: [], artifacts: new Map(), shownSlices: new Map(), blobUrls: [] });
   }
 
   function fact(label, value, id) {
@@ -491,6 +491,76 @@
     $('job-summary').replaceChildren(...rows.map(([k, v]) => fact(k, v)));
   }
 
+  // ---------- tracers in zones (tracers/zones.json, summary tracers[]) ----------
+  const ZONE_COLOURS = ['#21918c', '#440154', '#e16462', '#3b528b', '#5ec962', '#fca636', '#31688e', '#b5de2b'];
+  const ZONES_ARTIFACT = 'tracers/zones.json';
+
+  async function loadZones(id) {
+    if (!page.artifacts.has(ZONES_ARTIFACT)) return;
+    try {
+      const res = await fetch(artifactUrl(id, ZONES_ARTIFACT), { headers: headers() });
+      if (!res.ok) return;
+      const series = await res.json();
+      if (page.id !== id) return;
+      page.zones = series;
+      renderZones();
+    } catch (_) { /* no zone series to show */ }
+  }
+
+  // One line per zone: its tracer count against simulated time.
+  function renderZones() {
+    const z = page.zones;
+    const records = (z && Array.isArray(z.records)) ? z.records : [];
+    const names = (z && Array.isArray(z.zones)) ? z.zones : [];
+    renderTracerRows();
+    if (!records.length || !names.length) return;
+    $('job-tracers-section').hidden = false;
+    const W = 640, H = 240, L = 56, R = 120, T = 12, B = 36;
+    const svg = svgEl('svg', { viewBox: `0 0 ${W} ${H}`, role: 'img', 'aria-label': 'Tracers inside each zone against simulated time' });
+    const tMax = Math.max(...records.map((r) => r.sim_time_s), 1e-9);
+    const counts = (name) => records.map((r) => {
+      const c = (r.zones || []).find((x) => x.zone === name);
+      return c ? c.count : 0;
+    });
+    const cMax = Math.max(1, ...names.flatMap(counts));
+    const x = (t) => L + t / tMax * (W - L - R);
+    const y = (c) => T + (1 - c / cMax) * (H - T - B);
+    const ticks = [0, 0.25, 0.5, 0.75, 1].map((f) => Math.round(f * cMax));
+    for (const c of new Set(ticks)) {
+      svg.append(svgEl('line', { class: 'gridline', x1: L, x2: W - R, y1: y(c), y2: y(c) }));
+      svg.append(svgEl('text', { x: L - 6, y: y(c) + 4, 'text-anchor': 'end', text: fmtNumber(c, 0) }));
+    }
+    for (const f of [0, 0.5, 1]) {
+      svg.append(svgEl('text', { x: x(f * tMax), y: H - B + 16, 'text-anchor': 'middle', text: fmtNumber(f * tMax, 2) + ' s' }));
+    }
+    svg.append(svgEl('line', { class: 'axis', x1: L, x2: L, y1: T, y2: H - B }));
+    svg.append(svgEl('line', { class: 'axis', x1: L, x2: W - R, y1: H - B, y2: H - B }));
+    svg.append(svgEl('text', { x: (L + W - R) / 2, y: H - 4, 'text-anchor': 'middle', text: 'simulated time' }));
+    names.forEach((name, k) => {
+      const colour = ZONE_COLOURS[k % ZONE_COLOURS.length];
+      const cs = counts(name);
+      const pts = records.map((r, i) => x(r.sim_time_s).toFixed(1) + ',' + y(cs[i]).toFixed(1)).join(' ');
+      svg.append(svgEl('polyline', { class: 'zone-series', points: pts, fill: 'none', stroke: colour, 'stroke-width': 2, 'data-zone': name, 'data-last': cs[cs.length - 1] }));
+      const ly = T + 14 + 16 * k;
+      svg.append(svgEl('line', { x1: W - R + 8, x2: W - R + 24, y1: ly - 4, y2: ly - 4, stroke: colour, 'stroke-width': 3 }));
+      svg.append(svgEl('text', { x: W - R + 28, y: ly, text: name + ' (' + fmtNumber(cs[cs.length - 1], 0) + ')' }));
+    });
+    $('job-tracers').replaceChildren(svg);
+  }
+
+  function renderTracerRows() {
+    const rows = (page.summary && Array.isArray(page.summary.tracers)) ? page.summary.tracers.filter((r) => r.zone) : [];
+    $('job-tracers-table').hidden = !rows.length;
+    if (rows.length) $('job-tracers-section').hidden = false;
+    const secs = (v) => (have(v) ? fmtNumber(v, 2) + ' s' : '—');
+    $('job-tracers-rows').replaceChildren(...rows.map((r) => el('tr', {},
+      el('td', { text: r.release }), el('td', { text: r.zone }),
+      el('td', { class: 'num', text: fmtNumber(r.entered, 0) }),
+      el('td', { class: 'num', text: fmtNumber(r.fraction_entered, 3) }),
+      el('td', { class: 'num', text: secs(r.first_arrival_s) }),
+      el('td', { class: 'num', text: secs(r.mean_residence_s) }))));
+  }
+
   // job.summary, else the summary.json artifact (a job from an older server).
   async function loadSummary(id) {
     if (page.job && page.job.summary && typeof page.job.summary === 'object') {
@@ -501,7 +571,7 @@
         if (res.ok) page.summary = await res.json();
       } catch (_) { /* no summary to show */ }
     }
-    if (page.id === id) renderSummary();
+    if (page.id === id) { renderSummary(); renderTracerRows(); }
   }
 
   function pushHistory(t, fraction) {
@@ -588,6 +658,8 @@
     for (const a of page.artifacts.values()) {
       let m = a.name.match(/^slices\/mean_(.+)\.png$/);
       if (m) { means.push({ key: 'mean_' + m[1], name: a.name, caption: m[1] + ' — time average' }); continue; }
+      m = a.name.match(/^slices\/tracers_(.+)\.png$/);
+      if (m) { means.push({ key: 'tracers_' + m[1], name: a.name, caption: m[1] + ' — airborne tracers per cell, end of run' }); continue; }
       m = a.name.match(/^slices\/(.+)_t(\d+(?:\.\d+)?)\.png$/);
       if (m) {
         const t = parseFloat(m[2]);
@@ -674,6 +746,9 @@
     renderChart();
     renderArtifacts();
     loadSummary(id);
+    $('job-tracers-section').hidden = true;
+    $('job-tracers').replaceChildren();
+    loadZones(id);
     // A finished job's stream is its history: the server replays its states
     // and last log lines (and says when older ones were cut), then ends.
     page.sub = subscribe(id, TERMINAL.has(job.state) ? historyHandlers(id) : liveHandlers(id));
@@ -728,6 +803,7 @@
             renderJobFacts();
             renderArtifacts();
             loadSummary(id);
+            loadZones(id);
           }).catch(() => {});
         }
       },

@@ -104,14 +104,14 @@ fn devices(summary: &Value) -> Vec<ComparisonDevice> {
 }
 
 fn device_line(d: &ComparisonDevice) -> String {
-    let flow = |v: Option<f64>| v.map_or("unmeasured".to_string(), |f| format!("{f:.2} m³/s"));
-    format!(
-        "{} ({}): {} achieved of {} set",
-        d.name,
-        d.kind,
-        flow(d.achieved_flow_m3_s),
-        flow(d.set_flow_m3_s)
-    )
+    let flow = |f: f64| format!("{f:.2} m³/s");
+    let what = match (d.achieved_flow_m3_s, d.set_flow_m3_s) {
+        (Some(a), Some(s)) => format!("{} achieved of {} set", flow(a), flow(s)),
+        (Some(a), None) => format!("{} achieved", flow(a)),
+        (None, Some(s)) => format!("{} set, achieved not measured", flow(s)),
+        (None, None) => "no flow reported".to_string(),
+    };
+    format!("{} ({}): {what}", d.name, d.kind)
 }
 
 #[cfg(test)]
