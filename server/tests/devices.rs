@@ -2,7 +2,7 @@
 //! overlaps the model or reaches outside the domain, and a bad device
 //! field, are 422 naming the field; good devices are stored with the job.
 
-mod common;
+mod support;
 
 use aerosph_server::{Config, Server};
 use reqwest::{Client, StatusCode};
@@ -12,7 +12,7 @@ async fn start(dir: &std::path::Path) -> Server {
     let mut cfg = Config::local(dir);
     cfg.listen = "127.0.0.1:0".parse().unwrap_or_else(|e| panic!("{e}"));
     cfg.workers = 0;
-    cfg.database_url = common::database_url_for(dir).await;
+    cfg.database_url = support::db::database_url_for(dir).await;
     aerosph_server::start(cfg).await.expect("server starts")
 }
 

@@ -1,9 +1,11 @@
 //! The scenario's `tracers` at submit, over real HTTP: a good one is
 //! accepted; a release box outside the domain or inside the model, more
 //! than 10 M tracers, a zone with no fluid and the request-only errors
-//! answer 422 naming the field, and create no job.
+//! answer 422 naming the field, and create no job. A job's
+//! `tracers/zones.json` (the zone series the dashboard charts) is stored
+//! and served as JSON, byte for byte.
 
-mod common;
+mod support;
 
 use aerosph_server::{Config, Server};
 use reqwest::{Client, StatusCode};
@@ -13,7 +15,7 @@ async fn start(dir: &std::path::Path) -> Server {
     let mut cfg = Config::local(dir);
     cfg.listen = "127.0.0.1:0".parse().unwrap();
     cfg.workers = 0;
-    cfg.database_url = common::database_url_for(dir).await;
+    cfg.database_url = support::db::database_url_for(dir).await;
     aerosph_server::start(cfg).await.expect("server starts")
 }
 
@@ -179,4 +181,29 @@ async fn tracers_are_checked_against_the_domain_and_the_model() {
         .await
         .unwrap();
     assert_eq!(jobs["jobs"].as_array().map(Vec::len), Some(1), "{jobs}");
+}
+
+#[tokio::test]
+async fn the_zone_series_artifact_is_served_as_json_for_the_dashboard() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = support::start(dir.path(), |_| {}).await;
+    let (c, url) = (Client::new(), server.url());
+    let (_, id, token) = support::running_job(&c, &url).await;
+    let series = json!({"releases": ["midges"], "zones": ["lee", "inside"], "records": [
+        {"sim_time_s": 0.5, "zones": [{"zone": "lee", "count": 3, "by_release": [3]},
+                                      {"zone": "inside", "count": 0, "by_release": [0]}]}]});
+    let bytes = serde_json::to_vec(&series).unwrap();
+    let name = "tracers/zones.json";
+    let (s, body) = support::put_artifact(&c, &url, &id, &token, name, bytes.clone()).await;
+    assert_eq!(s, StatusCode::CREATED, "{body}");
+    let listed = support::list_artifacts(&c, &url, &id).await;
+    let row = listed.iter().find(|a| a["name"] == name).expect("listed");
+    assert_eq!(row["content_type"], "application/json");
+    assert_eq!(row["bytes"], bytes.len());
+    let (s, got) = support::get_artifact(&c, &url, &id, name, None).await;
+    assert_eq!(s, StatusCode::OK);
+    assert_eq!(got, bytes);
+    // The dashboard asks for this very name.
+    let app = c.get(format!("{url}/assets/app.js")).send().await.unwrap();
+    assert!(app.text().await.unwrap().contains("'tracers/zones.json'"));
 }
