@@ -47,17 +47,22 @@ pub async fn submit(State(st): State<AppState>, JsonValue(body): JsonValue) -> A
     let est_with = estimate_on(&st, &with, mesh.clone()).await?;
     let est_without = estimate_on(&st, &without, mesh).await?;
     let id = Uuid::now_v7();
-    let job = |scenario, estimate| NewJob {
-        scenario,
-        estimate,
-        max_attempts: st.config.max_attempts,
-        study: None,
-    };
+    let max_attempts = st.config.max_attempts;
     let new = NewComparison {
         id,
         name: with.name.as_deref(),
-        with_devices: job(&with, &est_with),
-        without_devices: job(&without, &est_without),
+        with_devices: NewJob {
+            scenario: &with,
+            estimate: &est_with,
+            max_attempts,
+            study: None,
+        },
+        without_devices: NewJob {
+            scenario: &without,
+            estimate: &est_without,
+            max_attempts,
+            study: None,
+        },
     };
     let Some(row) = comparison_store::create(&st.db, &new, now_ms()).await? else {
         return Err(ApiError::field(
