@@ -14,7 +14,10 @@
 // 6. on a second server without workers, plays the worker itself (claim, a
 //    heartbeat whose eta_s disagrees with its progress) and checks that the
 //    jobs list and the job page show one ETA, the one its progress implies;
-// 7. saves screenshots under tests/out/ and fails on any page error.
+// 7. on a third such server, completes a job with a known
+//    `tracers/zones.json` and summary `tracers[]`: the job page charts one
+//    line per zone, ending at its last count, and lists the rows;
+// 8. saves screenshots under tests/out/ and fails on any page error.
 //
 // Environment: AEROSPH_SERVER_BIN, AEROSPH_WORKER_BIN, AEROSPH_CHROMIUM (set
 // by run.sh), AEROSPH_TEST_OUT (screenshot folder), AEROSPH_BROWSER_DURATION_S
@@ -259,6 +262,49 @@ async function checkOneEta(watchErrors) {
   await jobPage.close();
 }
 
+// A third server without workers; the test is its worker: a job completed
+// with a known zone series and summary tracers[]. The job page must chart
+// one line per zone through every record, ending at its last count, and
+// list the summary's rows.
+async function checkZones(watchErrors) {
+  const token = 'browser-test-worker-token-0123456789';
+  const base = await startServer('zones-server', ['--data-dir', join(work, 'data-zones'), '--workers', '0', '--worker-token', token]);
+  const cube = readFileSync(join(work, 'cube.stl'));
+  const model = await getJson(base + '/v1/models?name=zones-cube', { method: 'POST', body: cube, headers: { 'content-type': 'application/octet-stream' } });
+  const job = await getJson(base + '/v1/jobs', { method: 'POST', headers: { 'content-type': 'application/json' },
+    body: JSON.stringify({ model_id: model.id, wind: { speed_m_s: 8, direction_deg: 270 }, duration_s: 3 }) });
+  const worker = { 'content-type': 'application/json', authorization: 'Bearer ' + token };
+  const claim = await getJson(base + '/v1/worker/claim?wait_s=5', { method: 'POST', headers: worker,
+    body: JSON.stringify({ worker_id: 'browser-test/zones', backends: ['cpu'] }) });
+  check(claim && claim.job.id === job.id, 'the test worker did not claim its job');
+  const at = (t, lee, inside) => ({ sim_time_s: t, zones: [{ zone: 'lee', count: lee, by_release: [lee] }, { zone: 'inside', count: inside, by_release: [inside] }] });
+  const series = { releases: ['midges'], zones: ['lee', 'inside'], records: [at(1, 4, 0), at(2, 9, 1), at(3, 7, 1)] };
+  const put = await fetch(base + `/v1/worker/jobs/${job.id}/artifacts/tracers/zones.json`, { method: 'PUT',
+    headers: { authorization: 'Bearer ' + token, 'x-lease-token': claim.lease_token }, body: JSON.stringify(series) });
+  check(put.status === 201, 'tracers/zones.json upload answered ' + put.status);
+  const row = (zone, entered) => ({ release: 'midges', zone, entered, fraction_entered: entered / 100,
+    first_arrival_s: 1, mean_residence_s: 0.5, deposited: 0, left: 0 });
+  await getJson(base + `/v1/worker/jobs/${job.id}/complete`, { method: 'POST', headers: worker,
+    body: JSON.stringify({ lease_token: claim.lease_token, summary: { tracers: [row('lee', 12), row('inside', 1)] } }) });
+
+  const jobPage = await context.newPage();
+  watchErrors(jobPage);
+  await jobPage.goto(base + '/#/jobs/' + job.id);
+  await jobPage.waitForSelector('#job-tracers-section:not([hidden]) #job-tracers polyline.zone-series', { timeout: 30000 });
+  const lines = await jobPage.$$eval('#job-tracers polyline.zone-series', (ls) => ls.map((l) =>
+    [l.getAttribute('data-zone'), l.getAttribute('data-last'), l.getAttribute('points').trim().split(/\s+/).length]));
+  log('zone lines:', JSON.stringify(lines));
+  check(JSON.stringify(lines) === JSON.stringify([['lee', '7', 3], ['inside', '1', 3]]),
+    'the job page does not chart one line per zone through every record: ' + JSON.stringify(lines));
+  await jobPage.waitForSelector('#job-tracers-table:not([hidden]) #job-tracers-rows tr', { timeout: 30000 });
+  const rows = await jobPage.$$eval('#job-tracers-rows tr', (trs) => trs.map((tr) => [...tr.children].map((td) => td.textContent.trim())));
+  log('tracer rows:', JSON.stringify(rows));
+  check(rows.length === 2 && rows[0][0] === 'midges' && rows[0][1] === 'lee' && rows[0][2] === '12' && rows[1][1] === 'inside',
+    'the job page does not list the summary\'s tracers[] rows: ' + JSON.stringify(rows));
+  await jobPage.screenshot({ path: join(outDir, 'dashboard-zones.png'), fullPage: true });
+  await jobPage.close();
+}
+
 const work = mkdtempSync(join(tmpdir(), 'aerosph-browser-'));
 const servers = [];
 let context = null;
@@ -445,6 +491,7 @@ try {
   await page.screenshot({ path: join(outDir, 'dashboard-jobs.png'), fullPage: true });
 
   await section('one ETA', () => checkOneEta(watchErrors));
+  await section('tracers in zones', () => checkZones(watchErrors));
   if (failures.length) throw new Error(failures.length + ' checks failed:\n  ' + failures.join('\n  '));
 
   if (pageErrors.length) throw new Error('page errors:\n' + pageErrors.join('\n'));
