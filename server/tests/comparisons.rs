@@ -125,7 +125,9 @@ async fn both_jobs_succeeded_give_the_answer_from_their_summaries() {
     let with = job(&c, &url, &with_id).await;
     let without = job(&c, &url, &without_id).await;
     assert_eq!(with["scenario"]["devices"].as_array().unwrap().len(), 2);
-    assert_eq!(without["scenario"]["devices"], json!([]));
+    // An empty device list is left out of the stored scenario.
+    let none = &without["scenario"]["devices"];
+    assert!(none.is_null() || none == &json!([]), "{none}");
     assert_eq!(without["scenario"]["tracers"], with["scenario"]["tracers"]);
     assert_eq!(without["scenario"]["name"], "cube, lee aspirator (without devices)");
     assert_eq!(job_count(&c, &url).await, 2);
