@@ -71,7 +71,23 @@ fn overlaps_model(mesh: &Mesh, min: V, max: V) -> bool {
     mesh.triangles
         .iter()
         .any(|t| triangle_meets_box(t.vertices, centre, half))
-        || inside_by_parity(mesh, centre)
+        || inside_by_parity(mesh, off_edges(mesh, centre))
+}
+
+/// `p` moved by a tiny irrational fraction of the model's size: a ray up
+/// from a box centre on a shared edge (the diagonal of a quad's two
+/// triangles, as a cube's centre is) would cross both triangles, and the
+/// parity would call the inside outside.
+fn off_edges(mesh: &Mesh, p: V) -> V {
+    let size = mesh.bbox().map_or(1.0, |b| {
+        let s = b.size();
+        s[0].max(s[1]).max(s[2]).max(1e-3)
+    });
+    [
+        p[0] + 1e-7 * std::f64::consts::SQRT_2 * size,
+        p[1] + 1e-7 * std::f64::consts::LN_10 * size,
+        p[2],
+    ]
 }
 
 fn sub(a: V, b: V) -> V {

@@ -13,7 +13,7 @@ use aerosph_fields::average::AverageWindow;
 use aerosph_geometry::frame::WindFrame;
 use aerosph_sph::devices::{Aspirator, DeviceRun, Devices, Fan, Region};
 use aerosph_sph::diagnostics::StepDiagnostics;
-use aerosph_sph::observer::{Control, Observer, Snapshot};
+use aerosph_sph::observer::{Control, Observer, Snapshot, TracerSnapshot};
 use aerosph_sph::physics::{aspirator, fan};
 use aerosph_sph::resume::Checkpoint;
 use aerosph_sph::state::GAS;
@@ -154,6 +154,10 @@ impl<O: Observer> Observer for Metered<'_, O> {
     }
     fn on_checkpoint(&mut self, checkpoint: Checkpoint) {
         self.inner.on_checkpoint(checkpoint);
+    }
+    // Forwarded too: the trait's default would drop every tracer snapshot.
+    fn on_tracers(&mut self, snapshot: &TracerSnapshot) {
+        self.inner.on_tracers(snapshot);
     }
 }
 
