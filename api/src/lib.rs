@@ -22,9 +22,7 @@ pub mod warning;
 pub mod worker;
 
 pub use artifact::{ArtifactInfo, ArtifactNameError, content_type_for, validate_artifact_name};
-pub use comparison::{
-    Comparison, ComparisonDevice, ComparisonJob, ComparisonList, ComparisonRow,
-};
+pub use comparison::{Comparison, ComparisonDevice, ComparisonJob, ComparisonList, ComparisonRow};
 pub use error::{ErrorBody, ErrorDetail, codes};
 pub use estimate::{
     Estimate, LevelEstimate, ModelRef, ParticleEstimate, ParticlesByType, Rate, RateSource,

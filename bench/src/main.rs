@@ -5,8 +5,8 @@ mod bench;
 mod checkpoint;
 mod checkpoint_resume;
 mod memory;
-mod validate;
 mod tracers_bench;
+mod validate;
 mod verify;
 
 use clap::{Parser, Subcommand};

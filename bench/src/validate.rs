@@ -202,10 +202,15 @@ const HEADING: &str = "# Validation report\n\n\
 
 fn replace_section(old: &str, title: &str, section: &str) -> String {
     let Some(start) = old.find(&format!("{title}\n")) else {
-        return format!("{}\n{section}", old.trim_end_matches('\n').to_string() + "\n");
+        return format!(
+            "{}\n{section}",
+            old.trim_end_matches('\n').to_string() + "\n"
+        );
     };
     let rest = &old[start + title.len()..];
-    let end = rest.find("\n## ").map_or(old.len(), |i| start + title.len() + i + 1);
+    let end = rest
+        .find("\n## ")
+        .map_or(old.len(), |i| start + title.len() + i + 1);
     format!("{}{section}{}", &old[..start], &old[end..])
 }
 

@@ -109,8 +109,8 @@ fn token_for(path: &str) -> Option<&'static str> {
         "/v1/climates",
         "/v1/comparisons",
     ]
-        .iter()
-        .any(|p| path.starts_with(p))
+    .iter()
+    .any(|p| path.starts_with(p))
     {
         Some("client_token")
     } else {

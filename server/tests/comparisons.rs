@@ -41,7 +41,12 @@ fn row(zone: &str, entered: u64) -> Value {
 }
 
 async fn post(c: &Client, url: &str, path: &str, body: &Value) -> (StatusCode, Value) {
-    let r = c.post(format!("{url}{path}")).json(body).send().await.unwrap();
+    let r = c
+        .post(format!("{url}{path}"))
+        .json(body)
+        .send()
+        .await
+        .unwrap();
     let s = r.status();
     (s, r.json().await.unwrap_or(Value::Null))
 }
@@ -92,7 +97,11 @@ async fn a_scenario_without_devices_tracers_or_zones_is_refused_by_field() {
         assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{field}: {e}");
         assert_eq!(e["error"]["details"]["field"], field, "{e}");
     }
-    assert_eq!(job_count(&c, &url).await, 0, "a refused comparison made jobs");
+    assert_eq!(
+        job_count(&c, &url).await,
+        0,
+        "a refused comparison made jobs"
+    );
     let (s, _) = get(&c, &url, "/v1/comparisons/not-a-uuid").await;
     assert_eq!(s, StatusCode::NOT_FOUND);
     let (s, _) = get(&c, &url, &format!("/v1/comparisons/{}", uuid::Uuid::nil())).await;
@@ -119,7 +128,10 @@ async fn both_jobs_succeeded_give_the_answer_from_their_summaries() {
     assert_eq!(cmp["state"], "queued");
     assert_eq!(cmp["answer"], json!([]));
     let with_id = cmp["with_devices"]["job_id"].as_str().unwrap().to_string();
-    let without_id = cmp["without_devices"]["job_id"].as_str().unwrap().to_string();
+    let without_id = cmp["without_devices"]["job_id"]
+        .as_str()
+        .unwrap()
+        .to_string();
 
     // Two ordinary jobs: the scenario as submitted, and without its devices.
     let with = job(&c, &url, &with_id).await;
@@ -129,7 +141,10 @@ async fn both_jobs_succeeded_give_the_answer_from_their_summaries() {
     let none = &without["scenario"]["devices"];
     assert!(none.is_null() || none == &json!([]), "{none}");
     assert_eq!(without["scenario"]["tracers"], with["scenario"]["tracers"]);
-    assert_eq!(without["scenario"]["name"], "cube, lee aspirator (without devices)");
+    assert_eq!(
+        without["scenario"]["name"],
+        "cube, lee aspirator (without devices)"
+    );
     assert_eq!(job_count(&c, &url).await, 2);
 
     // As the worker: claim both, complete them with known summaries.
@@ -161,8 +176,7 @@ async fn both_jobs_succeeded_give_the_answer_from_their_summaries() {
     assert_eq!(running["state"], "running");
     for (k, (jid, summary)) in summaries.iter().enumerate() {
         let body = json!({"lease_token": leases[jid], "summary": summary});
-        let (s, e) =
-            worker_post(&c, &url, &format!("/v1/worker/jobs/{jid}/complete"), body).await;
+        let (s, e) = worker_post(&c, &url, &format!("/v1/worker/jobs/{jid}/complete"), body).await;
         assert_eq!(s, StatusCode::OK, "{e}");
         let (_, now) = get(&c, &url, &format!("/v1/comparisons/{id}")).await;
         if k == 0 {
@@ -209,7 +223,13 @@ async fn cancelling_a_comparison_cancels_both_jobs() {
     let id = cmp["id"].as_str().unwrap();
     let (s, cl) = claim(&c, &url, "test/w").await;
     assert_eq!(s, StatusCode::OK);
-    let (s, after) = post(&c, &url, &format!("/v1/comparisons/{id}/cancel"), &json!({})).await;
+    let (s, after) = post(
+        &c,
+        &url,
+        &format!("/v1/comparisons/{id}/cancel"),
+        &json!({}),
+    )
+    .await;
     assert_eq!(s, StatusCode::ACCEPTED, "{after}");
     // The queued job ends at once; the claimed one at its next heartbeat.
     let claimed = cl["job"]["id"].as_str().unwrap();

@@ -219,7 +219,11 @@ async fn a_stalled_upload_is_cut_off_and_a_slow_steady_one_succeeds() {
     s.write_all(&stl[..68]).await.unwrap();
     let start = Instant::now();
     let (text, closed) = read_until_closed(&mut s, Duration::from_secs(6)).await;
-    assert!(closed, "a stalled upload still open after {:?}: {text:?}", start.elapsed());
+    assert!(
+        closed,
+        "a stalled upload still open after {:?}: {text:?}",
+        start.elapsed()
+    );
     assert!(text.starts_with("HTTP/1.1 408"), "{text:?}");
     assert!(text.contains(r#""code":"timeout""#), "{text:?}");
 

@@ -8,9 +8,9 @@ mod support;
 use std::time::Duration;
 
 use aerosph_server::Config;
-use support::{WORKER_TOKEN, binary_stl, claim, cube, job, start, upload_cube, worker_post};
 use reqwest::{Client, StatusCode};
 use serde_json::{Value, json};
+use support::{WORKER_TOKEN, binary_stl, claim, cube, job, start, upload_cube, worker_post};
 
 fn scenario(model: &str) -> Value {
     json!({"model_id": model, "wind": {"speed_m_s": 10.0, "direction_deg": 270.0}, "duration_s": 1.0})

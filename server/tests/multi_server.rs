@@ -323,8 +323,12 @@ async fn model_file_locks_exclude_each_other_across_servers() {
     };
     let url = support::db::fresh_postgres_database(&admin).await;
     let dir = tempfile::tempdir().unwrap();
-    let db_a = aerosph_server::db::open(Some(&url), dir.path()).await.unwrap();
-    let db_b = aerosph_server::db::open(Some(&url), dir.path()).await.unwrap();
+    let db_a = aerosph_server::db::open(Some(&url), dir.path())
+        .await
+        .unwrap();
+    let db_b = aerosph_server::db::open(Some(&url), dir.path())
+        .await
+        .unwrap();
     let (files_a, files_b) = (ModelFiles::default(), ModelFiles::default());
     let sha = "0123456789abcdef".repeat(4);
     let other = "fedcba9876543210".repeat(4);

@@ -7,8 +7,8 @@ mod support;
 
 use std::time::Duration;
 
-use aerosph_server::db::Db;
 use aerosph_server::Server;
+use aerosph_server::db::Db;
 use reqwest::{Client, StatusCode};
 use serde_json::{Value, json};
 

@@ -179,7 +179,10 @@ async fn get_row(st: &AppState, id: &str) -> ApiResult<ComparisonRow> {
 #[utoipa::path(get, path = "/v1/comparisons/{id}", tag = "comparisons",
     params(("id" = Uuid, Path)), operation_id = "get_comparison",
     responses((status = 200, body = Comparison), (status = 404, body = ErrorBody)))]
-pub async fn get(State(st): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<Comparison>> {
+pub async fn get(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<Json<Comparison>> {
     let row = get_row(&st, &id).await?;
     Ok(Json(to_api(&st, &row).await?))
 }

@@ -10,8 +10,8 @@ pub mod studies;
 pub mod worker;
 
 use aerosph_api::codes;
-use axum::http::{HeaderMap, StatusCode};
 use axum::http::header::CONTENT_LENGTH;
+use axum::http::{HeaderMap, StatusCode};
 use uuid::Uuid;
 
 use crate::error::ApiError;

@@ -25,8 +25,8 @@ pub mod products;
 pub mod setup;
 mod solve;
 mod stop;
-mod ventilation;
 pub mod tracers;
+mod ventilation;
 
 use std::path::PathBuf;
 

@@ -676,10 +676,7 @@ impl Products {
                 title,
                 ColourRange::Fixed(0.0, f64::from(max.max(1.0))),
             );
-            opts.bar_label = Some(format!(
-                "tracers per {0} m cell, {0} m thick",
-                g.cell_size
-            ));
+            opts.bar_label = Some(format!("tracers per {0} m cell, {0} m thick", g.cell_size));
             if let Some(map) = &self.cfg.map {
                 opts.overlay = self.overlays.get(g, map);
             }

@@ -26,8 +26,8 @@ use crate::mcap::RunMetadata;
 use crate::products::{PEDESTRIAN_HEIGHT_M, Products, ProductsConfig, SAMPLE_EVERY_STEPS};
 use crate::setup::{Prepared, wind};
 use crate::stop::StopFlag;
-use crate::ventilation;
 use crate::tracers::{self, TracerProducts};
+use crate::ventilation;
 
 pub struct SolveInput {
     pub prepared: Prepared,

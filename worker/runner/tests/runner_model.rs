@@ -236,7 +236,10 @@ async fn results_carry_the_model_in_place_and_maps_share_one_scale() {
     assert_eq!(codes, ["coarse_model"], "{}", summary["warnings"]);
     let logged = rec.heartbeats.iter().flat_map(|h| &h.log);
     assert!(
-        logged.filter(|l| l.starts_with("warning (coarse_model)")).count() == 1,
+        logged
+            .filter(|l| l.starts_with("warning (coarse_model)"))
+            .count()
+            == 1,
         "the log says it once"
     );
 

@@ -84,7 +84,12 @@ fn check_density(g: &Grid, airborne: &[[f32; 3]]) -> u64 {
     let cs = g.cell_size.as_ref().unwrap().x;
     let cols = g.column_count as usize;
     let rows = g.data.len() / g.row_stride as usize;
-    let off = g.fields.iter().find(|f| f.name == "tracers").unwrap().offset as usize;
+    let off = g
+        .fields
+        .iter()
+        .find(|f| f.name == "tracers")
+        .unwrap()
+        .offset as usize;
     let mut want = vec![0u64; cols * rows];
     for p in airborne {
         let (dx, dy, dz) = (p[0] as f64 - o.x, p[1] as f64 - o.y, p[2] as f64 - o.z);

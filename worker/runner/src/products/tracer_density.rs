@@ -37,7 +37,10 @@ pub fn cell_of(g: &Grid, p: [f64; 3]) -> Option<usize> {
     if !(n >= -0.5 * cs && n < 0.5 * cs) {
         return None;
     }
-    let (a, b) = ((dot(d, g.u_axis) / cs).floor(), (dot(d, g.v_axis) / cs).floor());
+    let (a, b) = (
+        (dot(d, g.u_axis) / cs).floor(),
+        (dot(d, g.v_axis) / cs).floor(),
+    );
     let inside = a >= 0.0 && b >= 0.0 && a < g.columns as f64 && b < g.rows as f64;
     inside.then(|| g.index(a as usize, b as usize))
 }
