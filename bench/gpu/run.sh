@@ -33,6 +33,7 @@ echo "bench exit $?" >> "$OUT/bench.log"
 if [ "${SKIP_TRACERS:-0}" != 1 ]; then
   timeout "${TRACERS_TIMEOUT:-150}" "$BIN" tracers-bench --backend cuda --case "${CASE:-stadium}" \
     --particles "${TRACER_PARTICLES:-4000000}" --tracers "${TRACERS:-1000000}" --steps "$STEPS" \
+    --substeps "${TRACER_SUBSTEPS:-0}" \
     --out "$OUT/tracers.json" > "$OUT/tracers.log" 2>&1
   echo "tracers-bench exit $?" >> "$OUT/tracers.log"
 fi

@@ -7,7 +7,8 @@
 //! the timed steps (the driver's own per-step clock, `StepDiagnostics`
 //! `wall_s`, taken after US's synchronising read) over K. Prints one row:
 //! both ms/step, the tracers' share of the air's step, and how many
-//! tracers were still carried at the end. The target: 1 M tracers
+//! tracers were still carried at the end, and the air steps per tracer
+//! sample (`--substeps`, by default a job's rule). The target: 1 M tracers
 //! cost at most 5 % of the air's step at 4 M particles on a GPU.
 
 use std::path::PathBuf;
@@ -16,7 +17,7 @@ use aerosph_sph::Simulation;
 use aerosph_sph::backend::Backend;
 use aerosph_sph::observer::{Recorder, Snapshot};
 use aerosph_sph::state::GAS;
-use aerosph_sph::tracers::{Release, TracerConfig, TracerSet, status};
+use aerosph_sph::tracers::{self, Release, TracerConfig, TracerSet, status};
 use anyhow::{Context, bail};
 use serde_json::{Value, json};
 
@@ -43,6 +44,10 @@ pub struct Args {
     /// Steps of each run before the timed ones.
     #[arg(long, default_value_t = 5)]
     pub warmup: u64,
+    /// Air steps per tracer sample; 0: a job's rule (`tracers::substeps`
+    /// of the case's spacing, the air run's fastest speed and mean dt).
+    #[arg(long, default_value_t = 0)]
+    pub substeps: u32,
     /// Write the result as JSON here.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -57,6 +62,8 @@ pub struct Row {
     pub with_tracers_ms: f64,
     /// Tracers still moving with the air at the end.
     pub active: u64,
+    /// Air steps per tracer sample in the run with tracers.
+    pub substeps: u32,
 }
 
 impl Row {
@@ -71,6 +78,7 @@ impl Row {
             "tracers": self.tracers, "steps": args.steps, "warmup": args.warmup,
             "air_ms_per_step": self.air_ms, "with_tracers_ms_per_step": self.with_tracers_ms,
             "tracer_share": self.share(), "tracers_active_at_end": self.active,
+            "substeps": self.substeps,
         })
     }
 }
@@ -121,8 +129,15 @@ pub fn release(sim: &Simulation, count: u32) -> anyhow::Result<TracerSet> {
     Ok(TracerSet::new(config)?)
 }
 
-/// ms per timed step of one run of `sim` on `be`.
-fn timed(sim: &mut Simulation, be: &mut dyn Backend, args: &Args) -> anyhow::Result<f64> {
+/// One run's ms per timed step, its mean dt and its fastest speed.
+struct Timed {
+    ms: f64,
+    mean_dt: f64,
+    max_speed: f64,
+}
+
+/// One run of `sim` on `be`, timed.
+fn timed(sim: &mut Simulation, be: &mut dyn Backend, args: &Args) -> anyhow::Result<Timed> {
     let mut rec = Recorder::new(|_: &Snapshot| {});
     rec.stop_after = Some(args.warmup + args.steps);
     sim.run(be, 1e9, &mut rec)?;
@@ -138,7 +153,11 @@ fn timed(sim: &mut Simulation, be: &mut dyn Backend, args: &Args) -> anyhow::Res
         }
     };
     let wall = at(args.warmup + args.steps) - at(args.warmup);
-    Ok(1e3 * wall / args.steps as f64)
+    Ok(Timed {
+        ms: 1e3 * wall / args.steps as f64,
+        mean_dt: steps.iter().map(|d| d.dt).sum::<f64>() / steps.len() as f64,
+        max_speed: steps.iter().map(|d| d.diag.max_speed).fold(0.0, f64::max),
+    })
 }
 
 /// Both runs of `args` on one backend.
@@ -149,10 +168,20 @@ pub fn measure(args: &Args) -> anyhow::Result<Row> {
     let built = cases::build(&args.case, args.particles)?;
     let mut be = backend(&args.backend)?;
     let mut air = fresh(&built)?;
-    let air_ms = timed(&mut air, be.as_mut(), args).context("the air alone")?;
+    let air_run = timed(&mut air, be.as_mut(), args).context("the air alone")?;
     let mut with = fresh(&built)?;
     with.tracers = Some(release(&built, args.tracers)?);
-    let with_tracers_ms = timed(&mut with, be.as_mut(), args).context("the air with tracers")?;
+    with.tracer_substeps = match args.substeps {
+        0 => tracers::substeps(
+            built.config.physics.filter_width_m as f64,
+            air_run.max_speed,
+            air_run.mean_dt,
+        ),
+        k => k,
+    };
+    let with_tracers_ms = timed(&mut with, be.as_mut(), args)
+        .context("the air with tracers")?
+        .ms;
     let active = with
         .tracers
         .as_ref()
@@ -160,23 +189,25 @@ pub fn measure(args: &Args) -> anyhow::Result<Row> {
     Ok(Row {
         particles: built.state.len(),
         tracers: args.tracers as usize,
-        air_ms,
+        air_ms: air_run.ms,
         with_tracers_ms,
         active,
+        substeps: with.tracer_substeps,
     })
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let row = measure(&args)?;
     println!(
-        "{:>10} {:>9} {:>8} {:>10} {:>14} {:>8} {:>10}",
-        "particles", "tracers", "backend", "air_ms", "with_tracers", "share", "active"
+        "{:>10} {:>9} {:>8} {:>9} {:>10} {:>14} {:>8} {:>10}",
+        "particles", "tracers", "backend", "substeps", "air_ms", "with_tracers", "share", "active"
     );
     println!(
-        "{:>10} {:>9} {:>8} {:>10.3} {:>14.3} {:>7.2}% {:>10}",
+        "{:>10} {:>9} {:>8} {:>9} {:>10.3} {:>14.3} {:>7.2}% {:>10}",
         row.particles,
         row.tracers,
         args.backend,
+        row.substeps,
         row.air_ms,
         row.with_tracers_ms,
         100.0 * row.share(),
@@ -202,6 +233,7 @@ mod tests {
             tracers: 400,
             steps: 3,
             warmup: 1,
+            substeps: 0,
             out: None,
         };
         let row = measure(&args).unwrap();
@@ -211,6 +243,8 @@ mod tests {
         // Released at t = 0 in the air: nearly all still ride it four
         // steps later (those within half a spacing of the ground deposit).
         assert!(row.active > 300 && row.active <= 400, "{row:?}");
+        // At Mach ~0.03 an acoustic step moves the air ~1 % of a spacing.
+        assert!(row.substeps > 1 && row.substeps <= tracers::MAX_SUBSTEPS, "{row:?}");
     }
 
     #[test]

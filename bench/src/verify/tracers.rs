@@ -7,7 +7,9 @@
 //! one-step tolerance of the domain's size; after the last step the counts
 //! within noise (a tracer at a wall may deposit on one backend only: at
 //! most 1 % or 2 tracers per status) and the tracers active on both within
-//! the k-step tolerance.
+//! the k-step tolerance. The sample stage runs every `SUBSTEPS`-th step,
+//! as a job's tracers do (`Simulation::tracer_substeps`), so the predictor
+//! spans several air steps on both backends.
 
 use aerosph_sph::backend::Backend;
 use aerosph_sph::sim::Simulation;
@@ -21,6 +23,9 @@ use super::{TOL_K_STEPS, TOL_ONE_STEP};
 /// The cases verify carries tracers in: the empty tunnel and the cube
 /// (walls and a solid to deposit on, inflow and outflow).
 pub const CASES: [&str; 2] = ["uniform-wind", "cube"];
+
+/// Air steps per tracer sample in the comparison.
+const SUBSTEPS: u64 = 4;
 
 /// Two releases at t = 0 in the middle third of `sim`'s domain along x
 /// and y, and at 45–60 % of its height: above a tunnel's ground layers
@@ -150,7 +155,9 @@ pub fn tracer_compare(
             b.sp()?;
             b.dc()?;
             b.hfc()?;
-            b.tracers_sample(*time, step)?;
+            if step % SUBSTEPS == 0 {
+                b.tracers_sample(*time, step)?;
+            }
             let rep = b.us(1.0e9)?;
             b.tracers_predict(rep.dt)?;
             *time += rep.dt;

@@ -1,7 +1,7 @@
 // Passive tracers on the device, kept there between snapshots; mirrors
 // aerosph-sph tracers/{rng,release,sample,advance}.rs line by line (Heun
 // split around US: tr_sample between HFC and US, tr_predict after US).
-// One thread per tracer; each walks the air's cells around its point in
+// One thread per tracer (sample: in the order of their positions); each walks the air's cells around its point in
 // CellGrid::for_point's order (the lane walk from the point), so the
 // Shepard sums round as on the CPU.
 
@@ -159,10 +159,14 @@ __device__ __forceinline__ double tr_release_time(const TrRelease& r, u32 k) {
     return r.start_s + (r.end_s - r.start_s) * ((double)k + 0.5) / (double)r.count;
 }
 
+// Thread k takes tracer order[k] (src/tracers.rs sample_order: by
+// position, so a warp's walks read the same cells).
 extern "C" __global__ void tr_sample(int n, TrState t, const TrRelease* __restrict__ rel, TrStep s,
-                                     P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
-    int i = blockIdx.x * blockDim.x + threadIdx.x;
-    if (i >= n) return;
+                                     P p, Grid g, Phys ph, const u32* __restrict__ cell_start,
+                                     const u32* __restrict__ order) {
+    int k = blockIdx.x * blockDim.x + threadIdx.x;
+    if (k >= n) return;
+    int i = (int)order[k];
     const TrRelease r = rel[t.release[i]];
     u8 st = t.status[i];
     bool correct = st == TR_ACTIVE && s.dt > 0.0;

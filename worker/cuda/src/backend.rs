@@ -841,8 +841,8 @@ impl Backend for CudaBackend {
     fn tracers_download(&mut self, state: &mut TracerState) -> Result<(), SolverError> {
         let tracers = self
             .run
-            .as_ref()
-            .and_then(|r| r.tracers.as_ref())
+            .as_mut()
+            .and_then(|r| r.tracers.as_mut())
             .ok_or_else(|| CudaError::Invalid("tracers_download before tracers_upload".into()))?;
         tracers.read(&self.gpu.stream, state)?;
         Ok(())

@@ -11,6 +11,7 @@ use aerosph_sph::config::SimConfig;
 use aerosph_sph::tracers::advance::{Bounds, offsets};
 use aerosph_sph::tracers::{TracerConfig, TracerSet, TracerState, status};
 use cudarc::driver::{CudaSlice, CudaStream, DevicePtr, DeviceRepr, PushKernelArg};
+use rayon::slice::ParallelSliceMut;
 
 use crate::device::Gpu;
 use crate::error::CudaError;
@@ -175,6 +176,54 @@ struct Buffers {
     release: CudaSlice<u16>,
     status: CudaSlice<u8>,
     releases: CudaSlice<TrReleaseArg>,
+    /// The order tr_sample's threads take the tracers in (`sample_order`).
+    order: CudaSlice<u32>,
+}
+
+/// Bits of each axis in the Morton key of `sample_order`.
+const ORDER_BITS: u32 = 10;
+
+/// The tracers by Morton key of their positions over the box they span:
+/// tr_sample's thread k takes tracer `order[k]`, so the lanes of a warp
+/// walk neighbouring cells of the air (coalesced reads of the same
+/// particles) however the tracers' ids lie in space. Only the launch
+/// order changes: every tracer's arithmetic is its own, so the results
+/// do not depend on it.
+pub fn sample_order(pos: &[[f32; 3]]) -> Vec<u32> {
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for p in pos.iter().filter(|p| p.iter().all(|x| x.is_finite())) {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let cells = ((1u32 << ORDER_BITS) - 1) as f32;
+    let quantise = |x: f32, a: usize| -> u32 {
+        let span = hi[a] - lo[a];
+        if !(span > 0.0) || !x.is_finite() {
+            return 0;
+        }
+        (((x - lo[a]) / span).clamp(0.0, 1.0) * cells) as u32
+    };
+    let mut keyed: Vec<(u32, u32)> = pos
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let key = (0..3).fold(0u32, |k, a| k | spread(quantise(p[a], a)) << a);
+            (key, i as u32)
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// The low `ORDER_BITS` bits of `v` two bits apart (a Morton key's axis).
+fn spread(v: u32) -> u32 {
+    let mut x = v & 0x3ff;
+    x = (x | (x << 16)) & 0x0300_00ff;
+    x = (x | (x << 8)) & 0x0300_f00f;
+    x = (x | (x << 4)) & 0x030c_30c3;
+    (x | (x << 2)) & 0x0924_9249
 }
 
 /// A run's tracers on the device, with what the host keeps of them: the
@@ -213,6 +262,7 @@ impl DeviceTracers {
                 + b.release.num_bytes()
                 + b.status.num_bytes()
                 + b.releases.num_bytes()
+                + b.order.num_bytes()
         })
     }
 
@@ -260,7 +310,8 @@ impl DeviceTracers {
         let n = self.n as i32;
         // SAFETY: argument list matches tracers.cu tr_sample; every tracer
         // array holds n items and `releases` one per release, which every
-        // tracer's release index is below (`check`).
+        // tracer's release index is below (`check`); `order` is a
+        // permutation of 0..n (`sample_order`).
         unsafe {
             s.launch_builder(gpu.func("tr_sample")?)
                 .arg(&n)
@@ -271,23 +322,26 @@ impl DeviceTracers {
                 .arg(grid)
                 .arg(phys)
                 .arg(cell_start)
+                .arg(&b.order)
                 .launch(cover(self.n))
         }
         .map_err(CudaError::driver("launch tr_sample"))?;
         Ok(())
     }
 
-    /// The predictor for the step of `dt` US just took.
+    /// The predictor for the step of `dt` US just took, spanning every
+    /// step since the last sample stage.
     pub fn predict(&mut self, gpu: &Gpu, dt: f64) -> Result<(), CudaError> {
-        self.pending_dt = dt;
+        self.pending_dt += dt;
         let Some(b) = &self.bufs else {
             return Ok(());
         };
         let s = &gpu.stream;
         let t = Self::ptrs(b, s);
         let n = self.n as i32;
-        // The CPU's predictor steps in f32 (`advance::predict`).
-        let dtf = dt as f32;
+        // The CPU's predictor steps in f32 over the whole pending step
+        // (`advance::predict`).
+        let dtf = self.pending_dt as f32;
         // SAFETY: argument list matches tracers.cu tr_predict (as sample).
         unsafe {
             s.launch_builder(gpu.func("tr_predict")?)
@@ -302,8 +356,9 @@ impl DeviceTracers {
         Ok(())
     }
 
-    /// The tracers as of the work queued so far (waits for it).
-    pub fn read(&self, s: &Arc<CudaStream>, out: &mut TracerState) -> Result<(), CudaError> {
+    /// The tracers as of the work queued so far (waits for it); the sample
+    /// order follows them to where they are now.
+    pub fn read(&mut self, s: &Arc<CudaStream>, out: &mut TracerState) -> Result<(), CudaError> {
         out.pending_dt = self.pending_dt;
         let Some(b) = &self.bufs else {
             *out = TracerState {
@@ -325,6 +380,10 @@ impl DeviceTracers {
         out.status = s
             .clone_dtoh(&b.status)
             .map_err(CudaError::driver("download the tracers' statuses"))?;
+        if let Some(b) = &mut self.bufs {
+            s.memcpy_htod(&sample_order(&out.pos), &mut b.order)
+                .map_err(CudaError::driver("upload the tracers' sample order"))?;
+        }
         Ok(())
     }
 }
@@ -346,11 +405,15 @@ fn upload(s: &Arc<CudaStream>, set: &TracerSet) -> Result<Buffers, CudaError> {
     let releases = s
         .clone_htod(&release_args(&set.config))
         .map_err(CudaError::driver("upload the tracer releases"))?;
+    let order = s
+        .clone_htod(&sample_order(&set.state.pos))
+        .map_err(CudaError::driver("upload the tracers' sample order"))?;
     Ok(Buffers {
         f,
         release,
         status,
         releases,
+        order,
     })
 }
 
@@ -375,6 +438,35 @@ mod tests {
             releases: vec![r(3, true), r(5, false)],
             seed: 9,
         }
+    }
+
+    #[test]
+    fn the_sample_order_is_a_permutation_that_keeps_neighbours_together() {
+        // A 16³ lattice listed in a scrambled order.
+        let mut pos = Vec::new();
+        for i in 0..4096u32 {
+            let j = i.wrapping_mul(2_654_435_761) % 4096;
+            pos.push([(j % 16) as f32, ((j / 16) % 16) as f32, (j / 256) as f32]);
+        }
+        pos.push([f32::NAN, 0.0, 0.0]);
+        let order = sample_order(&pos);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        assert!(seen.iter().enumerate().all(|(k, &i)| k == i as usize));
+        // Each run of 8 (a Morton cube of 2³ lattice points) spans one unit
+        // per axis; in id order runs span the whole lattice.
+        let span = |ids: &[u32]| {
+            (0..3)
+                .map(|a| {
+                    let v = ids.iter().map(|&i| pos[i as usize][a]);
+                    v.clone().fold(f32::MIN, f32::max) - v.fold(f32::MAX, f32::min)
+                })
+                .fold(0.0f32, f32::max)
+        };
+        let lattice = &order.iter().copied().filter(|&i| i < 4096).collect::<Vec<_>>();
+        assert!(lattice.chunks(8).all(|c| span(c) <= 1.0));
+        let ids: Vec<u32> = (0..4096).collect();
+        assert!(ids.chunks(8).all(|c| span(c) > 4.0));
     }
 
     #[test]

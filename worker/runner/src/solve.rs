@@ -101,6 +101,19 @@ fn job_tracers(
     Ok(Some(TracerProducts::new(t, zones, frame)))
 }
 
+/// Air steps per tracer step: a tracer step moves no tracer more than
+/// `tracers::STEP_SPACINGS` of a spacing at twice the inflow's fastest
+/// speed (its speed at the domain's top) over steps of `dt_s`.
+fn tracer_substeps(prepared: &Prepared, dt_s: f64) -> u32 {
+    let spec = &prepared.spec;
+    let top = prepared.layout.domain.max[2] - prepared.ground_z_m;
+    let fastest = wind::params(prepared)
+        .profile
+        .speed(top, spec.wind_speed_m_s, spec.reference_height_m)
+        .max(spec.wind_speed_m_s);
+    aerosph_sph::tracers::substeps(prepared.spacing_m(), fastest, dt_s)
+}
+
 /// What the field products of this job are: its slices, probes and point
 /// cloud stride, in the wind frame `frame`.
 fn products_config(prepared: &Prepared, job_dir: PathBuf, frame: FrameTransform) -> ProductsConfig {
@@ -313,6 +326,13 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
 
     let frame = frame_transform(&prepared);
     let tracer_products = job_tracers(&prepared, &mut sim, frame)?;
+    if tracer_products.is_some() {
+        sim.tracer_substeps = tracer_substeps(&prepared, estimate.dt_s);
+        let _ = log.send(format!(
+            "tracers: sampled every {} air steps",
+            sim.tracer_substeps
+        ));
+    }
     let products_cfg = products_config(&prepared, job_dir.clone(), frame);
     let model = products_cfg.map.as_ref().map(|m| m.display.clone());
     let mut meter = ventilation::FanMeter::new(&sim.devices, products_cfg.average_window);

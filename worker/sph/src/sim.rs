@@ -184,6 +184,10 @@ pub struct Simulation {
     /// Passive tracers carried with the air (None: none); their state as
     /// of the last snapshot, checkpoint or the end of a run.
     pub tracers: Option<TracerSet>,
+    /// Air steps per tracer sample stage (`tracers::substeps`; 1: every
+    /// step). Samples fall on steps that are multiples of it, so a resumed
+    /// run samples where the uninterrupted one did.
+    pub tracer_substeps: u32,
 }
 
 impl Simulation {
@@ -201,6 +205,7 @@ impl Simulation {
             stats: None,
             devices: DeviceRun::default(),
             tracers: None,
+            tracer_substeps: 1,
         })
     }
 
@@ -514,13 +519,14 @@ impl Simulation {
 
 /// The tracers' part of the driver.
 impl Simulation {
-    /// The tracers' sample stage of this step (after HFC), timed.
+    /// The tracers' sample stage of this step (after HFC) where one is
+    /// due (`tracer_substeps`), timed.
     fn sample_tracers(
         &mut self,
         backend: &mut dyn Backend,
         stages: &mut StageTimings,
     ) -> Result<(), SolverError> {
-        if self.tracers.is_some() {
+        if self.tracers.is_some() && self.step % u64::from(self.tracer_substeps.max(1)) == 0 {
             let t = Instant::now();
             backend.tracers_sample(self.time, self.step)?;
             stages.tracers += t.elapsed().as_secs_f64();

@@ -95,8 +95,12 @@ int main(int argc, char** argv) {
     const std::string out = argv[2];
     TrState t = tracer_state(in);
     // CudaBackend::tracers_sample
-    launch((int)in.blocks, (int)in.threads,
-           [&] { tr_sample(m, t, in.rel.data(), in.step, in.p, in.g, in.ph, in.cell_start.data()); });
+    // Any permutation gives the same results: reversed, to show it.
+    std::vector<u32> order(m);
+    for (int k = 0; k < m; ++k) order[k] = (u32)(m - 1 - k);
+    launch((int)in.blocks, (int)in.threads, [&] {
+        tr_sample(m, t, in.rel.data(), in.step, in.p, in.g, in.ph, in.cell_start.data(), order.data());
+    });
     if (!dump(out + ".sample", in)) return 2;
     // CudaBackend::tracers_predict
     launch((int)in.blocks, (int)in.threads, [&] { tr_predict(m, t, in.rel.data(), in.step.seed, in.predict_dt); });

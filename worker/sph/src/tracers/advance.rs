@@ -191,10 +191,12 @@ pub fn sample(ctx: &SampleCtx, s: &mut TracerState) {
     s.pending_dt = 0.0;
 }
 
-/// The predictor after US took a step of `dt`: active tracers move to
-/// x* = xₙ + dt (k₁ + w).
+/// The predictor after US took a step of `dt`: the pending predictor
+/// grows by dt (a tracer step spans every air step since the last sample
+/// stage) and active tracers move to x* = xₙ + Δt (k₁ + w).
 pub fn predict(config: &TracerConfig, s: &mut TracerState, dt: f64) {
-    let dtf = dt as f32;
+    s.pending_dt += dt;
+    let dtf = s.pending_dt as f32;
     s.pos
         .par_iter_mut()
         .zip(s.start.par_iter())
@@ -213,5 +215,4 @@ pub fn predict(config: &TracerConfig, s: &mut TracerState, dt: f64) {
                 pos[a] = start[a] + dtf * (slope[a] + w[a]);
             }
         });
-    s.pending_dt = dt;
 }

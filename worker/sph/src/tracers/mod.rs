@@ -40,6 +40,27 @@ pub const MAX_TRACERS: u64 = 10_000_000;
 /// The deposition distance to a fixed particle, in particle spacings.
 pub const DEPOSIT_SPACINGS: f32 = 0.5;
 
+/// How far a tracer may move in one tracer step, in particle spacings
+/// (at twice the fastest inflow speed, for the speed-up around buildings).
+pub const STEP_SPACINGS: f64 = 0.2;
+
+/// Most air steps one tracer step spans.
+pub const MAX_SUBSTEPS: u32 = 32;
+
+/// Air steps per tracer step. The air's acoustic step moves the air only
+/// ~Mach × CFL of a spacing (c ≈ 340 m/s against a few m/s of wind), so
+/// the tracers sample it every K-th step, the predictor spanning the K
+/// steps (Heun over K·dt; multiple time stepping as the air's levels do).
+/// K keeps a tracer step under `STEP_SPACINGS` of a spacing at
+/// 2 × `speed_m_s`; 1 where any input is not positive.
+pub fn substeps(spacing_m: f64, speed_m_s: f64, dt_s: f64) -> u32 {
+    if !(spacing_m > 0.0 && speed_m_s > 0.0 && dt_s > 0.0) {
+        return 1;
+    }
+    let k = STEP_SPACINGS * spacing_m / (2.0 * speed_m_s * dt_s);
+    (k.floor() as u32).clamp(1, MAX_SUBSTEPS)
+}
+
 /// Tracer status codes (`TracerState::status`).
 pub mod status {
     /// Not yet released (its release time is later).

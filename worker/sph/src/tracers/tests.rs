@@ -52,8 +52,28 @@ fn with_tracers(sim: &mut Simulation, releases: Vec<Release>, interval: f64) {
 
 #[test]
 fn in_uniform_wind_tracers_travel_at_the_wind_speed() {
+    uniform_wind_travel(1);
+}
+
+/// As a job samples them: every K-th air step (`tracers::substeps` of the
+/// case's spacing, speed and acoustic step), the predictor spanning K.
+#[test]
+fn tracers_sampled_every_kth_step_travel_at_the_wind_speed_too() {
+    let p = cases::prepare("uniform-wind", &CaseOptions::default()).unwrap();
+    let c = &p.sim().config;
+    let (p0, rho0) = c.reference_at(0.0);
+    let sound = (crate::air::GAMMA * p0 as f64 / rho0 as f64).sqrt();
+    let h = (c.physics.h_factor * c.physics.filter_width_m) as f64;
+    let dt = c.time.cfl as f64 * h / (sound + cases::uniform_wind::SPEED_M_S);
+    let k = super::substeps(c.physics.filter_width_m as f64, cases::uniform_wind::SPEED_M_S, dt);
+    assert!(k >= 4, "{k} substeps");
+    uniform_wind_travel(k);
+}
+
+fn uniform_wind_travel(substeps: u32) {
     let mut p = cases::prepare("uniform-wind", &CaseOptions::default()).unwrap();
     let sim = p.sim_mut();
+    sim.tracer_substeps = substeps;
     let regions = sim.config.tunnel.unwrap();
     // Released upstream, away from the ground and the side walls; run
     // until the first of them is a metre short of the outflow region.
