@@ -16,7 +16,7 @@ use std::path::PathBuf;
 use aerosph_sph::Simulation;
 use aerosph_sph::backend::Backend;
 use aerosph_sph::observer::{Recorder, Snapshot};
-use aerosph_sph::state::GAS;
+use aerosph_sph::state::{GAS, INFLOW};
 use aerosph_sph::tracers::{self, Release, TracerConfig, TracerSet, status};
 use anyhow::{Context, bail};
 use serde_json::{Value, json};
@@ -45,7 +45,8 @@ pub struct Args {
     #[arg(long, default_value_t = 5)]
     pub warmup: u64,
     /// Air steps per tracer sample; 0: a job's rule (`tracers::substeps`
-    /// of the case's spacing, the air run's fastest speed and mean dt).
+    /// of the case's spacing, its fastest inflow speed and the air run's
+    /// mean dt).
     #[arg(long, default_value_t = 0)]
     pub substeps: u32,
     /// Write the result as JSON here.
@@ -129,6 +130,18 @@ pub fn release(sim: &Simulation, count: u32) -> anyhow::Result<TracerSet> {
     Ok(TracerSet::new(config)?)
 }
 
+/// The fastest inflow particle's speed at the start (a job's rule takes
+/// the inflow profile's fastest speed); None without inflow.
+fn inflow_speed(sim: &Simulation) -> Option<f64> {
+    let st = &sim.state;
+    st.vel
+        .iter()
+        .zip(&st.kind)
+        .filter(|(_, k)| **k == INFLOW)
+        .map(|(v, _)| v.iter().map(|c| (*c as f64).powi(2)).sum::<f64>().sqrt())
+        .reduce(f64::max)
+}
+
 /// One run's ms per timed step, its mean dt and its fastest speed.
 struct Timed {
     ms: f64,
@@ -174,7 +187,7 @@ pub fn measure(args: &Args) -> anyhow::Result<Row> {
     with.tracer_substeps = match args.substeps {
         0 => tracers::substeps(
             built.config.physics.filter_width_m as f64,
-            air_run.max_speed,
+            inflow_speed(&built).unwrap_or(air_run.max_speed),
             air_run.mean_dt,
         ),
         k => k,
@@ -244,7 +257,10 @@ mod tests {
         // steps later (those within half a spacing of the ground deposit).
         assert!(row.active > 300 && row.active <= 400, "{row:?}");
         // At Mach ~0.03 an acoustic step moves the air ~1 % of a spacing.
-        assert!(row.substeps > 1 && row.substeps <= tracers::MAX_SUBSTEPS, "{row:?}");
+        assert!(
+            row.substeps > 1 && row.substeps <= tracers::MAX_SUBSTEPS,
+            "{row:?}"
+        );
     }
 
     #[test]

@@ -155,7 +155,7 @@ pub fn tracer_compare(
             b.sp()?;
             b.dc()?;
             b.hfc()?;
-            if step % SUBSTEPS == 0 {
+            if step.is_multiple_of(SUBSTEPS) {
                 b.tracers_sample(*time, step)?;
             }
             let rep = b.us(1.0e9)?;

@@ -120,18 +120,53 @@ __device__ __forceinline__ float tr_air_at(const P& p, const Grid& g, const Phys
     return wsum;
 }
 
+// The cells along axis a that [x − r, x + r] meets: the first (wrapped
+// on a periodic axis, clamped as cells hold the particles beyond the grid
+// otherwise) and how many.
+__device__ __forceinline__ int tr_axis_span(const Grid& g, int a, float x, float r, int& lo) {
+    long long k0 = (long long)floorf((x - r - g.origin[a]) / g.cell[a]);
+    long long k1 = (long long)floorf((x + r - g.origin[a]) / g.cell[a]);
+    long long n = g.dims[a];
+    if (g.periodic[a]) {
+        long long m = k0 % n;
+        lo = (int)(m < 0 ? m + n : m);
+        return (int)(k1 - k0 + 1 < n ? k1 - k0 + 1 : n);
+    }
+    k0 = k0 < 0 ? 0 : (k0 > n - 1 ? n - 1 : k0);
+    k1 = k1 < 0 ? 0 : (k1 > n - 1 ? n - 1 : k1);
+    lo = (int)k0;
+    return (int)(k1 - k0 + 1);
+}
+
+// Whether a fixed particle lies within the box of half-width `radius`
+// around the point (sample.rs near_solid). Walks only the cells that box
+// meets (the radius is under a cell): the answer is the 27-cell walk's,
+// at a fraction of the reads.
 __device__ __forceinline__ bool tr_near_solid(const P& p, const Grid& g,
                                               const u32* __restrict__ cell_start,
                                               float x, float y, float z, float radius) {
-    bool hit = false;
-    for_neighbours(g, cell_start, x, y, z, [&](int j) {
-        if (hit || p.kind[j] != T_FIXED) return;
-        float dx = min_image(g, 0, x - p.x[j]);
-        float dy = min_image(g, 1, y - p.y[j]);
-        float dz = min_image(g, 2, z - p.z[j]);
-        hit = fabsf(dx) < radius && fabsf(dy) < radius && fabsf(dz) < radius;
-    });
-    return hit;
+    int x0, y0, z0;
+    int nx = tr_axis_span(g, 0, x, radius, x0);
+    int ny = tr_axis_span(g, 1, y, radius, y0);
+    int nz = tr_axis_span(g, 2, z, radius, z0);
+    for (int kz = 0; kz < nz; ++kz) {
+        int cz = (z0 + kz) % g.dims[2];
+        for (int ky = 0; ky < ny; ++ky) {
+            int cy = (y0 + ky) % g.dims[1];
+            for (int kx = 0; kx < nx; ++kx) {
+                int c = (cz * g.dims[1] + cy) * g.dims[0] + (x0 + kx) % g.dims[0];
+                u32 e = __ldg(&cell_start[c + 1]);
+                for (u32 j = __ldg(&cell_start[c]); j < e; ++j) {
+                    if (p.kind[j] != T_FIXED) continue;
+                    float dx = min_image(g, 0, x - p.x[j]);
+                    float dy = min_image(g, 1, y - p.y[j]);
+                    float dz = min_image(g, 2, z - p.z[j]);
+                    if (fabsf(dx) < radius && fabsf(dy) < radius && fabsf(dz) < radius) return true;
+                }
+            }
+        }
+    }
+    return false;
 }
 
 // advance.rs classify: wraps periodic axes in place.

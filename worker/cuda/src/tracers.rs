@@ -180,50 +180,32 @@ struct Buffers {
     order: CudaSlice<u32>,
 }
 
-/// Bits of each axis in the Morton key of `sample_order`.
-const ORDER_BITS: u32 = 10;
-
-/// The tracers by Morton key of their positions over the box they span:
+/// The tracers by the air's cell they sit in (cells of edge `cell` from
+/// `origin`, in the air's row order: x fastest, then y, then z):
 /// tr_sample's thread k takes tracer `order[k]`, so the lanes of a warp
-/// walk neighbouring cells of the air (coalesced reads of the same
-/// particles) however the tracers' ids lie in space. Only the launch
-/// order changes: every tracer's arithmetic is its own, so the results
-/// do not depend on it.
-pub fn sample_order(pos: &[[f32; 3]]) -> Vec<u32> {
-    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-    for p in pos.iter().filter(|p| p.iter().all(|x| x.is_finite())) {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
+/// walk the same cells of the air (the same candidates, coalesced reads)
+/// however the tracers' ids lie in space. Only the launch order changes:
+/// every tracer's arithmetic is its own, so the results do not depend on
+/// it (the host test launches in reverse).
+pub fn sample_order(pos: &[[f32; 3]], origin: [f32; 3], cell: f32) -> Vec<u32> {
+    let index = |x: f32, a: usize| -> u64 {
+        let k = ((x - origin[a]) / cell).floor();
+        if k.is_finite() && k > 0.0 {
+            (k as u64).min(u64::from(u16::MAX))
+        } else {
+            0
         }
-    }
-    let cells = ((1u32 << ORDER_BITS) - 1) as f32;
-    let quantise = |x: f32, a: usize| -> u32 {
-        let span = hi[a] - lo[a];
-        if !(span > 0.0) || !x.is_finite() {
-            return 0;
-        }
-        (((x - lo[a]) / span).clamp(0.0, 1.0) * cells) as u32
     };
-    let mut keyed: Vec<(u32, u32)> = pos
+    let mut keyed: Vec<(u64, u32)> = pos
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            let key = (0..3).fold(0u32, |k, a| k | spread(quantise(p[a], a)) << a);
+            let key = (index(p[2], 2) << 32) | (index(p[1], 1) << 16) | index(p[0], 0);
             (key, i as u32)
         })
         .collect();
     keyed.par_sort_unstable();
     keyed.into_iter().map(|(_, i)| i).collect()
-}
-
-/// The low `ORDER_BITS` bits of `v` two bits apart (a Morton key's axis).
-fn spread(v: u32) -> u32 {
-    let mut x = v & 0x3ff;
-    x = (x | (x << 16)) & 0x0300_00ff;
-    x = (x | (x << 8)) & 0x0300_f00f;
-    x = (x | (x << 4)) & 0x030c_30c3;
-    (x | (x << 2)) & 0x0924_9249
 }
 
 /// A run's tracers on the device, with what the host keeps of them: the
@@ -234,6 +216,9 @@ pub struct DeviceTracers {
     config: TracerConfig,
     deposit_radius: f32,
     pending_dt: f64,
+    /// The origin and edge of the cells `sample_order` sorts by: the
+    /// domain's corner and the air's support (2 h).
+    order_cells: ([f32; 3], f32),
     bufs: Option<Buffers>,
 }
 
@@ -245,12 +230,19 @@ impl DeviceTracers {
     ) -> Result<DeviceTracers, CudaError> {
         check(set)?;
         let n = set.state.len();
-        let bufs = if n == 0 { None } else { Some(upload(s, set)?) };
+        let ph = &config.physics;
+        let order_cells = (config.domain.min, 2.0 * ph.h_factor * ph.filter_width_m);
+        let bufs = if n == 0 {
+            None
+        } else {
+            Some(upload(s, set, order_cells)?)
+        };
         Ok(DeviceTracers {
             n,
             config: set.config.clone(),
             deposit_radius: Bounds::of(config).deposit_radius,
             pending_dt: set.state.pending_dt,
+            order_cells,
             bufs,
         })
     }
@@ -381,14 +373,19 @@ impl DeviceTracers {
             .clone_dtoh(&b.status)
             .map_err(CudaError::driver("download the tracers' statuses"))?;
         if let Some(b) = &mut self.bufs {
-            s.memcpy_htod(&sample_order(&out.pos), &mut b.order)
+            let (origin, cell) = self.order_cells;
+            s.memcpy_htod(&sample_order(&out.pos, origin, cell), &mut b.order)
                 .map_err(CudaError::driver("upload the tracers' sample order"))?;
         }
         Ok(())
     }
 }
 
-fn upload(s: &Arc<CudaStream>, set: &TracerSet) -> Result<Buffers, CudaError> {
+fn upload(
+    s: &Arc<CudaStream>,
+    set: &TracerSet,
+    (origin, cell): ([f32; 3], f32),
+) -> Result<Buffers, CudaError> {
     let mut f = Vec::with_capacity(TRACER_FLOATS);
     for a in float_arrays(&set.state) {
         f.push(
@@ -406,7 +403,7 @@ fn upload(s: &Arc<CudaStream>, set: &TracerSet) -> Result<Buffers, CudaError> {
         .clone_htod(&release_args(&set.config))
         .map_err(CudaError::driver("upload the tracer releases"))?;
     let order = s
-        .clone_htod(&sample_order(&set.state.pos))
+        .clone_htod(&sample_order(&set.state.pos, origin, cell))
         .map_err(CudaError::driver("upload the tracers' sample order"))?;
     Ok(Buffers {
         f,
@@ -441,32 +438,29 @@ mod tests {
     }
 
     #[test]
-    fn the_sample_order_is_a_permutation_that_keeps_neighbours_together() {
-        // A 16³ lattice listed in a scrambled order.
+    fn the_sample_order_is_a_permutation_by_cell_in_row_order() {
+        // A 16³ lattice of unit spacing listed in a scrambled order, cells
+        // of edge 4: 64 tracers a cell.
         let mut pos = Vec::new();
         for i in 0..4096u32 {
             let j = i.wrapping_mul(2_654_435_761) % 4096;
             pos.push([(j % 16) as f32, ((j / 16) % 16) as f32, (j / 256) as f32]);
         }
         pos.push([f32::NAN, 0.0, 0.0]);
-        let order = sample_order(&pos);
+        let order = sample_order(&pos, [0.0; 3], 4.0);
         let mut seen = order.clone();
         seen.sort_unstable();
         assert!(seen.iter().enumerate().all(|(k, &i)| k == i as usize));
-        // Each run of 8 (a Morton cube of 2³ lattice points) spans one unit
-        // per axis; in id order runs span the whole lattice.
-        let span = |ids: &[u32]| {
-            (0..3)
-                .map(|a| {
-                    let v = ids.iter().map(|&i| pos[i as usize][a]);
-                    v.clone().fold(f32::MIN, f32::max) - v.fold(f32::MAX, f32::min)
-                })
-                .fold(0.0f32, f32::max)
+        let cell = |i: u32| {
+            let p = pos[i as usize];
+            let c = |a: usize| (p[a].max(0.0) / 4.0).floor() as u32;
+            (c(2) * 4 + c(1)) * 4 + c(0)
         };
-        let lattice = &order.iter().copied().filter(|&i| i < 4096).collect::<Vec<_>>();
-        assert!(lattice.chunks(8).all(|c| span(c) <= 1.0));
-        let ids: Vec<u32> = (0..4096).collect();
-        assert!(ids.chunks(8).all(|c| span(c) > 4.0));
+        let lattice: Vec<u32> = order.iter().copied().filter(|&i| i < 4096).collect();
+        // Each run of 64 is one cell, the cells in row order.
+        for (k, run) in lattice.chunks(64).enumerate() {
+            assert!(run.iter().all(|&i| cell(i) == k as u32), "run {k}");
+        }
     }
 
     #[test]

@@ -119,8 +119,8 @@ impl FanMeter {
         for (r, (sum, n)) in self.regions.iter().zip(&mut self.sums) {
             for i in 0..s.len() {
                 if s.kind[i] == GAS && r.contains(s.pos[i]) {
-                    for c in 0..3 {
-                        sum[c] += s.vel[i][c] as f64;
+                    for (acc, v) in sum.iter_mut().zip(s.vel[i]) {
+                        *acc += v as f64;
                     }
                     *n += 1;
                 }

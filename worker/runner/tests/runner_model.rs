@@ -256,7 +256,9 @@ async fn results_carry_the_model_in_place_and_maps_share_one_scale() {
             std::fs::write(path, bytes).unwrap();
         }
         let range = png_text(bytes, "aerosph:colour_range").expect("range recorded");
-        if name.ends_with("speed_ratio.png") {
+        if name.starts_with("slices/rms_") {
+            // The statistics maps (urms, TI, gem) have scales of their own.
+        } else if name.ends_with("speed_ratio.png") {
             assert_eq!(range, format!("0 {}", top / 5.0), "{name}");
         } else {
             assert_eq!(range, format!("0 {top}"), "{name}");

@@ -20,7 +20,7 @@ struct Every {
 
 impl Observer for Every {
     fn on_step(&mut self, d: &StepDiagnostics) -> Control {
-        if d.step % self.every == 0 {
+        if d.step.is_multiple_of(self.every) {
             let c = d.diag.counts;
             println!(
                 "{:>8.4} {:>7} {:>9} {:>8} {:>8} {:>7} {:>9} {:>12.6e} {:>6.3}",

@@ -526,7 +526,11 @@ impl Simulation {
         backend: &mut dyn Backend,
         stages: &mut StageTimings,
     ) -> Result<(), SolverError> {
-        if self.tracers.is_some() && self.step % u64::from(self.tracer_substeps.max(1)) == 0 {
+        if self.tracers.is_some()
+            && self
+                .step
+                .is_multiple_of(u64::from(self.tracer_substeps.max(1)))
+        {
             let t = Instant::now();
             backend.tracers_sample(self.time, self.step)?;
             stages.tracers += t.elapsed().as_secs_f64();

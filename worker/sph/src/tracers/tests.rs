@@ -1,6 +1,9 @@
 //! The tracers against analytic answers, driven over the validation cases
 //! on the CPU backend.
 
+// The checks walk several parallel arrays (start, pos, status, age) by index.
+#![allow(clippy::needless_range_loop)]
+
 use super::advance::{self, Bounds, SampleCtx};
 use super::*;
 use crate::cases::{self, CaseOptions};
@@ -65,7 +68,11 @@ fn tracers_sampled_every_kth_step_travel_at_the_wind_speed_too() {
     let sound = (crate::air::GAMMA * p0 as f64 / rho0 as f64).sqrt();
     let h = (c.physics.h_factor * c.physics.filter_width_m) as f64;
     let dt = c.time.cfl as f64 * h / (sound + cases::uniform_wind::SPEED_M_S);
-    let k = super::substeps(c.physics.filter_width_m as f64, cases::uniform_wind::SPEED_M_S, dt);
+    let k = super::substeps(
+        c.physics.filter_width_m as f64,
+        cases::uniform_wind::SPEED_M_S,
+        dt,
+    );
     assert!(k >= 4, "{k} substeps");
     uniform_wind_travel(k);
 }
