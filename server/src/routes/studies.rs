@@ -470,7 +470,10 @@ pub struct ClimateQuery {
 /// "<id>"}`. A file that is not one answers 422 naming its line.
 #[utoipa::path(post, path = "/v1/climates", tag = "studies", operation_id = "fit_climate",
     params(ClimateQuery),
-    request_body(content = String, content_type = "text/plain"),
+    // Declared as bytes: generated clients (openapi-python-client) cannot
+    // send a text/plain body; the handler reads any content type as UTF-8.
+    request_body(content = Vec<u8>, content_type = "application/octet-stream",
+        description = "The .epw file, or the CSV of hourly `direction_deg,speed_m_s` records (UTF-8 text)"),
     responses((status = 201, body = FittedClimate), (status = 400, body = ErrorBody),
         (status = 413, body = ErrorBody), (status = 422, body = ErrorBody)))]
 pub async fn fit_climate(
