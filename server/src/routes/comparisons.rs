@@ -26,7 +26,7 @@ use crate::extract::{ApiQuery, JsonValue};
 use crate::job_store::JobRow;
 use crate::queue::NewJob;
 use crate::routes::jobs::{estimate_on, model_mesh};
-use crate::routes::parse_id;
+use crate::routes::{limit_parameter, page, parse_id, uuid_parameter};
 use crate::state::AppState;
 
 /// Create a device comparison. The body is a job Scenario with `devices`
@@ -207,30 +207,11 @@ pub async fn list(
     State(st): State<AppState>,
     ApiQuery(q): ApiQuery<ListQuery>,
 ) -> ApiResult<Json<ComparisonList>> {
-    let param = |name: &str, msg: String| {
-        ApiError::bad_request(msg).details(serde_json::json!({"parameter": name}))
-    };
-    let uuid = |name: &str, v: &Option<String>| match v.as_deref().filter(|s| !s.is_empty()) {
-        Some(s) => s
-            .parse::<Uuid>()
-            .map(Some)
-            .map_err(|_| param(name, format!("{name} is not a UUID"))),
-        None => Ok(None),
-    };
-    let model_id = uuid("model_id", &q.model_id)?;
-    let before = uuid("cursor", &q.cursor)?;
-    let limit = match q.limit {
-        None => 20,
-        Some(n @ 1..=100) => n,
-        Some(n) => return Err(param("limit", format!("limit must be 1 … 100, got {n}"))),
-    };
+    let model_id = uuid_parameter("model_id", &q.model_id)?;
+    let before = uuid_parameter("cursor", &q.cursor)?;
+    let limit = limit_parameter(q.limit, 20, 100)?;
     let mut rows = comparison_store::list(&st.db, model_id, before, limit).await?;
-    let next_cursor = if rows.len() > limit as usize {
-        rows.truncate(limit as usize);
-        rows.last().map(|r| r.id.clone())
-    } else {
-        None
-    };
+    let next_cursor = page(&mut rows, limit, |r| r.id.clone());
     let mut comparisons = Vec::with_capacity(rows.len());
     for r in &rows {
         comparisons.push(to_api(&st, r).await?);

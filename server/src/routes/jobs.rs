@@ -190,12 +190,7 @@ pub async fn list(
             },
         };
     let mut rows = job_store::list(&st.db, &filter).await?;
-    let next_cursor = if rows.len() > filter.limit as usize {
-        rows.truncate(filter.limit as usize);
-        rows.last().map(|r| r.id.clone())
-    } else {
-        None
-    };
+    let next_cursor = crate::routes::page(&mut rows, filter.limit, |r| r.id.clone());
     let jobs = rows.iter().map(JobRow::to_api).collect::<Result<_, _>>()?;
     Ok(Json(JobList { jobs, next_cursor }))
 }

@@ -18,6 +18,45 @@ use crate::error::ApiError;
 use crate::storage::UploadError;
 
 /// An id in a path: anything that is not a UUID names nothing (404).
+/// A list route's 400 for its query parameter `name`.
+pub fn bad_parameter(name: &str, msg: String) -> ApiError {
+    ApiError::bad_request(msg).details(serde_json::json!({"parameter": name}))
+}
+
+/// A list route's optional UUID parameter (empty counts as absent).
+pub fn uuid_parameter(name: &str, v: &Option<String>) -> Result<Option<Uuid>, ApiError> {
+    match v.as_deref().filter(|s| !s.is_empty()) {
+        Some(s) => s
+            .parse::<Uuid>()
+            .map(Some)
+            .map_err(|_| bad_parameter(name, format!("{name} is not a UUID"))),
+        None => Ok(None),
+    }
+}
+
+/// A list route's page size: `default` when absent, else 1 … `max`.
+pub fn limit_parameter(v: Option<u32>, default: u32, max: u32) -> Result<u32, ApiError> {
+    match v {
+        None => Ok(default),
+        Some(n) if (1..=max).contains(&n) => Ok(n),
+        Some(n) => Err(bad_parameter(
+            "limit",
+            format!("limit must be 1 … {max}, got {n}"),
+        )),
+    }
+}
+
+/// Cuts a list query's rows (fetched `limit` + 1) to a page: the cursor of
+/// the next page is the last kept row's id, if a row was left over.
+pub fn page<T>(rows: &mut Vec<T>, limit: u32, id: impl Fn(&T) -> String) -> Option<String> {
+    if rows.len() > limit as usize {
+        rows.truncate(limit as usize);
+        rows.last().map(id)
+    } else {
+        None
+    }
+}
+
 pub fn parse_id(what: &str, s: &str) -> Result<Uuid, ApiError> {
     s.parse().map_err(|_| ApiError::not_found(what, s))
 }

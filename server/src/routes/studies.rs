@@ -30,7 +30,7 @@ use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiQuery, JsonValue};
 use crate::queue::NewJob;
 use crate::routes::jobs::{estimate_on, model_mesh};
-use crate::routes::parse_id;
+use crate::routes::{bad_parameter, limit_parameter, page, parse_id, uuid_parameter};
 use crate::state::AppState;
 use crate::study_follow::{self, job_views};
 use crate::study_request::{self, ClimateSource, StoredRequest};
@@ -191,36 +191,20 @@ pub async fn list(
     State(st): State<AppState>,
     ApiQuery(q): ApiQuery<ListQuery>,
 ) -> ApiResult<Json<StudyList>> {
-    let param = |name: &str, msg: String| {
-        ApiError::bad_request(msg).details(serde_json::json!({"parameter": name}))
-    };
-    let uuid = |name: &str, v: &Option<String>| match v.as_deref().filter(|s| !s.is_empty()) {
-        Some(s) => s
-            .parse::<Uuid>()
-            .map(Some)
-            .map_err(|_| param(name, format!("{name} is not a UUID"))),
-        None => Ok(None),
-    };
     let filter = study_store::ListFilter {
         state: match q.state.as_deref().filter(|s| !s.is_empty()) {
-            Some(s) => Some(s.parse::<StudyState>().map_err(|e| param("state", e))?),
+            Some(s) => Some(
+                s.parse::<StudyState>()
+                    .map_err(|e| bad_parameter("state", e))?,
+            ),
             None => None,
         },
-        model_id: uuid("model_id", &q.model_id)?,
-        before: uuid("cursor", &q.cursor)?,
-        limit: match q.limit {
-            None => 20,
-            Some(n @ 1..=100) => n,
-            Some(n) => return Err(param("limit", format!("limit must be 1 … 100, got {n}"))),
-        },
+        model_id: uuid_parameter("model_id", &q.model_id)?,
+        before: uuid_parameter("cursor", &q.cursor)?,
+        limit: limit_parameter(q.limit, 20, 100)?,
     };
     let mut rows = study_store::list(&st.db, &filter).await?;
-    let next_cursor = if rows.len() > filter.limit as usize {
-        rows.truncate(filter.limit as usize);
-        rows.last().map(|r| r.id.clone())
-    } else {
-        None
-    };
+    let next_cursor = page(&mut rows, filter.limit, |r| r.id.clone());
     let mut studies = Vec::with_capacity(rows.len());
     for r in &rows {
         studies.push(to_api(&st, r).await?);
