@@ -105,13 +105,22 @@ fn job_tracers(
 /// `tracers::STEP_SPACINGS` of a spacing at twice the inflow's fastest
 /// speed (its speed at the domain's top) over steps of `dt_s`.
 fn tracer_substeps(prepared: &Prepared, dt_s: f64) -> u32 {
-    let spec = &prepared.spec;
     let top = prepared.layout.domain.max[2] - prepared.ground_z_m;
-    let fastest = wind::params(prepared)
+    aerosph_sph::tracers::substeps(
+        prepared.spacing_m(),
+        inflow_speed_up_to(prepared, top),
+        dt_s,
+    )
+}
+
+/// The inflow's fastest speed up to `height` above the ground (its profile
+/// there, and never below the reference speed).
+fn inflow_speed_up_to(prepared: &Prepared, height: f64) -> f64 {
+    let spec = &prepared.spec;
+    wind::params(prepared)
         .profile
-        .speed(top, spec.wind_speed_m_s, spec.reference_height_m)
-        .max(spec.wind_speed_m_s);
-    aerosph_sph::tracers::substeps(prepared.spacing_m(), fastest, dt_s)
+        .speed(height, spec.wind_speed_m_s, spec.reference_height_m)
+        .max(spec.wind_speed_m_s)
 }
 
 /// What the field products of this job are: its slices, probes and point
@@ -189,10 +198,7 @@ fn map_setup(prepared: &Prepared) -> Option<MapSetup> {
     }
     // No map shows air above the domain.
     highest = highest.min(prepared.layout.domain.max[2] - ground);
-    let profile = wind::params(prepared).profile;
-    let fastest = profile
-        .speed(highest, spec.wind_speed_m_s, spec.reference_height_m)
-        .max(spec.wind_speed_m_s);
+    let fastest = inflow_speed_up_to(prepared, highest);
     Some(MapSetup {
         display: std::sync::Arc::new(display_mesh(&model, MAX_DISPLAY_TRIANGLES)),
         model,
