@@ -23,7 +23,7 @@ use crate::estimate as cost;
 use crate::event_store::{self, EventRow, ReplayCaps, ReplayRow};
 use crate::extract::{ApiQuery, JsonValue};
 use crate::job_store::{self, JobRow, ListFilter};
-use crate::routes::parse_id;
+use crate::routes::{page, parse_id};
 use crate::state::AppState;
 use crate::{model_store, worker_store};
 
@@ -190,7 +190,7 @@ pub async fn list(
             },
         };
     let mut rows = job_store::list(&st.db, &filter).await?;
-    let next_cursor = crate::routes::page(&mut rows, filter.limit, |r| r.id.clone());
+    let next_cursor = page(&mut rows, filter.limit, |r| r.id.clone());
     let jobs = rows.iter().map(JobRow::to_api).collect::<Result<_, _>>()?;
     Ok(Json(JobList { jobs, next_cursor }))
 }

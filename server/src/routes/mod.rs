@@ -17,7 +17,6 @@ use uuid::Uuid;
 use crate::error::ApiError;
 use crate::storage::UploadError;
 
-/// An id in a path: anything that is not a UUID names nothing (404).
 /// A list route's 400 for its query parameter `name`.
 pub fn bad_parameter(name: &str, msg: String) -> ApiError {
     ApiError::bad_request(msg).details(serde_json::json!({"parameter": name}))
@@ -57,6 +56,7 @@ pub fn page<T>(rows: &mut Vec<T>, limit: u32, id: impl Fn(&T) -> String) -> Opti
     }
 }
 
+/// An id in a path: anything that is not a UUID names nothing (404).
 pub fn parse_id(what: &str, s: &str) -> Result<Uuid, ApiError> {
     s.parse().map_err(|_| ApiError::not_found(what, s))
 }
