@@ -106,6 +106,10 @@ pub fn constants() -> Vec<(&'static str, Constant)> {
         ("TR_DEPOSITED", Int(tracers::status::DEPOSITED.into())),
         ("TR_LEFT", Int(tracers::status::LEFT.into())),
         ("TR_HEADING_PERIOD", F32(tracers::HEADING_PERIOD_S)),
+        ("TR_UNSEEN_GAP_CELLS", F32(tracers::UNSEEN_GAP_CELLS)),
+        ("TR_GAP_SLACK", F32(tracers::GAP_SLACK)),
+        ("TR_BLOCK", Int(crate::launch::TR_BLOCK.into())),
+        ("TR_LIST", Int(crate::launch::TR_LIST.into())),
         (
             "TR_STREAM_RELEASE",
             Int(tracers::rng::STREAM_RELEASE.into()),
@@ -196,6 +200,10 @@ mod tests {
             "TR_DEPOSITED",
             "TR_LEFT",
             "TR_HEADING_PERIOD",
+            "TR_UNSEEN_GAP_CELLS",
+            "TR_GAP_SLACK",
+            "TR_BLOCK",
+            "TR_LIST",
             "TR_STREAM_RELEASE",
             "TR_STREAM_WALK",
             "TR_STREAM_HEADING",
@@ -258,5 +266,6 @@ mod tests {
         assert_eq!(RADIX_ITEMS, (RADIX_THREADS * RADIX_CHUNKS) as usize);
         assert_eq!(crate::launch::HFC_BLOCK % 32, 0);
         assert_eq!(crate::launch::WALL_BLOCK % 32, 0);
+        assert_eq!(crate::launch::TR_BLOCK % 32, 0);
     }
 }

@@ -14,6 +14,15 @@ pub const WALL_BLOCK: u32 = 128;
 /// shared memory by it (passed by crate::defines).
 pub const HFC_BLOCK: u32 = 128;
 
+/// Threads per block of tr_sample: `TR_BLOCK` of tracers.cu, which sizes
+/// its shared memory by it (passed by crate::defines).
+pub const TR_BLOCK: u32 = 128;
+
+/// Entries of a tracer lane's list in tr_sample's row walk (`TR_LIST`):
+/// a point has ~75 fluid neighbours; a fuller list runs its sums over it
+/// and walks on.
+pub const TR_LIST: u32 = 64;
+
 /// A 1-D launch covering `n` items with blocks of `BLOCK` threads.
 pub fn cover(n: usize) -> LaunchConfig {
     cover_by(n, BLOCK)

@@ -15,7 +15,7 @@ use rayon::slice::ParallelSliceMut;
 
 use crate::device::Gpu;
 use crate::error::CudaError;
-use crate::launch::cover;
+use crate::launch::{TR_BLOCK, cover, cover_by};
 use crate::params::{GridArg, PhysArg, StatePtrs};
 
 /// `struct TrRelease`: one release as both stages read it.
@@ -315,7 +315,7 @@ impl DeviceTracers {
                 .arg(phys)
                 .arg(cell_start)
                 .arg(&b.order)
-                .launch(cover(self.n))
+                .launch(cover_by(self.n, TR_BLOCK))
         }
         .map_err(CudaError::driver("launch tr_sample"))?;
         Ok(())

@@ -38,7 +38,7 @@ mod layout;
 use std::path::Path;
 use std::time::Duration;
 
-use aerosph_cuda::launch::cover;
+use aerosph_cuda::launch::{TR_BLOCK, cover_by};
 use aerosph_cuda::params::{GridArg, PhysArg};
 use aerosph_cuda::tracers::{TRACER_FLOATS, TrStepArg, float_arrays, release_args, set_floats};
 use aerosph_sph::backend::Backend;
@@ -195,7 +195,7 @@ fn host_input(sim: &Simulation, set: &TracerSet, cpu: &CpuSide) -> Vec<u8> {
     let (l, state_bytes) = layout(&cpu.air, config);
     let phys = PhysArg::from_config(config, l.packed.h_const);
     let m = set.state.len();
-    let launch = cover(m);
+    let launch = cover_by(m, TR_BLOCK);
     let rel = release_args(&set.config);
     let mut out = Vec::new();
     for w in [

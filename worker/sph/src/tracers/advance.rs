@@ -21,7 +21,7 @@
 use rayon::prelude::*;
 
 use super::rng::{STREAM_HEADING, STREAM_WALK, hash, normal3, uniform};
-use super::sample::{air_at, near_solid};
+use super::sample::{air_at, clear_of_solid, near_solid};
 use super::{DEPOSIT_SPACINGS, HEADING_PERIOD_S, Release, TracerConfig, TracerState, status};
 use crate::config::{DomainBox, SimConfig};
 use crate::grid::CellGrid;
@@ -89,7 +89,9 @@ struct One<'a> {
 }
 
 /// Where a corrected position lands: gone, stopped, or on (wrapped).
-fn classify(x: &mut [f32; 3], b: &Bounds, state: &State, grid: &CellGrid) -> u8 {
+/// `clear`: whether the sample walk already proved it farther than the
+/// deposition radius from every fixed particle.
+fn classify(x: &mut [f32; 3], b: &Bounds, state: &State, grid: &CellGrid, clear: bool) -> u8 {
     let d = &b.domain;
     for (a, xa) in x.iter_mut().enumerate() {
         if d.periodic[a] {
@@ -102,7 +104,9 @@ fn classify(x: &mut [f32; 3], b: &Bounds, state: &State, grid: &CellGrid) -> u8 
     if b.outflow_x.is_some_and(|ox| x[0] >= ox) {
         return status::LEFT;
     }
-    if (!d.periodic[2] && x[2] < d.min[2]) || near_solid(x, state, grid, b.deposit_radius) {
+    if (!d.periodic[2] && x[2] < d.min[2])
+        || (!clear && near_solid(x, state, grid, b.deposit_radius))
+    {
         return status::DEPOSITED;
     }
     status::ACTIVE
@@ -149,7 +153,10 @@ fn sample_one(c: &SampleCtx, id: u32, release: u16, t: One) {
         }
         *t.age += dt;
     }
-    let st = classify(&mut x, c.bounds, c.state, c.grid);
+    // Before classify wraps x: the unwrapped move bounds the periodic one.
+    let moved = (0..3).fold(0.0f32, |m, a| m.max((x[a] - t.pos[a]).abs()));
+    let clear = clear_of_solid(air.solid_gap, moved, c.bounds.deposit_radius);
+    let st = classify(&mut x, c.bounds, c.state, c.grid, clear);
     *t.status = st;
     match st {
         status::ACTIVE => {

@@ -40,6 +40,18 @@ pub const MAX_TRACERS: u64 = 10_000_000;
 /// The deposition distance to a fixed particle, in particle spacings.
 pub const DEPOSIT_SPACINGS: f32 = 0.5;
 
+/// Fixed particles the sample walk did not visit lie at least this many
+/// (smallest) cell edges from its point in the max norm: the walk covers
+/// the 27 cells around the point's cell and skips (CUDA's `NBR_TRIM`)
+/// only cells a cell edge away in the Euclidean norm, 1/√3 of that in the
+/// max norm, rounded down.
+pub const UNSEEN_GAP_CELLS: f32 = 0.5;
+
+/// The deposition check is skipped when the gap the sample walk proved
+/// exceeds the radius by this fraction of it (float rounding of the
+/// distances is ~1e-7 of them, far below).
+pub const GAP_SLACK: f32 = 0.01;
+
 /// How far a tracer may move in one tracer step, in particle spacings
 /// (at twice the fastest inflow speed, for the speed-up around buildings).
 pub const STEP_SPACINGS: f64 = 0.2;

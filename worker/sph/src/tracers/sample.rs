@@ -7,7 +7,13 @@
 //! which reproduces a constant field exactly and a linear one to first
 //! order (Shepard 1968; the zeroth-order SPH correction, e.g. Bonet & Lok
 //! 1999), also next to walls where the plain sum is truncated.
+//!
+//! The same walk notes how close the nearest fixed particle is (max norm),
+//! so that the deposition check of a corrected position a short way off
+//! can be skipped when that gap proves no solid within its radius
+//! ([`clear_of_solid`]): the answer is [`near_solid`]'s either way.
 
+use super::{GAP_SLACK, UNSEEN_GAP_CELLS};
 use crate::grid::CellGrid;
 use crate::state::{FIXED, GAS, INFLOW, OUTFLOW, State};
 use crate::wendland;
@@ -20,6 +26,9 @@ pub struct AirSample {
     pub nu_t: f32,
     /// Σ Vⱼ Wⱼ: near 1 inside the air, 0 where no fluid reaches.
     pub weight: f32,
+    /// No fixed particle lies closer than this to the point in the max
+    /// norm (a lower bound; 0 where unknown).
+    pub solid_gap: f32,
 }
 
 #[inline(always)]
@@ -34,8 +43,15 @@ pub fn air_at(x: &[f32; 3], state: &State, grid: &CellGrid, cs_delta2: f32) -> A
     let mut wsum = 0.0f32;
     let mut v = [0.0f32; 3];
     let mut nu = 0.0f32;
+    let mut gap = unseen_gap(grid);
     grid.for_point(x, |j| {
-        if !is_fluid(state.kind[j]) {
+        let kind = state.kind[j];
+        if kind == FIXED {
+            let d = grid.delta(x, &state.pos[j]);
+            gap = gap.min(d[0].abs().max(d[1].abs()).max(d[2].abs()));
+            return;
+        }
+        if !is_fluid(kind) {
             return;
         }
         let d = grid.delta(x, &state.pos[j]);
@@ -52,14 +68,33 @@ pub fn air_at(x: &[f32; 3], state: &State, grid: &CellGrid, cs_delta2: f32) -> A
         nu += w * cs_delta2 * state.shear_rate[j];
     });
     if wsum <= 0.0 {
-        return AirSample::default();
+        return AirSample {
+            solid_gap: gap,
+            ..AirSample::default()
+        };
     }
     let inv = 1.0 / wsum;
     AirSample {
         vel: [v[0] * inv, v[1] * inv, v[2] * inv],
         nu_t: nu * inv,
         weight: wsum,
+        solid_gap: gap,
     }
+}
+
+/// The max-norm distance within which a fixed particle the walk around a
+/// point did not visit cannot lie.
+pub fn unseen_gap(grid: &CellGrid) -> f32 {
+    UNSEEN_GAP_CELLS * grid.cell[0].min(grid.cell[1]).min(grid.cell[2])
+}
+
+/// Whether a point `moved` (max norm) from where the sample walk proved a
+/// max-norm `gap` free of fixed particles is sure to lie farther than
+/// `radius` from every one (triangle inequality), so [`near_solid`] would
+/// say false.
+#[inline]
+pub fn clear_of_solid(gap: f32, moved: f32, radius: f32) -> bool {
+    gap - moved > (1.0 + GAP_SLACK) * radius
 }
 
 /// Whether `x` lies within `radius` of a fixed (solid) particle in the

@@ -346,3 +346,95 @@ fn the_same_seed_gives_the_same_tracers() {
     // step past its time: steps here are about 0.1 s).
     assert!(lo > 1.8 && lo < 2.05 && hi > 5.7, "ages {lo}..{hi}");
 }
+
+/// A lattice of gas in [0, 2]³ around a block of fixed particles, cell-
+/// sorted, on a grid periodic or not.
+fn lattice_with_block(periodic: bool) -> (State, CellGrid) {
+    let dx = 0.1f32;
+    let mut s = State::new();
+    for k in 0..20 {
+        for j in 0..20 {
+            for i in 0..20 {
+                let pos = [i, j, k].map(|c| (c as f32 + 0.5) * dx);
+                let solid = pos.iter().all(|&c| c > 0.7 && c < 1.3);
+                s.push(ParticleInit {
+                    pos,
+                    vel: [0.0; 3],
+                    rho: 1.2,
+                    u: 2.0e5,
+                    mass: 1.2 * dx * dx * dx,
+                    h: 1.3 * dx,
+                    kind: if solid {
+                        ParticleType::Fixed
+                    } else {
+                        ParticleType::Gas
+                    },
+                    flags: 0,
+                });
+            }
+        }
+    }
+    s.shear_rate = vec![0.0; s.len()];
+    let domain = DomainBox {
+        min: [0.0; 3],
+        max: [2.0; 3],
+        periodic: [periodic; 3],
+    };
+    let mut g = CellGrid::default();
+    g.configure(&domain, 2.0 * 1.3 * dx).unwrap();
+    let perm = g.sort(&s.pos, &s.kind);
+    s.permute(&perm);
+    (s, g)
+}
+
+/// The gap the sample walk notes proves what the deposition walk would
+/// find: wherever the shortcut skips the walk, the walk finds no solid; it
+/// skips most of the points a step away from the block, and never one
+/// the walk finds in reach.
+#[test]
+fn the_sample_walks_solid_gap_only_skips_walks_that_find_nothing() {
+    for periodic in [false, true] {
+        let (s, g) = lattice_with_block(periodic);
+        let radius = 0.05f32;
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uni = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 40) as f32 / (1u64 << 24) as f32
+        };
+        // Half the moves within 0.3 spacings (a tracer step is at most
+        // 0.2 at twice the inflow speed), half up to 4 (past the cells
+        // the walk saw).
+        let (mut skipped, mut near, mut points) = (0, 0, 0);
+        for k in 0..4000 {
+            let small = k % 2 == 0;
+            let scale = if small { 0.03 } else { 0.8 };
+            let x = [0; 3].map(|_| 2.0 * uni());
+            let moved = [0; 3].map(|_| scale * (uni() - 0.5));
+            let c: [f32; 3] = std::array::from_fn(|a| x[a] + moved[a]);
+            let gap = sample::air_at(&x, &s, &g, 0.0).solid_gap;
+            let m = moved.iter().fold(0.0f32, |m, d| m.max(d.abs()));
+            let hit = sample::near_solid(&c, &s, &g, radius);
+            let skip = sample::clear_of_solid(gap, m, radius);
+            assert!(
+                !(skip && hit),
+                "periodic {periodic}: skipped at {c:?} (gap {gap}, moved {m}) with a solid in reach"
+            );
+            if small {
+                points += 1;
+                skipped += usize::from(skip);
+                near += usize::from(hit);
+            }
+        }
+        assert!(
+            near > 10,
+            "periodic {periodic}: only {near} points near the block"
+        );
+        assert!(
+            skipped as f64 > 0.8 * (points - near) as f64,
+            "periodic {periodic}: skipped {skipped} of {} free points",
+            points - near
+        );
+    }
+}
