@@ -191,13 +191,26 @@ pub struct Resolution {
     /// Particle count the domain is sized for (1000 … 2e9; default 1e6).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_particles: Option<u64>,
+    /// Nested resolution levels around the model (1–5; default 1 =
+    /// uniform), the spacing doubling at each level outward.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub levels: Option<u32>,
+    /// The finest region's margin around the model's box, m (≥ 0; default
+    /// half the model's height); only with levels > 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine_margin_m: Option<f64>,
 }
+
+/// Most resolution levels a scenario may ask for.
+pub const MAX_LEVELS: u32 = 5;
 
 impl Default for Resolution {
     fn default() -> Self {
         Resolution {
             particle_spacing_m: None,
             target_particles: Some(DEFAULT_TARGET_PARTICLES),
+            levels: None,
+            refine_margin_m: None,
         }
     }
 }
@@ -531,6 +544,32 @@ impl Resolution {
             }
             (None, None) => {}
         }
+        if let Some(k) = self.levels
+            && !(1..=MAX_LEVELS).contains(&k)
+        {
+            c.errors.push(
+                "resolution.levels",
+                format!("must be between 1 and {MAX_LEVELS}, got {k}"),
+            );
+        }
+        if let Some(m) = self.refine_margin_m {
+            if !(m.is_finite() && m >= 0.0) {
+                c.errors.push(
+                    "resolution.refine_margin_m",
+                    format!("must be a finite length ≥ 0 m, got {m}"),
+                );
+            } else if self.levels.unwrap_or(1) <= 1 {
+                c.errors.push(
+                    "resolution.refine_margin_m",
+                    "applies only with resolution.levels > 1",
+                );
+            }
+        }
+    }
+
+    /// The levels asked for (1: uniform).
+    pub fn level_count(&self) -> u32 {
+        self.levels.unwrap_or(1)
     }
 }
 
@@ -745,6 +784,22 @@ mod tests {
         let mut v = minimal();
         v["resolution"] = json!({"particle_spacing_m": 1.0, "target_particles": 5000});
         assert_eq!(field_of(v), "resolution");
+        for bad in [0, 6] {
+            let mut v = minimal();
+            v["resolution"] = json!({"particle_spacing_m": 1.0, "levels": bad});
+            assert_eq!(field_of(v), "resolution.levels");
+        }
+        for bad in [
+            json!({"levels": 3, "refine_margin_m": -1.0}),
+            json!({"refine_margin_m": 5.0}),
+        ] {
+            let mut v = minimal();
+            v["resolution"] = bad;
+            assert_eq!(field_of(v), "resolution.refine_margin_m");
+        }
+        let mut v = minimal();
+        v["resolution"] = json!({"particle_spacing_m": 1.0, "levels": 3, "refine_margin_m": 5.0});
+        assert_eq!(Scenario::parse(v).unwrap().resolution.level_count(), 3);
         let mut v = minimal();
         v["outputs"] = json!({"point_cloud_stride": 0});
         assert_eq!(field_of(v), "outputs.point_cloud_stride");

@@ -19,6 +19,7 @@ use aerosph_api::{
 };
 use aerosph_geometry::domain::{DEFAULT_GROUND_LAYERS, Domain, DomainSpec, Resolution};
 use aerosph_geometry::layout::{self, LayoutCounts};
+use aerosph_geometry::levels::LevelSpec;
 use aerosph_geometry::{GeometryError, Mesh, pipeline};
 use aerosph_sph::tunnel::{self, RunEstimate, TunnelInfo, WindCaseParams};
 use axum::http::StatusCode;
@@ -97,7 +98,11 @@ fn geometry_error(s: &Scenario, e: GeometryError) -> EstimateError {
             memory_bytes: (sites * CUDA_BYTES_PER_PARTICLE).min(u64::MAX as f64) as u64,
         },
         GeometryError::Invalid { what, why } => EstimateError::Invalid {
-            field: format!("domain.{what}"),
+            field: if what.starts_with("resolution.") {
+                what.into()
+            } else {
+                format!("domain.{what}")
+            },
             message: why,
         },
         GeometryError::BelowGround { .. } => EstimateError::Invalid {
@@ -157,6 +162,9 @@ fn setup_params(s: &Scenario) -> pipeline::SetupParams {
 /// Lays out `mesh` (model frame, metres) for the scenario as the worker
 /// would and plans its tunnel. CPU-heavy: call it off the async threads.
 pub fn plan(s: &Scenario, mesh: &Mesh) -> Result<Planned, EstimateError> {
+    if s.resolution.level_count() > 1 {
+        return Err(refuse_levels(s, mesh));
+    }
     let setup = pipeline::prepare(mesh, &setup_params(s)).map_err(|e| geometry_error(s, e))?;
     let d = setup.domain;
     crate::device_check::check(s, mesh, &d)?;
@@ -189,6 +197,34 @@ pub fn plan(s: &Scenario, mesh: &Mesh) -> Result<Planned, EstimateError> {
         tunnel: info,
         run,
     })
+}
+
+/// A scenario with levels > 1: its bad levels or margin named as such,
+/// else the plan it would run on and why it cannot run yet (the
+/// multi-level solver is not built; a job must not silently run uniform).
+fn refuse_levels(s: &Scenario, mesh: &Mesh) -> EstimateError {
+    let spec = LevelSpec {
+        levels: s.resolution.level_count(),
+        refine_margin_m: s.resolution.refine_margin_m,
+    };
+    match pipeline::level_plan(mesh, &setup_params(s), &spec) {
+        Err(e) => geometry_error(s, e),
+        Ok(plan) => {
+            let sites: Vec<String> = plan
+                .levels
+                .iter()
+                .map(|l| format!("{} at {:.3} m", l.sites, l.spacing_m))
+                .collect();
+            EstimateError::Invalid {
+                field: "resolution.levels".into(),
+                message: format!(
+                    "variable resolution is planned ({} levels: {} sites) but the multi-level solver is not built yet; use levels 1 (uniform), or see the plan with `aerosph-worker geometry domain`",
+                    spec.levels,
+                    sites.join(", ")
+                ),
+            }
+        }
+    }
 }
 
 fn solver_error(e: aerosph_sph::SolverError) -> EstimateError {

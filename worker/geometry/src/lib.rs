@@ -10,6 +10,8 @@
 //! - [`frame`]: model frame (+x east, +y north, +z up) → wind frame
 //!   (wind along +x), from the meteorological wind direction.
 //! - [`domain`]: the COST 732 box around the model and its lattice.
+//! - [`levels`]: variable resolution's nested regions (the region rule,
+//!   sites per level).
 //! - [`fill`]: fixed particles by ray parity per lattice column
 //!   (module `raster`), 3-axis vote, depth limit, thin/open surfaces.
 //! - [`layout`]: the domain lattice split into gas / fixed / nothing, plus
@@ -34,6 +36,7 @@ pub mod fill;
 pub mod frame;
 pub mod lattice;
 pub mod layout;
+pub mod levels;
 pub mod mesh;
 pub mod pipeline;
 pub mod samples;

@@ -5,6 +5,7 @@ use crate::domain::{DEFAULT_GROUND_LAYERS, Domain, DomainSpec, Resolution};
 use crate::error::GeometryError;
 use crate::frame::{WindFrame, ground_z};
 use crate::layout::{self, LayoutCounts, LayoutParams};
+use crate::levels::{self, LevelPlan, LevelSpec};
 use crate::mesh::{Aabb, Mesh, Vec3};
 
 /// Memory per particle assumed by the report unless told otherwise: a
@@ -71,6 +72,31 @@ pub fn prepare(model: &Mesh, params: &SetupParams) -> Result<Setup, GeometryErro
         domain,
         layout_params,
     })
+}
+
+/// The variable-resolution levels of the model's domain for the
+/// scenario's wind direction, sizes and resolution (the finest spacing,
+/// or the total sites over all levels).
+pub fn level_plan(
+    model: &Mesh,
+    params: &SetupParams,
+    spec: &LevelSpec,
+) -> Result<LevelPlan, GeometryError> {
+    let frame = WindFrame::from_direction(params.wind_direction_deg)?;
+    let model_bbox = model.bbox().ok_or(GeometryError::EmptyMesh)?;
+    let ground = ground_z(&model_bbox, params.domain.ground_z_m)?;
+    let bbox = frame
+        .rotate_mesh(model)
+        .bbox()
+        .ok_or(GeometryError::EmptyMesh)?;
+    levels::plan(
+        &bbox,
+        ground,
+        &params.domain,
+        params.resolution,
+        params.ground_layers,
+        spec,
+    )
 }
 
 /// The domain report: sizes, particle counts by type, estimated memory.

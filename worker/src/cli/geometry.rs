@@ -8,7 +8,10 @@ use std::path::{Path, PathBuf};
 
 use aerosph_geometry::domain::{DEFAULT_GROUND_LAYERS, DomainSpec, Resolution};
 use aerosph_geometry::fill::{FillParams, fill_mesh};
-use aerosph_geometry::pipeline::{DEFAULT_BYTES_PER_PARTICLE, SetupParams, domain_report};
+use aerosph_geometry::levels::{LevelPlan, LevelSpec};
+use aerosph_geometry::pipeline::{
+    DEFAULT_BYTES_PER_PARTICLE, DomainReport, SetupParams, domain_report, level_plan,
+};
 use aerosph_geometry::{Units, samples, stats, stl};
 use anyhow::{Context, bail};
 
@@ -172,19 +175,19 @@ struct WindIn {
     direction_deg: f64,
 }
 
-#[derive(Debug, serde::Deserialize)]
+#[derive(Debug, Default, serde::Deserialize)]
 struct ResolutionIn {
     #[serde(default)]
     particle_spacing_m: Option<f64>,
     #[serde(default)]
     target_particles: Option<u64>,
+    #[serde(default)]
+    levels: Option<u32>,
+    #[serde(default)]
+    refine_margin_m: Option<f64>,
 }
 
-fn resolution(r: Option<ResolutionIn>) -> anyhow::Result<Resolution> {
-    let r = r.unwrap_or(ResolutionIn {
-        particle_spacing_m: None,
-        target_particles: None,
-    });
+fn resolution(r: &ResolutionIn) -> anyhow::Result<Resolution> {
     Ok(match (r.particle_spacing_m, r.target_particles) {
         (Some(_), Some(_)) => {
             bail!(
@@ -210,16 +213,49 @@ fn domain(
     let sc: ScenarioGeometry = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a valid scenario", scenario.display()))?;
     let mesh = read_model(model, units)?;
-    let params = SetupParams {
+    let r = sc.resolution.unwrap_or_default();
+    let mut params = SetupParams {
         wind_direction_deg: sc.wind.direction_deg,
         domain: sc.domain.unwrap_or_default(),
-        resolution: resolution(sc.resolution)?,
+        resolution: resolution(&r)?,
         ground_layers,
         depth_m: depth,
     };
+    let spec = LevelSpec {
+        levels: r.levels.unwrap_or(1),
+        refine_margin_m: r.refine_margin_m,
+    };
+    if spec.levels == 1 && spec.refine_margin_m.is_none() {
+        let report = domain_report(&mesh, &params, bytes_per_particle)?;
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    // Levels: the plan, and the uniform domain at the finest spacing as
+    // the report (what the levels save against).
+    let plan = level_plan(&mesh, &params, &spec)?;
+    params.resolution = Resolution::SpacingM(plan.finest_spacing());
     let report = domain_report(&mesh, &params, bytes_per_particle)?;
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    let mut out = serde_json::to_value(&report)?;
+    out["resolution_levels"] = levels_report(&plan, &report);
+    println!("{}", serde_json::to_string_pretty(&out)?);
     Ok(())
+}
+
+/// The level plan beside the uniform domain at its finest spacing.
+fn levels_report(plan: &LevelPlan, uniform: &DomainReport) -> serde_json::Value {
+    let l = uniform.lattice;
+    let uniform_sites = (l[0] * l[1]) as f64 * (l[2] + uniform.ground_layers) as f64;
+    let total = plan.total_sites() as f64;
+    let work = plan.work_per_finest_step();
+    serde_json::json!({
+        "levels": plan.levels,
+        "sites": plan.total_sites(),
+        "uniform_sites": uniform_sites,
+        "fewer_sites": uniform_sites / total,
+        "work_per_finest_step": work,
+        "less_work_per_finest_step": uniform_sites / work,
+        "solver": "not built yet: jobs with levels > 1 are refused (422 resolution.levels)",
+    })
 }
 
 fn sample(kind: SampleKind, out: &Path, edge: f64, ascii: bool) -> anyhow::Result<()> {
@@ -318,6 +354,56 @@ mod tests {
         assert!(s.watertight);
         assert!(s.triangles > 20_000);
         run_args(&["info", out.to_str().unwrap()]).unwrap();
+    }
+
+    #[test]
+    fn domain_levels_from_a_scenario_and_their_bad_input() {
+        let dir = tempfile::tempdir().unwrap();
+        let cube = dir.path().join("cube.stl");
+        run_args(&[
+            "sample",
+            "cube",
+            "--edge",
+            "10",
+            "--out",
+            cube.to_str().unwrap(),
+        ])
+        .unwrap();
+        let scenario = dir.path().join("s.json");
+        let with = |resolution: &str| {
+            std::fs::write(
+                &scenario,
+                format!(
+                    r#"{{"wind":{{"speed_m_s":10.0,"direction_deg":270.0}},"resolution":{resolution}}}"#
+                ),
+            )
+            .unwrap();
+            run_args(&[
+                "domain",
+                cube.to_str().unwrap(),
+                "--scenario",
+                scenario.to_str().unwrap(),
+            ])
+        };
+        with(r#"{"particle_spacing_m":1.0,"levels":3}"#).unwrap();
+        with(r#"{"target_particles":200000,"levels":2,"refine_margin_m":4.0}"#).unwrap();
+        for (bad, field) in [
+            (
+                r#"{"particle_spacing_m":1.0,"levels":6}"#,
+                "resolution.levels",
+            ),
+            (
+                r#"{"particle_spacing_m":1.0,"levels":3,"refine_margin_m":60.0}"#,
+                "resolution.refine_margin_m",
+            ),
+            (
+                r#"{"particle_spacing_m":8.0,"levels":5}"#,
+                "resolution.levels",
+            ),
+        ] {
+            let e = with(bad).unwrap_err().to_string();
+            assert!(e.contains(field), "{bad}: {e}");
+        }
     }
 
     #[test]
