@@ -27,6 +27,12 @@ pub enum SetupError {
     Stl(#[from] StlError),
     #[error("laying out the particles: {0}")]
     Geometry(#[from] GeometryError),
+    /// The server refuses these at submit; a job queued otherwise must not
+    /// run uniform as if it had its levels.
+    #[error(
+        "resolution.levels {0}: the multi-level solver is not built yet (only 1 level runs)"
+    )]
+    Levels(u32),
 }
 
 /// A case ready for the solver: the scenario in SI units and the particle
@@ -118,6 +124,10 @@ pub fn prepare_mesh(
     scenario: &Scenario,
     mesh: &aerosph_geometry::Mesh,
 ) -> Result<Prepared, SetupError> {
+    let levels = scenario.resolution.level_count();
+    if levels > 1 {
+        return Err(SetupError::Levels(levels));
+    }
     let spec = CaseSpec::from_scenario(scenario);
     let setup = pipeline::prepare(mesh, &setup_params(&spec))?;
     let layout = layout::build(&setup.mesh, &setup.layout_params)?;
@@ -135,6 +145,19 @@ pub fn prepare_mesh(
 mod tests {
     use super::*;
     use serde_json::json;
+
+    #[test]
+    fn a_multi_level_scenario_is_refused_not_run_uniform() {
+        let sc = Scenario::parse(json!({
+            "model_id": "0193b3a0-0000-7000-8000-000000000001",
+            "wind": {"speed_m_s": 5.0, "direction_deg": 270.0},
+            "resolution": {"particle_spacing_m": 0.25, "levels": 2},
+            "duration_s": 1.0
+        }))
+        .unwrap();
+        let e = prepare_mesh(&sc, &aerosph_geometry::samples::cube(1.0)).unwrap_err();
+        assert!(matches!(e, SetupError::Levels(2)), "{e}");
+    }
 
     #[test]
     fn cube_case_lays_out_in_the_rotated_explicit_domain() {
