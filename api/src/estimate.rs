@@ -23,6 +23,29 @@ pub mod warning_codes {
     pub const FIRST_LAYER_ABOVE_PEDESTRIAN: &str = "first_layer_above_pedestrian";
     /// Fewer than 3 spacings across the model's smallest dimension.
     pub const COARSE_MODEL: &str = "coarse_model";
+    /// The inflow ran out of reserve particles and left rows empty.
+    pub const INFLOW_STARVED: &str = "inflow_starved";
+}
+
+/// What a run whose inflow went short says (`rows`: the inflow rows left
+/// empty over the run, `since_s`: when the first was). A building that
+/// slows the flow makes the tunnel gain particles faster than its outflow
+/// removes them until the reserve is gone (bench/results/cpu-cube-inflow.md);
+/// the wind behind an empty row is not the scenario's.
+pub fn inflow_starved_warning(rows: u64, since_s: Option<f64>) -> Option<Warning> {
+    if rows == 0 {
+        return None;
+    }
+    let since = since_s.map_or(String::new(), |t| format!(" from t = {t:.2} s"));
+    Some(Warning {
+        code: warning_codes::INFLOW_STARVED.into(),
+        message: format!(
+            "the inflow ran short of particles{since}: {rows} inflow rows were left empty, so the \
+             wind reaching the model after that is weaker than the scenario's and the results \
+             from then on are not valid (a known limitation of the inlet with a model that \
+             blocks the flow); use a shorter duration_s or a larger domain"
+        ),
+    })
 }
 
 /// Fewer spacings than this across the model's smallest dimension resolve
@@ -63,6 +86,19 @@ pub fn resolution_warnings(spacing_m: f64, model_dims_m: [f64; 3]) -> Vec<Warnin
         });
     }
     out
+}
+
+#[cfg(test)]
+mod starved_tests {
+    use super::*;
+
+    #[test]
+    fn a_starved_inflow_is_a_warning_with_its_time() {
+        assert!(inflow_starved_warning(0, Some(1.0)).is_none());
+        let w = inflow_starved_warning(17, Some(2.41)).unwrap();
+        assert_eq!(w.code, warning_codes::INFLOW_STARVED);
+        assert!(w.message.contains("from t = 2.41 s") && w.message.contains("17 inflow rows"));
+    }
 }
 
 /// Bytes per particle of the CUDA backend: 118.6 B/particle measured on an

@@ -10,6 +10,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use aerosph_api::Progress;
+use aerosph_api::estimate::inflow_starved_warning;
 use aerosph_sph::diagnostics::StepDiagnostics;
 use aerosph_sph::observer::{Control, Observer, Snapshot, TracerSnapshot};
 use aerosph_sph::resume::Checkpoint;
@@ -68,6 +69,8 @@ pub struct Bridge {
     pub segments_written: u32,
     pub last_snapshot_t: Option<f64>,
     pub last_record: Option<ProgressRecord>,
+    /// When the inflow first left a row empty (said once in the log).
+    pub starved_since_s: Option<f64>,
     last_written_step: Option<u64>,
     /// The first write error; the run stops on it.
     pub error: Option<JobError>,
@@ -157,6 +160,7 @@ impl Bridge {
             segments_written: 0,
             last_snapshot_t: None,
             last_record: None,
+            starved_since_s: None,
             last_written_step: None,
             error: None,
             checkpoints: s.checkpoints,
@@ -501,6 +505,14 @@ fn part_path(p: &Path) -> PathBuf {
 
 impl Observer for Bridge {
     fn on_step(&mut self, d: &StepDiagnostics) -> Control {
+        if d.inflow_starved_rows > 0 && self.starved_since_s.is_none() {
+            self.starved_since_s = Some(d.time);
+            if let Some(w) = inflow_starved_warning(d.inflow_starved_rows, Some(d.time)) {
+                let _ = self
+                    .log_tx
+                    .send(format!("warning ({}): {}", w.code, w.message));
+            }
+        }
         let r = self.record(d);
         if r.sim_time_s >= self.next_progress_t {
             if let Some(w) = self.result.as_mut()

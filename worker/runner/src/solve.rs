@@ -324,7 +324,7 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
         "tunnel: {particles} particles, about {} steps of {:.2e} s expected",
         estimate.steps, estimate.dt_s
     ));
-    let warnings = resolution_warnings(&prepared);
+    let mut warnings = resolution_warnings(&prepared);
     for w in &warnings {
         let _ = log.send(format!("warning ({}): {}", w.code, w.message));
     }
@@ -455,6 +455,10 @@ pub fn run(input: SolveInput) -> Result<serde_json::Value, JobError> {
     }
     let fields = fields?;
     let stopped = stop.reason().map(|r| format!("{r:?}").to_lowercase());
+    warnings.extend(aerosph_api::estimate::inflow_starved_warning(
+        summary.inflow_starved,
+        bridge.starved_since_s,
+    ));
     let summary = summary_json(
         &prepared,
         &metadata,

@@ -29,9 +29,7 @@ pub enum SetupError {
     Geometry(#[from] GeometryError),
     /// The server refuses these at submit; a job queued otherwise must not
     /// run uniform as if it had its levels.
-    #[error(
-        "resolution.levels {0}: the multi-level solver is not built yet (only 1 level runs)"
-    )]
+    #[error("resolution.levels {0}: the multi-level solver is not built yet (only 1 level runs)")]
     Levels(u32),
 }
 
