@@ -50,6 +50,8 @@ struct HfcSelf {
     float xi, yi, zi, vi0, vi1, vi2, hi, rhoi;
     float inv_hi, inv_rhoi;
     float ppi, pfi, ci, ui, alphai, fi, nui, mui, pperti, rpi;
+    // An inflow particle: dρ/dt of its moving neighbours alone.
+    bool inflow;
 };
 
 // Particle i's sums over its neighbours.
@@ -100,6 +102,8 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
     float vol = mj * inv_rhoj;
     u8 kj = __ldg(&p.kind[j]);
     bool is_wall = kj == T_FIXED;
+    // cpu/hfc.rs inflow_density_rate: no wall terms, and only dρ/dt is kept.
+    if (S.inflow && is_wall) return;
     float vj0, vj1, vj2;
     // A wall's rate slots: (wall_vel, wall_vel_visc.x), then du, fb.
     float4 wj = is_wall ? ld4_wall_vel(p, j) : make_float4(0.0f, 0.0f, 0.0f, 0.0f);
@@ -326,6 +330,9 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     int n_live = (int)cell_start[g.n_cells];
     bool live = i < n && i < n_live;
     u8 ki = live ? p.kind[i] : (u8)T_DEAD;
+    // An inflow particle walks too in continuity mode, for its dρ/dt alone
+    // (cpu/hfc.rs inflow_density_rate: the inlet imposes velocity, not ρ).
+    const bool inflow_rho = live && ki == T_INFLOW && ph.continuity;
     if (live && ki != T_GAS) {
         // Zero rates; a fixed particle's acc/drho/du slots hold its wall
         // velocities and are left alone.
@@ -335,17 +342,22 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
         }
         p.div_v[i] = 0.0f; p.shear[i] = 0.0f; p.vort[i] = 0.0f;
     }
-    const bool gas = live && ki == T_GAS;
+    const bool gas = live && (ki == T_GAS || inflow_rho);
     // Lanes without work stay in the walks (they are steered by warp
     // votes), reading particle 0 harmlessly.
     if (!__any_sync(0xffffffffu, gas)) return;
     if (!gas) i = 0;
     HfcSelf S;
     hfc_self(p, ph, i, S);
+    S.inflow = inflow_rho;
     HfcAcc A = {};
     const bool rows = ROW_WALK && !g.periodic[0] && !g.periodic[1] && !g.periodic[2];
     if (rows) hfc_walk_rows(p, g, ph, cell_start, sm.rows, gas, S, A);
     else hfc_walk_lanes(p, g, ph, cell_start, sm.lanes, gas, S, A);
     if (!gas) return;
+    if (inflow_rho) {
+        p.drho[i] = A.drho;
+        return;
+    }
     hfc_store(p, ph, i, S, A);
 }

@@ -28,6 +28,8 @@ struct Phys {
     float cfl, force, viscous_c;
     float inflow_end_x, outflow_start_x;
     float dmin[3], dmax[3];
+    float inlet_relax_rate;     // 1/τ of physics/inlet.cuh (0: none)
+    float pad;
 };
 
 __device__ __forceinline__ float h_of(const P& p, const Phys& ph, int i) {

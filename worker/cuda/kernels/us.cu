@@ -6,6 +6,8 @@
 
 #include "reductions.cuh"
 #include "params.cuh"
+#include "physics/eos.cuh"
+#include "physics/inlet.cuh"
 #include "physics/sps.cuh"
 #include "physics/switch.cuh"
 #include "physics/timestep.cuh"
@@ -154,6 +156,19 @@ extern "C" __global__ void us_open(int n, P p, Phys ph, DiagResult* __restrict__
         }
         p.vx[i] = v0; p.vy[i] = v1; p.vz[i] = v2;
     } else {
+        if (k == T_INFLOW && ph.continuity) {
+            // cpu/us.rs inflow_density (physics/inlet.cuh).
+            float rho = p.rho[i];
+            float rho0 = rho;
+            if (ph.with_ref) {
+                double p0, r0;
+                reference_at(ph, x2, &p0, &r0);
+                rho0 = (float)r0;
+            }
+            rho = inlet_density_step(rho, p.drho[i], rho0, ph.inlet_relax_rate, dtf);
+            p.rho[i] = rho;
+            p.rho_half[i] = rho;
+        }
         float v0 = p.vx[i], v1 = p.vy[i], v2 = p.vz[i];
         x0 += dtf * v0; x1 += dtf * v1; x2 += dtf * v2;
         if (k == T_INFLOW && ph.tunnel && x0 >= ph.inflow_end_x) {

@@ -37,6 +37,7 @@ pub const HEADERS: &[(&str, &str)] = &[
     header!("physics/conductivity.cuh"),
     header!("physics/delta_sph.cuh"),
     header!("physics/eos.cuh"),
+    header!("physics/inlet.cuh"),
     header!("physics/fan.cuh"),
     header!("physics/gravity.cuh"),
     header!("physics/pressure.cuh"),

@@ -79,6 +79,9 @@ pub struct PhysArg {
     pub outflow_start_x: f32,
     pub dmin: [f32; 3],
     pub dmax: [f32; 3],
+    pub inlet_relax_rate: f32,
+    /// Explicit tail padding (the struct's size is a multiple of 8).
+    pub pad: f32,
 }
 
 // SAFETY: plain-old-data with the C layout of `struct Phys`.
@@ -102,9 +105,9 @@ impl PhysArg {
             ),
             None => (1.0, 0.0, 0.0, 0.0, 0.0),
         };
-        let (tunnel, inflow_end_x, outflow_start_x) = match cfg.tunnel {
-            Some(t) => (1, t.inflow_end_x, t.outflow_start_x),
-            None => (0, 0.0, 0.0),
+        let (tunnel, inflow_end_x, outflow_start_x, inlet_relax_rate) = match cfg.tunnel {
+            Some(t) => (1, t.inflow_end_x, t.outflow_start_x, t.inlet_relax_rate),
+            None => (0, 0.0, 0.0, 0.0),
         };
         PhysArg {
             ref_t0,
@@ -145,6 +148,8 @@ impl PhysArg {
             outflow_start_x,
             dmin: cfg.domain.min,
             dmax: cfg.domain.max,
+            inlet_relax_rate,
+            pad: 0.0,
         }
     }
 }
@@ -264,7 +269,7 @@ mod tests {
     fn layouts_match_the_c_structs() {
         // Sizes of the kernels' structs (doubles first, no padding gaps).
         assert_eq!(std::mem::size_of::<GridArg>(), 64);
-        assert_eq!(std::mem::size_of::<PhysArg>(), 192);
+        assert_eq!(std::mem::size_of::<PhysArg>(), 200);
         assert_eq!(std::mem::size_of::<StatePtrs>(), 32 * 8);
         assert_eq!(std::mem::size_of::<InsertArg>(), 40);
         assert_eq!(DIAG_WORDS * 8, 176);

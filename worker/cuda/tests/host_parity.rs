@@ -530,6 +530,9 @@ fn random_box(mix: &Mix) -> Scenario {
     c.tunnel = Some(TunnelRegions {
         inflow_end_x: 0.15,
         outflow_start_x: 1.05,
+        // τ of ~13 steps: the inflow's relaxation moves its ρ by ~1e-3
+        // a step (ρ is ±3 % off ρ₀ here), well over the tolerance.
+        inlet_relax_rate: 2000.0,
     });
     let ph = &mut c.physics;
     ph.adapt_h = true;

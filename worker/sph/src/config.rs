@@ -308,6 +308,10 @@ pub struct TunnelRegions {
     pub inflow_end_x: f32,
     /// Gas particles become outflow once x ≥ this (dead once they leave the box).
     pub outflow_start_x: f32,
+    /// 1/τ of the inflow density's relaxation toward the reference, s⁻¹
+    /// (`physics::inlet`; 0: none).
+    #[serde(default)]
+    pub inlet_relax_rate: f32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -289,6 +289,14 @@ pub const CHECKS: &[Check] = &[
     },
     Check {
         case: "cube",
+        metric: "front_separation_over_h",
+        reference: "X_F/H = 1.04, Martinuzzi & Tropea 1993 (Re_H = 4e4)",
+        ci: Bar::Report,
+        gpu: Bar::Report,
+        note: "the issue asks it reported; no bar",
+    },
+    Check {
+        case: "cube",
         metric: "max_mach",
         reference: "low-Mach flow (free stream Ma 0.03)",
         ci: Bar::AtMost(0.1),

@@ -33,7 +33,7 @@
 #include <chrono>
 #include <string>
 
-static_assert(sizeof(Grid) == 64 && sizeof(Phys) == 192 && sizeof(P) == 32 * 8, "params.rs layouts");
+static_assert(sizeof(Grid) == 64 && sizeof(Phys) == 200 && sizeof(P) == 32 * 8, "params.rs layouts");
 static_assert(sizeof(FanBox) == 40 && sizeof(Fans) == MAX_FANS * 40 + 8 && sizeof(SinkBox) == 24 &&
                   sizeof(SinkTotal) == 16,
               "devices.rs layouts");

@@ -20,7 +20,7 @@
 
 #include <string>
 
-static_assert(sizeof(Grid) == 64 && sizeof(Phys) == 192 && sizeof(P) == 32 * 8, "params.rs layouts");
+static_assert(sizeof(Grid) == 64 && sizeof(Phys) == 200 && sizeof(P) == 32 * 8, "params.rs layouts");
 static_assert(sizeof(TrRelease) == 72 && sizeof(TrState) == 12 * 8 && sizeof(TrStep) == 32,
               "tracers.rs layouts");
 

@@ -17,6 +17,9 @@
 //! rear face; X_R is where it first changes from backflow to forward flow
 //! (linear interpolation between bins one spacing long), measured from
 //! the rear face. Martinuzzi & Tropea (1993): X_R/H ≈ 1.61 at Re ≈ 4e4.
+//! Front separation: the same floor average ahead of the front face, X_F
+//! where its backflow (the horseshoe vortex) gives way to the approaching
+//! flow, measured from the front face; the paper's X_F/H ≈ 1.04.
 //! Where no backflow forms (so far at 3–5 spacings per edge: the floor
 //! velocity behind the cube falls to ~0.02 U but stays positive), X_R is
 //! null and `half_recovery_length_over_h` (where the floor u is back to
@@ -43,6 +46,8 @@ pub const EDGE_M: f64 = 5.0;
 pub const SPEED_M_S: f64 = 10.0;
 /// Martinuzzi & Tropea (1993), Re ≈ 4e4.
 pub const REFERENCE_XR_OVER_H: f64 = 1.61;
+/// The same: the front separation ahead of the cube, X_F/H ≈ 1.04.
+pub const REFERENCE_XF_OVER_H: f64 = 1.04;
 
 /// The cube's layout at `per_edge` spacings per edge.
 pub fn cube_layout(per_edge: u32) -> Result<Layout, SolverError> {
@@ -70,10 +75,13 @@ pub fn cube_layout(per_edge: u32) -> Result<Layout, SolverError> {
     layout::build(&mesh, &LayoutParams::new(d)).map_err(geo)
 }
 
-/// Time-averaged u in bins along x behind the cube, on the centre plane
-/// next to the ground.
+/// Time-averaged u in bins along x behind the cube (or ahead of it), on
+/// the centre plane next to the ground.
 pub struct WakeAverager {
+    /// The face the bins start at: the rear face, or the front one.
     pub rear_x: f64,
+    /// +1: bins run downstream of the face; −1: upstream of it.
+    pub dir: f64,
     pub dx: f64,
     pub from_t: f64,
     pub sums: Vec<f64>,
@@ -87,6 +95,7 @@ impl WakeAverager {
         let n = (length / dx).floor().max(1.0) as usize;
         WakeAverager {
             rear_x,
+            dir: 1.0,
             dx,
             from_t,
             sums: vec![0.0; n],
@@ -96,7 +105,16 @@ impl WakeAverager {
         }
     }
 
-    /// (distance behind the rear face at the bin centre, mean u) per bin.
+    /// Bins of `length` upstream of the face at `front_x` (distance ahead
+    /// of it), for the front separation.
+    pub fn ahead(front_x: f64, length: f64, dx: f64, from_t: f64) -> WakeAverager {
+        WakeAverager {
+            dir: -1.0,
+            ..WakeAverager::new(front_x, length, dx, from_t)
+        }
+    }
+
+    /// (distance from the face at the bin centre, mean u) per bin.
     pub fn profile(&self) -> Vec<(f64, f64)> {
         (0..self.sums.len())
             .filter(|&b| self.counts[b] > 0)
@@ -140,6 +158,24 @@ impl WakeAverager {
     }
 }
 
+/// The wake behind the cube and the floor ahead of it.
+struct CubeObserver {
+    wake: WakeAverager,
+    front: WakeAverager,
+}
+
+impl Observer for CubeObserver {
+    fn on_step(&mut self, d: &StepDiagnostics) -> Control {
+        self.front.on_step(d);
+        self.wake.on_step(d)
+    }
+
+    fn on_snapshot(&mut self, snap: &Snapshot) {
+        self.front.on_snapshot(snap);
+        self.wake.on_snapshot(snap);
+    }
+}
+
 impl Observer for WakeAverager {
     fn on_step(&mut self, d: &StepDiagnostics) -> Control {
         self.max_mach = self.max_mach.max(d.diag.max_mach);
@@ -161,7 +197,7 @@ impl Observer for WakeAverager {
             if (p[1] as f64).abs() >= self.dx || p[2] as f64 >= self.dx {
                 continue;
             }
-            let b = ((p[0] as f64 - self.rear_x) / self.dx).floor();
+            let b = (self.dir * (p[0] as f64 - self.rear_x) / self.dx).floor();
             if b < 0.0 || b >= n as f64 {
                 continue;
             }
@@ -225,9 +261,17 @@ impl Setup {
         let est = tunnel::estimate(&info, &params);
         let rear_x = 0.5 * h;
         let wake_len = info.outflow_start_x - rear_x;
-        let mut obs = WakeAverager::new(rear_x, wake_len, dx, 0.5 * t_end);
-        let summary = sim.run(backend, t_end, &mut obs)?;
+        let front_x = -0.5 * h;
+        let mut both = CubeObserver {
+            wake: WakeAverager::new(rear_x, wake_len, dx, 0.5 * t_end),
+            front: WakeAverager::ahead(front_x, front_x - info.inflow_end_x, dx, 0.5 * t_end),
+        };
+        let summary = sim.run(backend, t_end, &mut both)?;
+        let CubeObserver { wake: obs, front } = both;
         let xr = obs.reattachment();
+        // Ahead of the cube the floor's backflow (the horseshoe vortex)
+        // ends where the approaching flow separates: X_F from the front face.
+        let xf = front.reattachment();
         let wake = obs.profile();
         let mut profile = Profile::new(&["x_behind_over_h", "mean_u_m_s"]);
         for &(x, u) in &wake {
@@ -255,6 +299,8 @@ impl Setup {
             json!(xr.map(|x| x / h)),
         );
         metrics.insert("reference_xr_over_h".into(), json!(REFERENCE_XR_OVER_H));
+        metrics.insert("front_separation_over_h".into(), json!(xf.map(|x| x / h)));
+        metrics.insert("reference_xf_over_h".into(), json!(REFERENCE_XF_OVER_H));
         metrics.insert("min_mean_u_behind_m_s".into(), json!(min_u));
         let half = obs.recovery(0.5, SPEED_M_S);
         metrics.insert(

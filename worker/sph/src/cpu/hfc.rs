@@ -12,7 +12,7 @@ use crate::physics::viscosity::PairSwitch;
 use crate::physics::{
     PairKernel, conductivity, delta_sph, gravity, inv_mean, mean, pressure, sps, viscosity,
 };
-use crate::state::{FIXED, GAS, State, flags};
+use crate::state::{FIXED, GAS, INFLOW, State, flags};
 use crate::wendland;
 
 #[derive(Clone, Copy, Default)]
@@ -83,11 +83,10 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig, factors: &Pai
     };
     let rates: Vec<Rates> = (0..n)
         .into_par_iter()
-        .map(|i| {
-            if st.kind[i] != GAS {
-                return Rates::default();
-            }
-            particle(&pre, &t, grid, i)
+        .map(|i| match st.kind[i] {
+            GAS => particle(&pre, &t, grid, i),
+            INFLOW if t.continuity => inflow_density_rate(&pre, &t, grid, i),
+            _ => Rates::default(),
         })
         .collect();
     for (i, r) in rates.into_iter().enumerate() {
@@ -165,6 +164,40 @@ fn particle(pre: &Pre, t: &Terms, grid: &CellGrid, i: usize) -> Rates {
         div: sums.grad.divergence(),
         shear: sums.grad.shear_rate(),
         vort: sums.grad.vorticity(),
+    }
+}
+
+/// An inflow particle's density rate (`physics::inlet`: its velocity is
+/// imposed, its density follows continuity, relaxed toward ρ₀ in US): the
+/// continuity and δ-SPH terms of the moving neighbours only, as a wall's
+/// state is extrapolated from the gas and is not defined beside the inlet.
+fn inflow_density_rate(pre: &Pre, t: &Terms, grid: &CellGrid, i: usize) -> Rates {
+    let st = pre.s;
+    let (pi, vi, hi) = (st.pos[i], st.vel[i], st.h[i]);
+    let mut drho = 0.0f32;
+    grid.for_neighbours(i, |j| {
+        if j == i || st.kind[j] == FIXED {
+            return;
+        }
+        let hij = 0.5 * (hi + st.h[j]);
+        let d = grid.delta(&pi, &st.pos[j]);
+        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        if wendland::beyond_support(r2, hij) || r2 == 0.0 {
+            return;
+        }
+        let k = PairKernel::new(r2, hij);
+        let vj = st.vel[j];
+        let gw = [d[0] * k.fw, d[1] * k.fw, d[2] * k.fw];
+        let vdotg = (vi[0] - vj[0]) * gw[0] + (vi[1] - vj[1]) * gw[1] + (vi[2] - vj[2]) * gw[2];
+        drho += pressure::continuity(st.mass[j], vdotg);
+        if t.delta > 0.0 {
+            let c = mean(st.sound[i], st.sound[j]);
+            drho += delta_sph::rate(t.delta, c, st.rho_pert[i], st.rho_pert[j], pre.vol[j], &k);
+        }
+    });
+    Rates {
+        drho,
+        ..Rates::default()
     }
 }
 

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use crate::backend::UsReport;
 use crate::config::{DensityMode, DomainBox, Physics, SimConfig, TimeStepping};
 use crate::diagnostics::Diagnostics;
-use crate::physics::{sps, switch, timestep};
+use crate::physics::{eos, inlet, sps, switch, timestep};
 use crate::state::{DEAD, FIXED, GAS, INFLOW, OUTFLOW, State, TypeCounts};
 
 /// Particles per partial of the diagnostics reduction.
@@ -257,6 +257,9 @@ fn advance(s: &mut State, cfg: &SimConfig, dt: f32) -> Option<usize> {
                 }
             }
             INFLOW | OUTFLOW => {
+                if k == INFLOW && cfg.physics.density == DensityMode::Continuity {
+                    inflow_density(s, cfg, i, dt);
+                }
                 let v = s.vel[i];
                 for (x, vc) in s.pos[i].iter_mut().zip(v) {
                     *x += dt * vc;
@@ -318,6 +321,26 @@ fn finite(s: &State, i: usize) -> bool {
         && s.rho[i] > 0.0
         && s.u[i].is_finite()
         && s.h[i].is_finite()
+}
+
+/// Inflow particle i's density over the step (`physics::inlet`): its
+/// continuity rate from HFC, relaxed toward ρ₀ at its height.
+fn inflow_density(s: &mut State, cfg: &SimConfig, i: usize, dt: f32) {
+    let ph = &cfg.physics;
+    let rate = cfg.tunnel.map_or(0.0, |t| t.inlet_relax_rate);
+    let rho0 = match ph.reference.as_ref() {
+        Some(_) => {
+            eos::reference(
+                ph.reference.as_ref(),
+                ph.background_pressure_pa,
+                s.pos[i][2],
+            )
+            .1
+        }
+        None => f64::from(s.rho[i]),
+    };
+    s.rho[i] = inlet::density_step(s.rho[i], s.drho[i], rho0 as f32, rate, dt);
+    s.rho_half[i] = s.rho[i];
 }
 
 /// Gas → outflow: it moves on with its mid-step velocity, state frozen.

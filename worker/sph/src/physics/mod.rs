@@ -14,6 +14,7 @@ pub mod delta_sph;
 pub mod eos;
 pub mod fan;
 pub mod gravity;
+pub mod inlet;
 pub mod pressure;
 pub mod sps;
 pub mod switch;

@@ -6,6 +6,7 @@ use super::regions::Regions;
 use super::sites::Sites;
 use crate::air::Atmosphere;
 use crate::config::{DomainBox, Physics, SimConfig, TimeStepping, TunnelRegions};
+use crate::physics::inlet;
 
 pub(super) fn sim_config(
     sites: &Sites,
@@ -13,6 +14,7 @@ pub(super) fn sim_config(
     atm: Atmosphere,
     regions: &Regions,
     ground_layers: i64,
+    max_inflow_speed_m_s: f64,
 ) -> SimConfig {
     let dx = sites.spacing;
     let ground = sites.ground_z;
@@ -42,6 +44,7 @@ pub(super) fn sim_config(
         tunnel: Some(TunnelRegions {
             inflow_end_x: regions.inflow_end_x as f32,
             outflow_start_x: regions.outflow_start_x as f32,
+            inlet_relax_rate: inlet::relax_rate(max_inflow_speed_m_s, params.h_factor * dx),
         }),
     }
 }

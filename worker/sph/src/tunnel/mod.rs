@@ -4,7 +4,9 @@
 //! - gas sites of the layout become gas particles in the hydrostatic
 //!   atmosphere, moving with the inflow profile U(z − ground);
 //! - the first `inflow_layers` lattice columns (x) are inflow particles:
-//!   prescribed velocity U(z) and frozen reference state, until they cross
+//!   prescribed velocity U(z) and reference state, their density following
+//!   continuity relaxed toward ρ₀(z) (`physics::inlet`; with it pinned the
+//!   gas a building slows packs up behind the inlet), until they cross
 //!   `x_inflow_end`, then gas;
 //! - gas crossing `x_outflow_start` (the last `outflow_layers` columns)
 //!   becomes outflow: constant velocity, frozen state; past the domain end it
@@ -86,7 +88,14 @@ pub fn build_from_sites(
     let air = particles::Air::new(sites, params, h);
     let mut info = TunnelInfo::uncounted(sites, params, h, &regions);
     let parts = particles::build(sites, params, &air, &regions, &mut info);
-    let config = config::sim_config(sites, params, air.atm, &regions, parts.ground_layers);
+    let config = config::sim_config(
+        sites,
+        params,
+        air.atm,
+        &regions,
+        parts.ground_layers,
+        info.max_inflow_speed_m_s,
+    );
     let mut sim = Simulation::new(config, parts.state)?;
     sim.inflow = Some(parts.book);
     sim.snapshot_interval = params.snapshot_interval_s;
