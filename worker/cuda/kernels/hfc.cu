@@ -18,6 +18,7 @@
 #include "physics/conductivity.cuh"
 #include "physics/delta_sph.cuh"
 #include "physics/eos.cuh"
+#include "physics/inlet.cuh"
 #include "physics/gravity.cuh"
 #include "physics/pressure.cuh"
 #include "physics/sps.cuh"
@@ -332,7 +333,8 @@ hfc_rates(int n, P p, Grid g, Phys ph, const u32* __restrict__ cell_start) {
     u8 ki = live ? p.kind[i] : (u8)T_DEAD;
     // An inflow particle walks too in continuity mode, for its dρ/dt alone
     // (cpu/hfc.rs inflow_density_rate: the inlet imposes velocity, not ρ).
-    const bool inflow_rho = live && ki == T_INFLOW && ph.continuity;
+    const bool inflow_rho = live && ki == T_INFLOW && ph.continuity && ph.tunnel &&
+                            inlet_reaches_gas(p.x[i], h_of(p, ph, i), ph.inflow_end_x);
     if (live && ki != T_GAS) {
         // Zero rates; a fixed particle's acc/drho/du slots hold its wall
         // velocities and are left alone.

@@ -528,7 +528,9 @@ fn random_box(mix: &Mix) -> Scenario {
     c.domain.max = [1.2, 0.8, 0.7];
     c.domain.periodic = [false; 3];
     c.tunnel = Some(TunnelRegions {
-        inflow_end_x: 0.15,
+        // Inflow particles lie everywhere here: those below x = 0.25 (four
+        // h upstream of the inflow's end) skip their density walk.
+        inflow_end_x: 0.45,
         outflow_start_x: 1.05,
         // τ of ~13 steps: the inflow's relaxation moves its ρ by ~1e-3
         // a step (ρ is ±3 % off ρ₀ here), well over the tolerance.

@@ -10,7 +10,7 @@ use crate::grid::CellGrid;
 use crate::physics::velocity_gradient::VelocityGradient;
 use crate::physics::viscosity::PairSwitch;
 use crate::physics::{
-    PairKernel, conductivity, delta_sph, gravity, inv_mean, mean, pressure, sps, viscosity,
+    PairKernel, conductivity, delta_sph, gravity, inlet, inv_mean, mean, pressure, sps, viscosity,
 };
 use crate::state::{FIXED, GAS, INFLOW, State, flags};
 use crate::wendland;
@@ -85,7 +85,9 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig, factors: &Pai
         .into_par_iter()
         .map(|i| match st.kind[i] {
             GAS => particle(&pre, &t, grid, i),
-            INFLOW if t.continuity => inflow_density_rate(&pre, &t, grid, i),
+            INFLOW if t.continuity && reaches_gas(st, cfg, i) => {
+                inflow_density_rate(&pre, &t, grid, i)
+            }
             _ => Rates::default(),
         })
         .collect();
@@ -165,6 +167,13 @@ fn particle(pre: &Pre, t: &Terms, grid: &CellGrid, i: usize) -> Rates {
         shear: sums.grad.shear_rate(),
         vort: sums.grad.vorticity(),
     }
+}
+
+/// Whether inflow particle i is near enough the gas for its continuity
+/// rate to be summed (`physics::inlet::reaches_gas`).
+fn reaches_gas(st: &State, cfg: &SimConfig, i: usize) -> bool {
+    cfg.tunnel
+        .is_some_and(|t| inlet::reaches_gas(st.pos[i][0], st.h[i], t.inflow_end_x))
 }
 
 /// An inflow particle's density rate (`physics::inlet`: its velocity is

@@ -17,6 +17,22 @@
 //! characteristic count of Poinsot & Lele 1992: a subsonic inlet imposes
 //! the incoming waves, the density follows the outgoing one).
 
+/// How far upstream of the inflow's end (in smoothing lengths) an inflow
+/// particle can have a gas neighbour: two supports, room for a larger h
+/// on the gas side. Farther up its neighbours are inflow particles moving
+/// rigidly at U(z), whose continuity sum cancels pair by pair on the
+/// lattice, so its rate is taken as 0 without the walk (the walk of every
+/// inflow particle cost the stadium's step 5.8 %:
+/// bench/results/gpu-2026-12-22-h100-cube-inlet).
+pub const GAS_REACH_H: f32 = 4.0;
+
+/// Whether an inflow particle at `x` (smoothing length `h`) can reach the
+/// gas past `inflow_end_x`, so its continuity rate is summed.
+#[inline]
+pub fn reaches_gas(x: f32, h: f32, inflow_end_x: f32) -> bool {
+    x >= inflow_end_x - GAS_REACH_H * h
+}
+
 /// 1/τ of the relaxation: the fastest inflow speed over one support (2h).
 pub fn relax_rate(max_inflow_speed_m_s: f64, h_m: f64) -> f32 {
     if max_inflow_speed_m_s > 0.0 && h_m > 0.0 {
@@ -36,6 +52,13 @@ pub fn density_step(rho: f32, drho: f32, rho0: f32, rate: f32, dt: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_inflow_within_two_supports_of_the_gas_walks() {
+        assert!(reaches_gas(9.0, 0.5, 10.0));
+        assert!(reaches_gas(8.0, 0.5, 10.0));
+        assert!(!reaches_gas(7.9, 0.5, 10.0));
+    }
 
     #[test]
     fn the_inlet_density_follows_continuity_and_forgets_its_deviation() {
