@@ -16,7 +16,8 @@
 //! the CPU's report. Scenarios: a random mix of gas, wall (some free-slip),
 //! inflow and outflow particles with smoothing lengths of their own in a
 //! closed tunnel box with every term switched on (adaptive h, Balsara,
-//! Smagorinsky, conductivity, δ-SPH, reference atmosphere), and step 1 of
+//! Smagorinsky, conductivity and its and the artificial viscosity's
+//! reconstruction, δ-SPH, reference atmosphere), and step 1 of
 //! every validation case (`cases::NAMES`) at its smallest resolution, with
 //! the inserts of its inflow book, and the empty tunnel with a fan (after
 //! HFC: `fan_apply`) and two overlapping aspirators, whose sink stage
@@ -536,6 +537,7 @@ fn random_box(mix: &Mix) -> Scenario {
     ph.viscosity.balsara = true;
     ph.viscosity.alpha_max = 1.0;
     ph.conductivity = 1.0;
+    ph.reconstruction = true;
     ph.kinematic_viscosity_m2_s = mix.nu;
     ph.smagorinsky = 0.12;
     ph.filter_width_m = 0.05;

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use super::dc::PairFactors;
 use crate::config::{DensityMode, SimConfig};
 use crate::grid::CellGrid;
+use crate::physics::reconstruction::{self, Slopes};
 use crate::physics::velocity_gradient::VelocityGradient;
 use crate::physics::viscosity::PairSwitch;
 use crate::physics::{
@@ -34,12 +35,16 @@ struct Terms {
     viscous: bool,
     alpha_u: f32,
     delta: f32,
+    reconstruct: bool,
+    urec: bool,
 }
 
 /// Per-particle values the pairs read, formed once instead of per pair.
 struct Pre<'a> {
     s: &'a State,
     balsara: &'a [f32],
+    /// The reconstruction's slopes (empty when it is off).
+    slopes: &'a [Slopes],
     /// p'/ρ².
     pterm: Vec<f32>,
     /// V = m/ρ.
@@ -61,6 +66,8 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig, factors: &Pai
             || sps::cs_delta2(ph.smagorinsky, ph.filter_width_m) > 0.0,
         alpha_u: ph.conductivity,
         delta: if continuity { ph.delta_sph } else { 0.0 },
+        reconstruct: ph.reconstruction,
+        urec: std::env::var("XP_UREC").map(|v| v != "0").unwrap_or(true),
     };
     let st = &*s;
     // p'/ρ² and m/ρ from 1/ρ, as the CUDA kernel forms them per pair (it has
@@ -68,6 +75,7 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig, factors: &Pai
     let pre = Pre {
         s: st,
         balsara: &factors.balsara,
+        slopes: &factors.slopes,
         pterm: (0..n)
             .into_par_iter()
             .map(|j| pressure::gradient_term(st.p_pert[j], st.rho[j]))
@@ -181,18 +189,31 @@ fn pair(pre: &Pre, t: &Terms, me: &Own, j: usize, d: &[f32; 3], k: &PairKernel, 
     let vij = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
     let vdotr = vij[0] * d[0] + vij[1] * d[1] + vij[2] * d[2];
     let vdotg = vij[0] * gw[0] + vij[1] * gw[1] + vij[2] * gw[2];
+    // The dissipative terms' differences, reconstructed to the midpoint
+    // between moving particles.
+    let rec = t.reconstruct && !is_wall;
+    let vdotr_av = if rec {
+        let (si, sj) = (&pre.slopes[i], &pre.slopes[j]);
+        reconstruction::limited(
+            vdotr,
+            reconstruction::velocity_slope(si, d),
+            reconstruction::velocity_slope(sj, d),
+        )
+    } else {
+        vdotr
+    };
 
     let mut coef = pressure::pair_coefficient(me.pterm, pre.pterm[j]);
     sums.du += pressure::work(mj, me.pfull, vdotg);
     sums.drho += pressure::continuity(mj, vdotg);
-    if viscosity::acts(vdotr, me.alpha, st.alpha[j]) {
+    if viscosity::acts(vdotr_av, me.alpha, st.alpha[j]) {
         let sw = PairSwitch::new(
             is_wall,
             [me.alpha, st.alpha[j]],
             [me.balsara, pre.balsara[j]],
         );
         let c = mean(me.sound, st.sound[j]);
-        let pi_ij = viscosity::monaghan(sw, t.beta_ratio, c, inv_mean(me.rho, rhoj), vdotr, k);
+        let pi_ij = viscosity::monaghan(sw, t.beta_ratio, c, inv_mean(me.rho, rhoj), vdotr_av, k);
         coef += pi_ij;
         sums.du += viscosity::monaghan_heating(mj, pi_ij, vdotg);
     }
@@ -201,8 +222,16 @@ fn pair(pre: &Pre, t: &Terms, me: &Own, j: usize, d: &[f32; 3], k: &PairKernel, 
     if !is_wall {
         if t.alpha_u > 0.0 {
             let p_pert = [st.p_pert[i], st.p_pert[j]];
-            let u = [st.u[i], st.u[j]];
-            sums.du += conductivity::rate(t.alpha_u, mj, p_pert, u, inv_mean(me.rho, rhoj), k);
+            let mut u_ij = st.u[i] - st.u[j];
+            if rec && t.urec {
+                let (si, sj) = (&pre.slopes[i], &pre.slopes[j]);
+                u_ij = reconstruction::limited(
+                    u_ij,
+                    reconstruction::energy_slope(si, d),
+                    reconstruction::energy_slope(sj, d),
+                );
+            }
+            sums.du += conductivity::rate(t.alpha_u, mj, p_pert, u_ij, inv_mean(me.rho, rhoj), k);
         }
         if t.delta > 0.0 {
             let c = mean(me.sound, st.sound[j]);

@@ -15,6 +15,7 @@ pub mod eos;
 pub mod fan;
 pub mod gravity;
 pub mod pressure;
+pub mod reconstruction;
 pub mod sps;
 pub mod switch;
 pub mod timestep;
