@@ -37,6 +37,7 @@ struct Terms {
     delta: f32,
     reconstruct: bool,
     urec: bool,
+    vrec: bool,
 }
 
 /// Per-particle values the pairs read, formed once instead of per pair.
@@ -68,6 +69,7 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig, factors: &Pai
         delta: if continuity { ph.delta_sph } else { 0.0 },
         reconstruct: ph.reconstruction,
         urec: std::env::var("XP_UREC").map(|v| v != "0").unwrap_or(true),
+        vrec: std::env::var("XP_VREC").map(|v| v != "0").unwrap_or(true),
     };
     let st = &*s;
     // p'/ρ² and m/ρ from 1/ρ, as the CUDA kernel forms them per pair (it has
@@ -192,7 +194,7 @@ fn pair(pre: &Pre, t: &Terms, me: &Own, j: usize, d: &[f32; 3], k: &PairKernel, 
     // The dissipative terms' differences, reconstructed to the midpoint
     // between moving particles.
     let rec = t.reconstruct && !is_wall;
-    let vdotr_av = if rec {
+    let vdotr_av = if rec && t.vrec {
         let (si, sj) = (&pre.slopes[i], &pre.slopes[j]);
         reconstruction::limited(
             vdotr,
