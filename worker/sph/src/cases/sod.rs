@@ -96,16 +96,10 @@ pub fn build_with(resolution: u32, h_factor: f32) -> Result<Simulation, SolverEr
     for i in 0..nr {
         add((i as f32 + 0.5) * d, d, right());
     }
-    let mut physics = Physics::gas_dynamics(d, h_factor);
-    let ev = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f32>().ok());
-    if let Some(v) = ev("XP_AMIN") { physics.viscosity.alpha_min = v; }
-    if let Some(v) = ev("XP_AMAX") { physics.viscosity.alpha_max = v; }
-    if let Some(v) = ev("XP_AU") { physics.conductivity = v; }
-    if let Some(v) = ev("XP_REC") { physics.reconstruction = v > 0.0; }
     let config = SimConfig {
         // No background pressure: shocks need the full pressure in the
         // momentum equation.
-        physics,
+        physics: Physics::gas_dynamics(d, h_factor),
         time: TimeStepping {
             cfl: 0.25,
             ..TimeStepping::default()

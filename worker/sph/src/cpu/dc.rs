@@ -8,8 +8,8 @@ use rayon::prelude::*;
 
 use crate::config::{DensityMode, SimConfig};
 use crate::grid::CellGrid;
-use crate::physics::wall::{self, WallState, WallSums};
 use crate::physics::reconstruction::{self, Slopes};
+use crate::physics::wall::{self, WallState, WallSums};
 use crate::physics::{eos, sps, viscosity};
 use crate::state::{DEAD, FIXED, GAS, State, flags};
 use crate::wendland;

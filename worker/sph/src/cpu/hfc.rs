@@ -36,8 +36,6 @@ struct Terms {
     alpha_u: f32,
     delta: f32,
     reconstruct: bool,
-    urec: bool,
-    vrec: bool,
 }
 
 /// Per-particle values the pairs read, formed once instead of per pair.
@@ -68,8 +66,6 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig, factors: &Pai
         alpha_u: ph.conductivity,
         delta: if continuity { ph.delta_sph } else { 0.0 },
         reconstruct: ph.reconstruction,
-        urec: std::env::var("XP_UREC").map(|v| v != "0").unwrap_or(true),
-        vrec: std::env::var("XP_VREC").map(|v| v != "0").unwrap_or(true),
     };
     let st = &*s;
     // p'/ρ² and m/ρ from 1/ρ, as the CUDA kernel forms them per pair (it has
@@ -194,7 +190,7 @@ fn pair(pre: &Pre, t: &Terms, me: &Own, j: usize, d: &[f32; 3], k: &PairKernel, 
     // The dissipative terms' differences, reconstructed to the midpoint
     // between moving particles.
     let rec = t.reconstruct && !is_wall;
-    let vdotr_av = if rec && t.vrec {
+    let vdotr_av = if rec {
         let (si, sj) = (&pre.slopes[i], &pre.slopes[j]);
         reconstruction::limited(
             vdotr,
@@ -225,7 +221,7 @@ fn pair(pre: &Pre, t: &Terms, me: &Own, j: usize, d: &[f32; 3], k: &PairKernel, 
         if t.alpha_u > 0.0 {
             let p_pert = [st.p_pert[i], st.p_pert[j]];
             let mut u_ij = st.u[i] - st.u[j];
-            if rec && t.urec {
+            if rec {
                 let (si, sj) = (&pre.slopes[i], &pre.slopes[j]);
                 u_ij = reconstruction::limited(
                     u_ij,
