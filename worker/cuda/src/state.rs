@@ -17,6 +17,9 @@
 //!   `sound` is stored because fixed particles with no gas in reach keep a
 //!   sound speed that is not a function of their own u;
 //! - `h` is not stored when every particle has the same one (no adaptive h).
+//! - `slopes` (the reconstruction's 9 floats, 36 B a particle) exist only
+//!   where `Physics::reconstruction` is on (the gas-dynamics cases, Sod and
+//!   the orifice), never in the low-Mach tunnel.
 //!
 //! `upload`/`download` translate between this layout and
 //! `aerosph_sph::state::State`.
