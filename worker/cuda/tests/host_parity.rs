@@ -49,6 +49,9 @@
 //! - reconstruction.cuh, the limited slope's 2 → 1.9 (2026-12-22):
 //!   "random-box after hfc: acc.x differs by 1.920e-4 of its scale
 //!   4.217e4 (|Δ| 8.099e0 at particle id 2156; tolerance 1e-4)";
+//! - reconstruction.cuh, DC's ∂u/∂x sum × 1.01 (2026-12-22): "sod after
+//!   hfc: du differs by 1.086e-3 of its scale 1.578e1 (|Δ| 1.714e-2 at
+//!   particle id 3730; tolerance 1e-4)";
 //! - stats.cu, the u sum × 1.01 (2026-12-22): "random-box stats: point 0
 //!   mean 0: -0.49903634038833944 vs -0.5040267037922229 (3.61e-3 of
 //!   1.383e0)".
