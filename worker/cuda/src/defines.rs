@@ -70,7 +70,7 @@ pub fn constants() -> Vec<(&'static str, Constant)> {
         ("WALL_RHO_FLOOR", F64(physics::WALL_RHO_FLOOR)),
         ("ISOTHERMAL_LAPSE", F64(physics::ISOTHERMAL_LAPSE)),
         ("SWITCH_SOUND_FLOOR", F32(physics::SWITCH_SOUND_FLOOR)),
-        ("REC_SLOPES", Int(physics::reconstruction::SLOPES as i64)),
+        ("REC_SLOPES", Int(physics::RECONSTRUCTION_SLOPES as i64)),
         // Particle types and flags (kernels/layout.cuh).
         ("T_GAS", Int(state::GAS.into())),
         ("T_FIXED", Int(state::FIXED.into())),

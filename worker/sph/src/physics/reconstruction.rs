@@ -33,7 +33,7 @@
 
 /// The slopes of one particle: the symmetric velocity gradient S (xx, yy,
 /// zz, xy, xz, yz) and ∇u (x, y, z).
-pub const SLOPES: usize = 9;
+pub const SLOPES: usize = super::RECONSTRUCTION_SLOPES;
 
 /// One particle's slopes, as DC stores them for HFC.
 pub type Slopes = [f32; SLOPES];
