@@ -3,46 +3,14 @@
 // from the moving ones; mirrors aerosph-sph cpu/dc.rs. Also caches what HFC
 // reads of each neighbour and would otherwise race with (HFC rewrites
 // ∇·v, |∇×v| and |S| in place): the Balsara factor and ν of every moving
-// particle; and, where the reconstruction is on (P.slopes), the slopes
-// HFC's dissipative terms reconstruct with.
+// particle.
 
 #include "walk_rows.cuh"
 #include "physics/eos.cuh"
-#include "physics/reconstruction.cuh"
 #include "physics/sps.cuh"
 #include "physics/viscosity.cuh"
 #include "physics/wall.cuh"
 #include "physics/wendland.cuh"
-
-// The reconstruction's slopes of particle i (cpu/dc.rs `slopes`): gas
-// particles sum over their moving neighbours, the others get zeros. Reads
-// only fields DC does not write (x, y, z, mass, v, u, h, kind) and ρ_i,
-// which this thread has just written.
-__device__ __forceinline__ void dc_slopes(const P& p, const Grid& g, const u32* __restrict__ cell_start, int i,
-                                          u8 k, float xi, float yi, float zi, float hi, const Phys& ph) {
-    float s[REC_SLOPES];
-    for (int c = 0; c < REC_SLOPES; ++c) s[c] = 0.0f;
-    if (k == T_GAS) {
-        float vi0 = p.vx[i], vi1 = p.vy[i], vi2 = p.vz[i], ui = p.u[i];
-        for_neighbours(g, cell_start, xi, yi, zi, [&](int j) {
-            u8 kj = p.kind[j];
-            if (j == i || kj == T_FIXED || kj == T_DEAD) return;
-            float hij = 0.5f * (hi + h_of(p, ph, j));
-            float4 pj = ld4(p.x, j);
-            float d0 = min_image(g, 0, xi - pj.x);
-            float d1 = min_image(g, 1, yi - pj.y);
-            float d2 = min_image(g, 2, zi - pj.z);
-            float r2 = d0 * d0 + d1 * d1 + d2 * d2;
-            if (r2 >= 4.0f * hij * hij || r2 == 0.0f) return;
-            float fw = kernel_grad_inv(sqrtf(r2), 1.0f / hij);
-            rec_add(s, pj.w, p.vx[j] - vi0, p.vy[j] - vi1, p.vz[j] - vi2, p.u[j] - ui, d0 * fw, d1 * fw,
-                    d2 * fw);
-        });
-        float inv_rho = 1.0f / p.rho[i];
-        for (int c = 0; c < REC_SLOPES; ++c) s[c] *= inv_rho;
-    }
-    for (int c = 0; c < REC_SLOPES; ++c) p.slopes[REC_SLOPES * i + c] = s[c];
-}
 
 extern "C" __global__ void dc_eos(int n, P p, Grid g, Phys ph,
                                   const u32* __restrict__ cell_start) {
@@ -67,7 +35,6 @@ extern "C" __global__ void dc_eos(int n, P p, Grid g, Phys ph,
         });
         p.rho[i] = sum;
     }
-    if (p.slopes) dc_slopes(p, g, cell_start, i, k, xi, yi, zi, hi, ph);
     double rho = (double)p.rho[i];
     double pr = eos_pressure(rho, (double)p.u[i]);
     double p0, rho0;

@@ -21,7 +21,6 @@
 #include "physics/inlet.cuh"
 #include "physics/gravity.cuh"
 #include "physics/pressure.cuh"
-#include "physics/reconstruction.cuh"
 #include "physics/sps.cuh"
 #include "physics/viscosity.cuh"
 #include "physics/velocity_gradient.cuh"
@@ -49,7 +48,6 @@ __device__ __forceinline__ float h_ro(const P& p, const Phys& ph, int j) {
 
 // What the pair terms read of particle i.
 struct HfcSelf {
-    int i;
     float xi, yi, zi, vi0, vi1, vi2, hi, rhoi;
     float inv_hi, inv_rhoi;
     float ppi, pfi, ci, ui, alphai, fi, nui, mui, pperti, rpi;
@@ -115,14 +113,6 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
     float vij0 = S.vi0 - vj0, vij1 = S.vi1 - vj1, vij2 = S.vi2 - vj2;
     float vdotr = vij0 * d0 + vij1 * d1 + vij2 * d2;
     float vdotg = vij0 * gw0 + vij1 * gw1 + vij2 * gw2;
-    // The dissipative terms' differences, reconstructed to the midpoint
-    // between moving particles (P.slopes null: off).
-    const bool rec = p.slopes && !is_wall;
-    float vdotr_av = vdotr;
-    if (rec) {
-        vdotr_av = rec_limited(vdotr, rec_velocity_slope(p.slopes, S.i, d0, d1, d2),
-                               rec_velocity_slope(p.slopes, j, d0, d1, d2));
-    }
 
     float pperj = tj.x;
     float coef = pressure_coef(S.ppi, pperj, inv_rhoj);
@@ -130,26 +120,19 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
     pressure_work(mj, S.pfi, vdotg, A.du, A.drho);
 
     float alphaj = tj.y;
-    if (vdotr_av < 0.0f && (S.alphai > 0.0f || alphaj > 0.0f)) {
+    if (vdotr < 0.0f && (S.alphai > 0.0f || alphaj > 0.0f)) {
         float alpha = is_wall ? S.alphai : 0.5f * (S.alphai + alphaj);
         float fbb = is_wall ? S.fi : 0.5f * (S.fi + qj.x);
         float cij = 0.5f * (S.ci + tj.z);
         float inv_rhoij = pair_rcp(0.5f * (S.rhoi + rhoj));
-        float pi_ij = monaghan_pi(alpha, fbb, cij, inv_rhoij, hij, vdotr_av, inv_r2e, ph.beta_ratio);
+        float pi_ij = monaghan_pi(alpha, fbb, cij, inv_rhoij, hij, vdotr, inv_r2e, ph.beta_ratio);
         coef += pi_ij;
         monaghan_heating(mj, pi_ij, vdotg, A.du);
     }
     pressure_accel(mj, coef, gw0, gw1, gw2, A.a0, A.a1, A.a2);
 
     if (!is_wall) {
-        if (ph.alpha_u > 0.0f) {
-            float uij = S.ui - tj.w;
-            if (rec) {
-                uij = rec_limited(uij, rec_energy_slope(p.slopes, S.i, d0, d1, d2),
-                                  rec_energy_slope(p.slopes, j, d0, d1, d2));
-            }
-            conductivity(ph.alpha_u, mj, S.rhoi, rhoj, S.pperti, pperj, uij, fw, r, A.du);
-        }
+        if (ph.alpha_u > 0.0f) conductivity(ph.alpha_u, mj, S.rhoi, rhoj, S.pperti, pperj, S.ui, tj.w, fw, r, A.du);
         if (ph.delta > 0.0f) delta_sph(ph.delta, hij, S.ci, tj.z, S.rpi, qj.z, fw, vol, A.drho);
     }
 
@@ -172,7 +155,6 @@ __device__ __forceinline__ void hfc_pair(const P& p, const Grid& g, const Phys& 
 
 // Particle i's own values the pair terms read.
 __device__ __forceinline__ void hfc_self(const P& p, const Phys& ph, int i, HfcSelf& S) {
-    S.i = i;
     S.xi = p.x[i]; S.yi = p.y[i]; S.zi = p.z[i];
     S.vi0 = p.vx[i]; S.vi1 = p.vy[i]; S.vi2 = p.vz[i];
     S.hi = h_of(p, ph, i);

@@ -55,7 +55,6 @@ struct P {
     Col4<float> fb, nu;         // DC → HFC: Balsara factor, ν of each particle
     Col4<float> ax, ay, az, drho;
     float *du;
-    float *slopes;              // DC → HFC: REC_SLOPES a particle; null: no reconstruction
 };
 
 // A neighbour's whole group, from the group's first field (x, vx, p_pert,

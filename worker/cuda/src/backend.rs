@@ -256,9 +256,6 @@ impl Backend for CudaBackend {
         if config.physics.adapt_h {
             st.materialise_h(gpu)?;
         }
-        if config.physics.reconstruction {
-            st.materialise_slopes(gpu)?;
-        }
         let phys = PhysArg::from_config(config, st.h_const);
         let mut cpu_grid = CellGrid::default();
         cpu_grid.configure(&config.domain, SUPPORT * state.live_h_max())?;

@@ -71,7 +71,6 @@ pub fn constants() -> Vec<(&'static str, Constant)> {
         ("ISOTHERMAL_LAPSE", F64(physics::ISOTHERMAL_LAPSE)),
         ("SWITCH_SOUND_FLOOR", F32(physics::SWITCH_SOUND_FLOOR)),
         ("INLET_GAS_REACH_H", F32(physics::inlet::GAS_REACH_H)),
-        ("REC_SLOPES", Int(physics::RECONSTRUCTION_SLOPES as i64)),
         // Particle types and flags (kernels/layout.cuh).
         ("T_GAS", Int(state::GAS.into())),
         ("T_FIXED", Int(state::FIXED.into())),
@@ -172,7 +171,6 @@ mod tests {
             "ISOTHERMAL_LAPSE",
             "SWITCH_SOUND_FLOOR",
             "INLET_GAS_REACH_H",
-            "REC_SLOPES",
             "T_GAS",
             "T_FIXED",
             "T_INFLOW",

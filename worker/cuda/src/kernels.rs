@@ -41,7 +41,6 @@ pub const HEADERS: &[(&str, &str)] = &[
     header!("physics/fan.cuh"),
     header!("physics/gravity.cuh"),
     header!("physics/pressure.cuh"),
-    header!("physics/reconstruction.cuh"),
     header!("physics/sps.cuh"),
     header!("physics/switch.cuh"),
     header!("physics/timestep.cuh"),

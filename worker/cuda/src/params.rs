@@ -191,11 +191,9 @@ pub struct StatePtrs {
     pub az: u64,
     pub drho: u64,
     pub du: u64,
-    /// The reconstruction's slopes, DC → HFC (0: off).
-    pub slopes: u64,
 }
 
-// SAFETY: 33 device addresses, the C layout of `struct P`.
+// SAFETY: 32 device addresses, the C layout of `struct P`.
 unsafe impl DeviceRepr for StatePtrs {}
 
 /// One `struct Insert` of bc.cu.
@@ -272,7 +270,7 @@ mod tests {
         // Sizes of the kernels' structs (doubles first, no padding gaps).
         assert_eq!(std::mem::size_of::<GridArg>(), 64);
         assert_eq!(std::mem::size_of::<PhysArg>(), 200);
-        assert_eq!(std::mem::size_of::<StatePtrs>(), 33 * 8);
+        assert_eq!(std::mem::size_of::<StatePtrs>(), 32 * 8);
         assert_eq!(std::mem::size_of::<InsertArg>(), 40);
         assert_eq!(DIAG_WORDS * 8, 176);
         assert_eq!(PARTIAL_WORDS * 8, 144);

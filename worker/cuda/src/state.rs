@@ -17,9 +17,6 @@
 //!   `sound` is stored because fixed particles with no gas in reach keep a
 //!   sound speed that is not a function of their own u;
 //! - `h` is not stored when every particle has the same one (no adaptive h).
-//! - `slopes` (the reconstruction's 9 floats, 36 B a particle) exist only
-//!   where `Physics::reconstruction` is on (the gas-dynamics cases, Sod and
-//!   the orifice), never in the low-Mach tunnel.
 //!
 //! `upload`/`download` translate between this layout and
 //! `aerosph_sph::state::State`.
@@ -27,7 +24,6 @@
 use crate::device::Gpu;
 use crate::error::CudaError;
 use crate::params::StatePtrs;
-use aerosph_sph::physics::reconstruction;
 use aerosph_sph::state::{FIXED, State};
 use cudarc::driver::{CudaSlice, CudaStream, DevicePtr};
 use std::sync::Arc;
@@ -58,9 +54,6 @@ pub struct DeviceState {
     /// particle's wall velocities, and during SP the sort's scratch.
     pub rates: CudaSlice<f32>,
     pub du: CudaSlice<f32>,
-    /// The reconstruction's slopes (`REC_SLOPES` n floats, DC → HFC of the
-    /// same step, so neither sorted nor downloaded); None where it is off.
-    pub slopes: Option<CudaSlice<f32>>,
 }
 
 /// How many f32 arrays every device state holds (h, when stored, is extra).
@@ -188,16 +181,10 @@ pub fn slot_place(k: usize, n: usize) -> (usize, usize) {
 }
 
 /// `struct P` of a state whose arrays lie at these addresses: the f32
-/// buffers in staging order ([`N_BUFFERS`]), h (0 when uniform), kind,
-/// flags and the reconstruction's slopes (0 when off). A group's field is its buffer plus the component's 4 bytes (the
+/// buffers in staging order ([`N_BUFFERS`]), h (0 when uniform), kind and
+/// flags. A group's field is its buffer plus the component's 4 bytes (the
 /// kernels step 16 bytes per particle).
-pub fn state_ptrs(
-    buffers: &[u64; N_BUFFERS],
-    h: u64,
-    kind: u64,
-    flags: u64,
-    slopes: u64,
-) -> StatePtrs {
+pub fn state_ptrs(buffers: &[u64; N_BUFFERS], h: u64, kind: u64, flags: u64) -> StatePtrs {
     let at = |k: usize| {
         let (b, c) = buffer_of(k);
         buffers[b] + 4 * c as u64
@@ -235,7 +222,6 @@ pub fn state_ptrs(
         az: at(slot::AZ),
         drho: at(slot::DRHO),
         du: at(slot::DU),
-        slopes,
     }
 }
 
@@ -620,7 +606,6 @@ impl DeviceState {
             vort,
             rates,
             du,
-            slopes: None,
         })
     }
 
@@ -656,21 +641,10 @@ impl DeviceState {
         Ok(())
     }
 
-    /// Allocates the reconstruction's slopes (where
-    /// `Physics::reconstruction` is on; DC writes them before HFC reads).
-    pub fn materialise_slopes(&mut self, gpu: &Gpu) -> Result<(), CudaError> {
-        if self.slopes.is_none() {
-            let v = vec![0.0f32; reconstruction::SLOPES * self.n];
-            self.slopes = Some(up(&gpu.stream, &v, "slopes")?);
-        }
-        Ok(())
-    }
-
     /// Device bytes held by the state arrays.
     pub fn bytes(&self) -> usize {
         self.buffers().iter().map(|s| s.num_bytes()).sum::<usize>()
             + self.h.as_ref().map_or(0, |h| h.num_bytes())
-            + self.slopes.as_ref().map_or(0, |s| s.num_bytes())
             + self.kind.num_bytes()
             + self.flags.num_bytes()
     }
@@ -689,7 +663,6 @@ impl DeviceState {
             self.h.as_ref().map_or(0, p),
             self.kind.device_ptr(stream).0,
             self.flags.device_ptr(stream).0,
-            self.slopes.as_ref().map_or(0, p),
         )
     }
 

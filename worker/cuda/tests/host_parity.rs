@@ -16,8 +16,7 @@
 //! the CPU's report. Scenarios: a random mix of gas, wall (some free-slip),
 //! inflow and outflow particles with smoothing lengths of their own in a
 //! closed tunnel box with every term switched on (adaptive h, Balsara,
-//! Smagorinsky, conductivity and its and the artificial viscosity's
-//! reconstruction, δ-SPH, reference atmosphere), and step 1 of
+//! Smagorinsky, conductivity, δ-SPH, reference atmosphere), and step 1 of
 //! every validation case (`cases::NAMES`) at its smallest resolution, with
 //! the inserts of its inflow book, and the empty tunnel with a fan (after
 //! HFC: `fan_apply`) and two overlapping aspirators, whose sink stage
@@ -46,12 +45,6 @@
 //!   shows in HFC's rates);
 //! - us.cu, the switch's source × 1.01: "random-box after us: alpha
 //!   differs by 6.325e-3 of its scale 3.587e-2";
-//! - reconstruction.cuh, the limited slope's 2 → 1.9 (2026-12-22):
-//!   "random-box after hfc: acc.x differs by 1.920e-4 of its scale
-//!   4.217e4 (|Δ| 8.099e0 at particle id 2156; tolerance 1e-4)";
-//! - reconstruction.cuh, DC's ∂u/∂x sum × 1.01 (2026-12-22): "sod after
-//!   hfc: du differs by 1.086e-3 of its scale 1.578e1 (|Δ| 1.714e-2 at
-//!   particle id 3730; tolerance 1e-4)";
 //! - stats.cu, the u sum × 1.01 (2026-12-22): "random-box stats: point 0
 //!   mean 0: -0.49903634038833944 vs -0.5040267037922229 (3.61e-3 of
 //!   1.383e0)".
@@ -548,7 +541,6 @@ fn random_box(mix: &Mix) -> Scenario {
     ph.viscosity.balsara = true;
     ph.viscosity.alpha_max = 1.0;
     ph.conductivity = 1.0;
-    ph.reconstruction = true;
     ph.kinematic_viscosity_m2_s = mix.nu;
     ph.smagorinsky = 0.12;
     ph.filter_width_m = 0.05;

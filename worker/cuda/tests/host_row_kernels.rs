@@ -3,8 +3,7 @@
 //! each block's threads run as threads and its warps emulated: once with
 //! the per-lane walk (`ROW_WALK=0`) and once with the warp-row walk
 //! (`ROW_WALK=1`), on the same random state of gas, wall, inflow and
-//! outflow particles (with random reconstruction slopes, so that HFC
-//! reconstructs). Both walks sum each particle's neighbours in the same
+//! outflow particles. Both walks sum each particle's neighbours in the same
 //! order, so every output array must agree to the bit. No GPU needed, only
 //! a C++ compiler (`$CXX`, else `c++`); where there is none the test says
 //! SKIPPED, or fails in CI.

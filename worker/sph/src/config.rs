@@ -100,12 +100,6 @@ pub struct Physics {
     /// Re-evaluate h from density every step (needed when density varies a
     /// lot, as in Sod); otherwise h stays as initialised.
     pub adapt_h: bool,
-    /// Reconstruct the velocity and energy differences of the artificial
-    /// viscosity and conductivity to the pair midpoint, slope-limited
-    /// (`physics::reconstruction`), so that they act at discontinuities
-    /// only. Costs DC a gradient sum and nine floats a particle.
-    #[serde(default)]
-    pub reconstruction: bool,
 }
 
 /// δ of the δ-SPH density diffusion where it is on (Antuono et al. 2010
@@ -133,7 +127,6 @@ impl Physics {
             filter_width_m: spacing_m,
             h_factor,
             adapt_h: false,
-            reconstruction: false,
         }
     }
 
@@ -159,7 +152,6 @@ impl Physics {
             filter_width_m: spacing_m,
             h_factor,
             adapt_h: false,
-            reconstruction: false,
         }
     }
 
@@ -180,7 +172,6 @@ impl Physics {
             filter_width_m: spacing_m,
             h_factor,
             adapt_h: true,
-            reconstruction: true,
         }
     }
 

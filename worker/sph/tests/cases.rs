@@ -27,8 +27,7 @@ fn run_at_ci_size(case: &str) -> cases::CaseOutput {
 
 #[test]
 fn sod_shock_tube_matches_exact_riemann_solution() {
-    // L1 of ρ (under what the unreconstructed dissipation gave: the
-    // reconstruction must act), vx and p against the exact solution; total energy is
+    // L1 of ρ, vx and p against the exact solution; total energy is
     // conserved by the compatible energy equation (only the frozen end
     // buffers break it, and no wave reaches them).
     let out = run_at_ci_size("sod");

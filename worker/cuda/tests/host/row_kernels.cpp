@@ -86,13 +86,6 @@ int main(int argc, char** argv) {
         div_v[k] = (float)(uni() - 0.5); shear[k] = (float)uni(); vort[k] = (float)uni();
         hx[k] = hy[k] = hz[k] = rho_half[k] = u_half[k] = 0.0f;
     }
-    // The reconstruction's slopes (DC's, here random): S of the size that
-    // makes rᵀSr comparable with v_ij·r over the support, ∇u likewise, so
-    // that the limiter takes each of its branches.
-    std::vector<float> slopes((size_t)REC_SLOPES * n);
-    for (int k = 0; k < n; ++k)
-        for (int c = 0; c < REC_SLOPES; ++c)
-            slopes[(size_t)REC_SLOPES * k + c] = (float)((c < 6 ? 400.0 : 1.6e5) * (uni() - 0.5));
     P p;
     p.x = {&pos[0]}; p.y = {&pos[1]}; p.z = {&pos[2]}; p.mass = {&pos[3]};
     p.vx = {&vel[0]}; p.vy = {&vel[1]}; p.vz = {&vel[2]}; p.rho = {&vel[3]};
@@ -104,7 +97,6 @@ int main(int argc, char** argv) {
     p.h = nullptr;
     p.kind = kind.data(); p.flags = flags.data();
     p.div_v = div_v.data(); p.shear = shear.data(); p.vort = vort.data(); p.du = du.data();
-    p.slopes = slopes.data();
 
     Phys ph;
     memset(&ph, 0, sizeof ph);

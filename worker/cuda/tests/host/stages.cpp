@@ -10,7 +10,7 @@
 //   u32 n, n_cell_start, has_h, closing; f64 dt_max, dt_cap;
 //   u32 launch[6][2] (blocks, threads of dc_eos, dc_walls, hfc_rates,
 //   us_close_reduce, diag_finalize, us_open);
-//   Grid; Phys; P (33 byte offsets into the arrays; slopes 0: none); u64 array bytes;
+//   Grid; Phys; P (32 byte offsets into the arrays); u64 array bytes;
 //   the arrays (the f32 buffers, h if has_h, kind, flags); the cell starts;
 //   then u32 n_points, f32 points[3 n_points] (the statistics' points).
 // Output (argv[2].dc, .hfc, .us): the arrays, then DiagResult; .stats: the
@@ -33,7 +33,7 @@
 #include <chrono>
 #include <string>
 
-static_assert(sizeof(Grid) == 64 && sizeof(Phys) == 200 && sizeof(P) == 33 * 8, "params.rs layouts");
+static_assert(sizeof(Grid) == 64 && sizeof(Phys) == 200 && sizeof(P) == 32 * 8, "params.rs layouts");
 static_assert(sizeof(FanBox) == 40 && sizeof(Fans) == MAX_FANS * 40 + 8 && sizeof(SinkBox) == 24 &&
                   sizeof(SinkTotal) == 16,
               "devices.rs layouts");
@@ -56,10 +56,10 @@ struct Input {
 static bool read_input(const char* path, Input& in) {
     FILE* f = fopen(path, "rb");
     if (!f) { perror(path); return false; }
-    u64 offsets[33], bytes = 0;
+    u64 offsets[32], bytes = 0;
     bool ok = fread(&in.n, 4, 4, f) == 4 && fread(&in.dt_max, 8, 2, f) == 2 &&
               fread(in.launch, 4, 12, f) == 12 && fread(&in.g, sizeof in.g, 1, f) == 1 &&
-              fread(&in.ph, sizeof in.ph, 1, f) == 1 && fread(offsets, 8, 33, f) == 33 &&
+              fread(&in.ph, sizeof in.ph, 1, f) == 1 && fread(offsets, 8, 32, f) == 32 &&
               fread(&bytes, 8, 1, f) == 1;
     if (ok) {
         in.arrays.assign((bytes + 7) / 8, 0);
@@ -85,12 +85,9 @@ static bool read_input(const char* path, Input& in) {
     fclose(f);
     if (!ok) { fprintf(stderr, "%s: short input\n", path); return false; }
     // The offsets become this process's addresses.
-    // The slopes are never the first array: offset 0 means none.
-    const bool has_slopes = offsets[32] != 0;
     for (u64& o : offsets) o += (u64)(uintptr_t)in.arrays.data();
     memcpy(&in.p, offsets, sizeof in.p);
     if (!in.has_h) in.p.h = nullptr;
-    if (!has_slopes) in.p.slopes = nullptr;
     return true;
 }
 
@@ -127,7 +124,7 @@ int main(int argc, char** argv) {
     if (!in.sinks.empty()) {
         Input copy = in;
         const u64 shift = (u64)(uintptr_t)copy.arrays.data() - (u64)(uintptr_t)in.arrays.data();
-        u64 words[33];
+        u64 words[32];
         memcpy(words, &copy.p, sizeof words);
         for (u64& w : words) if (w) w += shift;
         memcpy(&copy.p, words, sizeof words);

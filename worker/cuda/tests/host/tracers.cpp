@@ -7,7 +7,7 @@
 //
 // Input (argv[1], little-endian):
 //   u32 n, n_cell_start, has_h, n_tracers, n_releases, blocks, threads;
-//   Grid; Phys; P (33 byte offsets into the arrays; slopes 0: none); u64 array bytes;
+//   Grid; Phys; P (32 byte offsets into the arrays); u64 array bytes;
 //   the arrays; the cell starts;
 //   TrRelease[n_releases]; TrStep; f32 predict_dt;
 //   the tracers: 10 f32 arrays of n_tracers (x y z, start, slope, age),
@@ -20,7 +20,7 @@
 
 #include <string>
 
-static_assert(sizeof(Grid) == 64 && sizeof(Phys) == 200 && sizeof(P) == 33 * 8, "params.rs layouts");
+static_assert(sizeof(Grid) == 64 && sizeof(Phys) == 200 && sizeof(P) == 32 * 8, "params.rs layouts");
 static_assert(sizeof(TrRelease) == 72 && sizeof(TrState) == 12 * 8 && sizeof(TrStep) == 32,
               "tracers.rs layouts");
 
@@ -42,9 +42,9 @@ struct Input {
 static bool read_input(const char* path, Input& in) {
     FILE* f = fopen(path, "rb");
     if (!f) { perror(path); return false; }
-    u64 offsets[33], bytes = 0;
+    u64 offsets[32], bytes = 0;
     bool ok = fread(&in.n, 4, 7, f) == 7 && fread(&in.g, sizeof in.g, 1, f) == 1 &&
-              fread(&in.ph, sizeof in.ph, 1, f) == 1 && fread(offsets, 8, 33, f) == 33 &&
+              fread(&in.ph, sizeof in.ph, 1, f) == 1 && fread(offsets, 8, 32, f) == 32 &&
               fread(&bytes, 8, 1, f) == 1;
     if (ok) {
         in.arrays.assign((bytes + 7) / 8, 0);
@@ -65,12 +65,9 @@ static bool read_input(const char* path, Input& in) {
     ok = ok && fread(in.release.data(), 2, m, f) == m && fread(in.status.data(), 1, m, f) == m;
     fclose(f);
     if (!ok) { fprintf(stderr, "%s: short input\n", path); return false; }
-    // The slopes are never the first array: offset 0 means none.
-    const bool has_slopes = offsets[32] != 0;
     for (u64& o : offsets) o += (u64)(uintptr_t)in.arrays.data();
     memcpy(&in.p, offsets, sizeof in.p);
     if (!in.has_h) in.p.h = nullptr;
-    if (!has_slopes) in.p.slopes = nullptr;
     return true;
 }
 

@@ -6,7 +6,6 @@
 
 use aerosph_cuda::state::{Packed, buffers_of, pack, state_ptrs};
 use aerosph_sph::config::SimConfig;
-use aerosph_sph::physics::reconstruction;
 use aerosph_sph::state::State;
 use cudarc::driver::DeviceRepr;
 
@@ -54,14 +53,6 @@ pub fn layout(input: &State, config: &SimConfig) -> (Layout, Vec<u8>) {
     arrays.extend(&input.kind);
     let flags_at = arrays.len();
     arrays.extend(&input.flags);
-    // The reconstruction's slopes (DC writes them before HFC reads), at an
-    // 8-byte aligned start.
-    let slopes_at = config.physics.reconstruction.then(|| {
-        arrays.resize(arrays.len().next_multiple_of(8), 0);
-        let at = arrays.len();
-        push_f32(&mut arrays, &vec![0.0; reconstruction::SLOPES * n]);
-        at
-    });
     let bytes = arrays.len();
     let buffers = starts.try_into().expect("one start per buffer");
     let ptrs = state_ptrs(
@@ -69,7 +60,6 @@ pub fn layout(input: &State, config: &SimConfig) -> (Layout, Vec<u8>) {
         h_at.unwrap_or(0) as u64,
         kind_at as u64,
         flags_at as u64,
-        slopes_at.unwrap_or(0) as u64,
     );
     let mut head = Vec::new();
     head.extend(raw(&ptrs));

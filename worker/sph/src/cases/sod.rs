@@ -17,12 +17,6 @@
 //! the ends a full kernel; at t = 0.2 no wave has reached them, so the
 //! comparison region [−0.4, 0.4] is free of end effects.
 //!
-//! Physics: the gas-dynamics preset (`Physics::gas_dynamics`): summation
-//! density, the switched Monaghan viscosity and Price conductivity, both on
-//! pair differences reconstructed to the midpoint and slope-limited
-//! (`physics::reconstruction`; L1 ρ 0.0079 → 0.0070 at 200,
-//! bench/results/cpu-sod-convergence.md).
-//!
 //! Resolution: particles per unit length (default 200).
 //! Metrics: L1 = (1/0.8)∫|q̄ − q_exact| dx over [−0.4, 0.4], with q̄ the
 //! cross-section mean in slabs one left spacing thick.

@@ -8,7 +8,6 @@ use rayon::prelude::*;
 
 use crate::config::{DensityMode, SimConfig};
 use crate::grid::CellGrid;
-use crate::physics::reconstruction::{self, Slopes};
 use crate::physics::wall::{self, WallState, WallSums};
 use crate::physics::{eos, sps, viscosity};
 use crate::state::{DEAD, FIXED, GAS, State, flags};
@@ -21,8 +20,6 @@ pub(super) struct PairFactors {
     pub balsara: Vec<f32>,
     /// ν = ν_lam + (C_s Δ)² |S|, m²/s.
     pub nu: Vec<f32>,
-    /// The reconstruction's slopes of this step (empty when it is off).
-    pub slopes: Vec<Slopes>,
 }
 
 pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig, factors: &mut PairFactors) {
@@ -33,10 +30,6 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig, factors: &mut
     equation_of_state(s, cfg, n);
     fixed_particles(s, grid, cfg, n);
     pair_factors(s, cfg, n, factors);
-    factors.slopes.clear();
-    if cfg.physics.reconstruction {
-        slopes(s, grid, n, &mut factors.slopes);
-    }
 }
 
 /// ρᵢ = Σⱼ mⱼ W(rᵢⱼ, hᵢⱼ) of the gas.
@@ -62,37 +55,6 @@ fn summation_density(s: &mut State, grid: &CellGrid, n: usize) {
         })
         .collect();
     s.rho[..n].copy_from_slice(&rho);
-}
-
-/// The slopes of every gas particle, ∇qᵢ = (1/ρᵢ) Σⱼ mⱼ (qⱼ − qᵢ) ∇ᵢWᵢⱼ
-/// over its moving neighbours (zero for the others).
-fn slopes(s: &State, grid: &CellGrid, n: usize, out: &mut Vec<Slopes>) {
-    out.par_extend((0..n).into_par_iter().map(|i| {
-        if s.kind[i] != GAS {
-            return Slopes::default();
-        }
-        let pi = s.pos[i];
-        let hi = s.h[i];
-        let (vi, ui) = (s.vel[i], s.u[i]);
-        let mut sum = Slopes::default();
-        grid.for_neighbours(i, |j| {
-            if j == i || s.kind[j] == FIXED || s.kind[j] == DEAD {
-                return;
-            }
-            let hij = 0.5 * (hi + s.h[j]);
-            let d = grid.delta(&pi, &s.pos[j]);
-            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            if wendland::beyond_support(r2, hij) || r2 == 0.0 {
-                return;
-            }
-            let (_, fw) = wendland::w_and_grad(r2.sqrt(), 1.0 / hij);
-            let gw = [d[0] * fw, d[1] * fw, d[2] * fw];
-            let vj = s.vel[j];
-            let dv = [vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]];
-            reconstruction::add(&mut sum, s.mass[j], &dv, s.u[j] - ui, &gw);
-        });
-        reconstruction::finish(&sum, 1.0 / s.rho[i])
-    }));
 }
 
 /// p, p', ρ', c of the moving particles.

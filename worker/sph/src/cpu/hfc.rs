@@ -7,7 +7,6 @@ use rayon::prelude::*;
 use super::dc::PairFactors;
 use crate::config::{DensityMode, SimConfig};
 use crate::grid::CellGrid;
-use crate::physics::reconstruction::{self, Slopes};
 use crate::physics::velocity_gradient::VelocityGradient;
 use crate::physics::viscosity::PairSwitch;
 use crate::physics::{
@@ -35,15 +34,12 @@ struct Terms {
     viscous: bool,
     alpha_u: f32,
     delta: f32,
-    reconstruct: bool,
 }
 
 /// Per-particle values the pairs read, formed once instead of per pair.
 struct Pre<'a> {
     s: &'a State,
     balsara: &'a [f32],
-    /// The reconstruction's slopes (empty when it is off).
-    slopes: &'a [Slopes],
     /// p'/ρ².
     pterm: Vec<f32>,
     /// V = m/ρ.
@@ -65,7 +61,6 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig, factors: &Pai
             || sps::cs_delta2(ph.smagorinsky, ph.filter_width_m) > 0.0,
         alpha_u: ph.conductivity,
         delta: if continuity { ph.delta_sph } else { 0.0 },
-        reconstruct: ph.reconstruction,
     };
     let st = &*s;
     // p'/ρ² and m/ρ from 1/ρ, as the CUDA kernel forms them per pair (it has
@@ -73,7 +68,6 @@ pub(super) fn run(s: &mut State, grid: &CellGrid, cfg: &SimConfig, factors: &Pai
     let pre = Pre {
         s: st,
         balsara: &factors.balsara,
-        slopes: &factors.slopes,
         pterm: (0..n)
             .into_par_iter()
             .map(|j| pressure::gradient_term(st.p_pert[j], st.rho[j]))
@@ -229,31 +223,18 @@ fn pair(pre: &Pre, t: &Terms, me: &Own, j: usize, d: &[f32; 3], k: &PairKernel, 
     let vij = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
     let vdotr = vij[0] * d[0] + vij[1] * d[1] + vij[2] * d[2];
     let vdotg = vij[0] * gw[0] + vij[1] * gw[1] + vij[2] * gw[2];
-    // The dissipative terms' differences, reconstructed to the midpoint
-    // between moving particles.
-    let rec = t.reconstruct && !is_wall;
-    let vdotr_av = if rec {
-        let (si, sj) = (&pre.slopes[i], &pre.slopes[j]);
-        reconstruction::limited(
-            vdotr,
-            reconstruction::velocity_slope(si, d),
-            reconstruction::velocity_slope(sj, d),
-        )
-    } else {
-        vdotr
-    };
 
     let mut coef = pressure::pair_coefficient(me.pterm, pre.pterm[j]);
     sums.du += pressure::work(mj, me.pfull, vdotg);
     sums.drho += pressure::continuity(mj, vdotg);
-    if viscosity::acts(vdotr_av, me.alpha, st.alpha[j]) {
+    if viscosity::acts(vdotr, me.alpha, st.alpha[j]) {
         let sw = PairSwitch::new(
             is_wall,
             [me.alpha, st.alpha[j]],
             [me.balsara, pre.balsara[j]],
         );
         let c = mean(me.sound, st.sound[j]);
-        let pi_ij = viscosity::monaghan(sw, t.beta_ratio, c, inv_mean(me.rho, rhoj), vdotr_av, k);
+        let pi_ij = viscosity::monaghan(sw, t.beta_ratio, c, inv_mean(me.rho, rhoj), vdotr, k);
         coef += pi_ij;
         sums.du += viscosity::monaghan_heating(mj, pi_ij, vdotg);
     }
@@ -262,16 +243,8 @@ fn pair(pre: &Pre, t: &Terms, me: &Own, j: usize, d: &[f32; 3], k: &PairKernel, 
     if !is_wall {
         if t.alpha_u > 0.0 {
             let p_pert = [st.p_pert[i], st.p_pert[j]];
-            let mut u_ij = st.u[i] - st.u[j];
-            if rec {
-                let (si, sj) = (&pre.slopes[i], &pre.slopes[j]);
-                u_ij = reconstruction::limited(
-                    u_ij,
-                    reconstruction::energy_slope(si, d),
-                    reconstruction::energy_slope(sj, d),
-                );
-            }
-            sums.du += conductivity::rate(t.alpha_u, mj, p_pert, u_ij, inv_mean(me.rho, rhoj), k);
+            let u = [st.u[i], st.u[j]];
+            sums.du += conductivity::rate(t.alpha_u, mj, p_pert, u, inv_mean(me.rho, rhoj), k);
         }
         if t.delta > 0.0 {
             let c = mean(me.sound, st.sound[j]);

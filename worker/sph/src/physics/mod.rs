@@ -16,7 +16,6 @@ pub mod fan;
 pub mod gravity;
 pub mod inlet;
 pub mod pressure;
-pub mod reconstruction;
 pub mod sps;
 pub mod switch;
 pub mod timestep;
@@ -54,11 +53,6 @@ pub const ISOTHERMAL_LAPSE: f64 = 1e-12;
 /// Smallest sound speed of the α switch's decay time τ = h/(ℓ c), m/s (a
 /// particle with c = 0 would otherwise get τ = ∞ and a NaN α).
 pub const SWITCH_SOUND_FLOOR: f32 = 1e-30;
-
-/// Floats a particle of the reconstruction's slopes
-/// ([`reconstruction`]): the symmetric velocity gradient S (xx, yy, zz,
-/// xy, xz, yz) and ∇u (x, y, z).
-pub const RECONSTRUCTION_SLOPES: usize = 9;
 
 /// The kernel quantities of one neighbour pair i–j that the terms share,
 /// at the pair's mean smoothing length h_ij = (h_i + h_j)/2.
