@@ -462,6 +462,16 @@ mod tests {
     use aerosph_geometry::samples::cuboid;
     use serde_json::json;
 
+    #[test]
+    fn the_api_and_the_plan_bound_the_levels_alike() {
+        // The API checks the request, the plan checks it again for the
+        // CLI; the crates do not depend on each other, so one test here.
+        assert_eq!(
+            aerosph_api::scenario::MAX_LEVELS,
+            aerosph_geometry::levels::MAX_LEVELS
+        );
+    }
+
     fn scenario(extra: serde_json::Value) -> Scenario {
         let mut v = json!({
             "model_id": "0193b3a0-0000-7000-8000-000000000001",

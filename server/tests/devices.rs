@@ -26,14 +26,7 @@ async fn submit(c: &Client, url: &str, model: &str, devices: Value) -> (StatusCo
     let body = json!({"model_id": model, "wind": {"speed_m_s": 10.0, "direction_deg": 270.0},
                       "resolution": {"target_particles": 200000},
                       "duration_s": 1.0, "devices": devices});
-    let r = c
-        .post(format!("{url}/v1/jobs"))
-        .json(&body)
-        .send()
-        .await
-        .unwrap_or_else(|e| panic!("{e}"));
-    let status = r.status();
-    (status, r.json().await.unwrap_or_else(|e| panic!("{e}")))
+    support::post_job(c, url, &body).await
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

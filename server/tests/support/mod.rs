@@ -138,6 +138,18 @@ pub async fn worker_post(c: &Client, url: &str, path: &str, body: Value) -> (Sta
     (s, r.json().await.unwrap_or(Value::Null))
 }
 
+/// `POST /v1/jobs` with `body`: the status and the answer.
+pub async fn post_job(c: &Client, url: &str, body: &Value) -> (StatusCode, Value) {
+    let r = c
+        .post(format!("{url}/v1/jobs"))
+        .json(body)
+        .send()
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    let status = r.status();
+    (status, r.json().await.unwrap_or_else(|e| panic!("{e}")))
+}
+
 /// The job `id` as `GET /v1/jobs/{id}` answers it.
 pub async fn job(c: &Client, url: &str, id: &str) -> Value {
     c.get(format!("{url}/v1/jobs/{id}"))

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use crate::backend::UsReport;
 use crate::config::{DensityMode, DomainBox, Physics, SimConfig, TimeStepping};
 use crate::diagnostics::Diagnostics;
-use crate::physics::{eos, inlet, sps, switch, timestep};
+use crate::physics::{inlet, sps, switch, timestep};
 use crate::state::{DEAD, FIXED, GAS, INFLOW, OUTFLOW, State, TypeCounts};
 
 /// Particles per partial of the diagnostics reduction.
@@ -328,15 +328,10 @@ fn finite(s: &State, i: usize) -> bool {
 fn inflow_density(s: &mut State, cfg: &SimConfig, i: usize, dt: f32) {
     let ph = &cfg.physics;
     let rate = cfg.tunnel.map_or(0.0, |t| t.inlet_relax_rate);
+    // ρ₀ as eos::reference gives it; without a reference atmosphere
+    // there is nothing to relax toward.
     let rho0 = match ph.reference.as_ref() {
-        Some(_) => {
-            eos::reference(
-                ph.reference.as_ref(),
-                ph.background_pressure_pa,
-                s.pos[i][2],
-            )
-            .1
-        }
+        Some(a) => a.density(f64::from(s.pos[i][2])),
         None => f64::from(s.rho[i]),
     };
     s.rho[i] = inlet::density_step(s.rho[i], s.drho[i], rho0 as f32, rate, dt);

@@ -188,33 +188,41 @@ fn in_still_air_tracers_fall_at_the_settling_speed() {
 /// Still gas on a lattice in [0, 2]³ with a prescribed uniform eddy
 /// viscosity, cell-sorted.
 fn still_lattice(nu_t: f32, cs_delta2: f32) -> (State, CellGrid, DomainBox) {
+    lattice(|_| ParticleType::Gas, nu_t / cs_delta2, false)
+}
+
+/// A still 20³ lattice of spacing 0.1 in [0, 2]³, each site of the type
+/// `kind_at` gives its position, with one shear rate, cell-sorted on a
+/// grid periodic or not.
+fn lattice(
+    kind_at: impl Fn([f32; 3]) -> ParticleType,
+    shear_rate: f32,
+    periodic: bool,
+) -> (State, CellGrid, DomainBox) {
     let dx = 0.1f32;
     let mut s = State::new();
     for k in 0..20 {
         for j in 0..20 {
             for i in 0..20 {
+                let pos = [i, j, k].map(|c| (c as f32 + 0.5) * dx);
                 s.push(ParticleInit {
-                    pos: [
-                        (i as f32 + 0.5) * dx,
-                        (j as f32 + 0.5) * dx,
-                        (k as f32 + 0.5) * dx,
-                    ],
+                    pos,
                     vel: [0.0; 3],
                     rho: 1.2,
                     u: 2.0e5,
                     mass: 1.2 * dx * dx * dx,
                     h: 1.3 * dx,
-                    kind: ParticleType::Gas,
+                    kind: kind_at(pos),
                     flags: 0,
                 });
             }
         }
     }
-    s.shear_rate = vec![nu_t / cs_delta2; s.len()];
+    s.shear_rate = vec![shear_rate; s.len()];
     let domain = DomainBox {
         min: [0.0; 3],
         max: [2.0; 3],
-        periodic: [false; 3],
+        periodic: [periodic; 3],
     };
     let mut g = CellGrid::default();
     g.configure(&domain, 2.0 * 1.3 * dx).unwrap();
@@ -347,43 +355,17 @@ fn the_same_seed_gives_the_same_tracers() {
     assert!(lo > 1.8 && lo < 2.05 && hi > 5.7, "ages {lo}..{hi}");
 }
 
-/// A lattice of gas in [0, 2]³ around a block of fixed particles, cell-
-/// sorted, on a grid periodic or not.
+/// The lattice with a block of fixed particles in its middle.
 fn lattice_with_block(periodic: bool) -> (State, CellGrid) {
-    let dx = 0.1f32;
-    let mut s = State::new();
-    for k in 0..20 {
-        for j in 0..20 {
-            for i in 0..20 {
-                let pos = [i, j, k].map(|c| (c as f32 + 0.5) * dx);
-                let solid = pos.iter().all(|&c| c > 0.7 && c < 1.3);
-                s.push(ParticleInit {
-                    pos,
-                    vel: [0.0; 3],
-                    rho: 1.2,
-                    u: 2.0e5,
-                    mass: 1.2 * dx * dx * dx,
-                    h: 1.3 * dx,
-                    kind: if solid {
-                        ParticleType::Fixed
-                    } else {
-                        ParticleType::Gas
-                    },
-                    flags: 0,
-                });
-            }
+    let solid = |p: [f32; 3]| p.iter().all(|&c| c > 0.7 && c < 1.3);
+    let kind = |p| {
+        if solid(p) {
+            ParticleType::Fixed
+        } else {
+            ParticleType::Gas
         }
-    }
-    s.shear_rate = vec![0.0; s.len()];
-    let domain = DomainBox {
-        min: [0.0; 3],
-        max: [2.0; 3],
-        periodic: [periodic; 3],
     };
-    let mut g = CellGrid::default();
-    g.configure(&domain, 2.0 * 1.3 * dx).unwrap();
-    let perm = g.sort(&s.pos, &s.kind);
-    s.permute(&perm);
+    let (s, g, _) = lattice(kind, 0.0, periodic);
     (s, g)
 }
 
